@@ -1,0 +1,47 @@
+"""simparc: simulate multiprocessor controllers (CPUs, interrupts, buses, devices) on one
+virtual clock, and see what timing does to a control loop.
+
+    import simparc
+    model = simparc.load("architecture/timing/minimal.yaml")
+    result = simparc.simulate(model)
+    result.summary["tasks"]["t2"]["response_time"]["max"]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+__version__ = "0.1.0"
+__all__ = ["ConfigError", "load", "loads", "simulate", "__version__"]
+
+from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .config import Architecture
+    from .result import Result
+
+
+def load(path: str | Path, overrides: Sequence[str] = ()) -> Architecture:
+    """Read and validate an architecture file (``overrides`` as ``path.to.key=value``)."""
+    from .config import load as _load
+
+    return _load(path, overrides)
+
+
+def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> Architecture:
+    """Validate an architecture given as YAML text."""
+    from .config import loads as _loads
+
+    return _loads(text, name, overrides)
+
+
+def simulate(model: Architecture, seed: int | None = None, progress: Callable[[float], None] | None = None) -> Result:
+    """Run ``model`` for its duration and return the ``Result`` (``seed`` overrides the file's)."""
+    from .config import warnings_for
+    from .kernel.sim import Simulator
+
+    result = Simulator(model, seed=seed).run(progress=progress)
+    result.warnings = warnings_for(model)
+    return result

@@ -1,0 +1,137 @@
+"""Devices: the kernel's interface to the world outside the CPUs.
+
+A sensor is sampled at its own period (free-running) or when a task writes to it (on demand);
+its ``SensorModel`` returns the value and how long the answer takes, after which the data is
+ready (the device's interrupt fires, readers see the new value). An actuator applies a command
+after its delay through its ``ActuatorModel``. The built-in models below are what timing-only
+files use; a plant provides its own.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Protocol
+
+from simpy.events import Timeout
+
+if TYPE_CHECKING:
+    from .sim import IrqRT, Simulator
+
+__all__ = ["ActuatorModel", "ActuatorRT", "FixedLatencySensor", "NullActuator", "SensorModel", "SensorRT"]
+
+
+class SensorModel(Protocol):
+    """What a sensor measures at virtual time ``t_ns`` and how long its answer takes (ns)."""
+
+    def sample(self, t_ns: int) -> tuple[Any, int]: ...
+
+
+class ActuatorModel(Protocol):
+    """Receives a command value when the actuator applies it at ``t_ns``."""
+
+    def apply(self, t_ns: int, value: Any) -> None: ...
+
+
+class FixedLatencySensor:
+    """Built-in sensor: the value is the sampling time in seconds, the answer takes ``latency``."""
+
+    def __init__(self, latency: int):
+        self.latency = latency
+
+    def sample(self, t_ns: int) -> tuple[float, int]:
+        return t_ns / 1e9, self.latency
+
+
+class NullActuator:
+    """Built-in actuator: commands are only recorded by the kernel."""
+
+    def apply(self, t_ns: int, value: Any) -> None:
+        return None
+
+
+class SensorRT:
+    """Runtime of a sensor device."""
+
+    def __init__(self, sim: Simulator, index: int, name: str, model: SensorModel, period: int | None, offset: int, irq: IrqRT | None):
+        self.sim = sim
+        self.env = sim.env
+        self.index = index
+        self.name = name
+        self.model = model
+        self.period = period
+        self.offset = offset
+        self.irq = irq
+        self.latest: Any = None
+        self.samples = 0
+
+    def start(self) -> None:
+        if self.period is not None and self.offset < self.sim.end:
+            Timeout(self.env, self.offset).callbacks.append(self._tick)
+
+    def _tick(self, _ev: object) -> None:
+        now = self.env.now
+        nxt = now + self.period
+        if nxt < self.sim.end:
+            Timeout(self.env, self.period).callbacks.append(self._tick)
+        self.request(now)
+        self.sim.flush()
+
+    def request(self, now: int) -> None:
+        """Take a measurement now (a period tick, or a task writing to the sensor)."""
+        if now >= self.sim.end:
+            return
+        value, latency = self.model.sample(now)
+        if latency:
+            ev = Timeout(self.env, latency, (value, now))
+            ev.callbacks.append(self._answer)
+        else:
+            self._ready(value, now, now)
+
+    def _answer(self, ev: Timeout) -> None:
+        value, sampled = ev._value
+        self._ready(value, sampled, self.env.now)
+        self.sim.flush()
+
+    def _ready(self, value: Any, sampled: int, now: int) -> None:
+        self.latest = value
+        self.samples += 1
+        self.sim.rec_samples(self.index, sampled, now)
+        if self.irq is not None:
+            self.irq.fire(now)
+
+    def read(self) -> Any:
+        """The latest ready value (``None`` before the first answer)."""
+        return self.latest
+
+
+class ActuatorRT:
+    """Runtime of an actuator device."""
+
+    def __init__(self, sim: Simulator, index: int, name: str, model: ActuatorModel, delay: int):
+        self.sim = sim
+        self.env = sim.env
+        self.index = index
+        self.name = name
+        self.model = model
+        self.delay = delay
+        self.commands = 0
+
+    def command(self, now: int, value: Any) -> None:
+        """A task writes ``value``; it is applied after the delay."""
+        self.commands += 1
+        if self.delay:
+            ev = Timeout(self.env, self.delay, (value, now))
+            ev.callbacks.append(self._apply)
+        else:
+            self._applied(value, now, now)
+
+    def _apply(self, ev: Timeout) -> None:
+        value, commanded = ev._value
+        self._applied(value, commanded, self.env.now)
+        self.sim.flush()
+
+    def _applied(self, value: Any, commanded: int, now: int) -> None:
+        self.model.apply(now, value)
+        self.sim.rec_actuations(self.index, commanded, now)
+
+    def request(self, now: int) -> None:  # a write to an actuator is a command
+        self.command(now, None)

@@ -1,0 +1,89 @@
+"""Execution-time models: what one job of a task costs on its CPU (DESIGN decision 4).
+
+Draws are made in batches from the task's own stream (fast, and independent of other sources).
+Every value is scaled by the CPU's speed with ``scale`` so that the kernel and the analysis agree.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+
+from ..config import ExecCode, ExecEmpirical, ExecNormal, ExecUniform, ExecutionTime
+
+__all__ = ["ExecSampler", "scale"]
+
+_BATCH = 4096
+
+
+def scale(ns: int, speed: float) -> int:
+    """``ns`` of work on a CPU of relative ``speed``: ceil(ns / speed), at least 1 ns."""
+    if speed == 1.0:
+        return ns
+    return max(1, math.ceil(Fraction(ns) / Fraction(speed)))
+
+
+class ExecSampler:
+    """Draws execution times (ns, already scaled by the CPU speed) for one task."""
+
+    def __init__(self, model: ExecutionTime | None, wcet: int, speed: float, rng: np.random.Generator | None):
+        self.model = model
+        self.wcet = wcet
+        self.speed = speed
+        self.rng = rng
+        self.fixed = scale(wcet, speed) if model is None or model.distribution == "fixed" else None
+        self.from_code = isinstance(model, ExecCode)
+        self._buf: list[int] = []
+        self._i = 0
+
+    @property
+    def bounds(self) -> tuple[int, int]:
+        """(best, worst) scaled execution time: what the analysis uses."""
+        m = self.model
+        worst = scale(self.wcet, self.speed)
+        if isinstance(m, ExecUniform):
+            return scale(m.min, self.speed), scale(m.max, self.speed)
+        if isinstance(m, ExecNormal):
+            return scale(m.min, self.speed), scale(m.max if m.max is not None else self.wcet, self.speed)
+        if isinstance(m, ExecEmpirical):
+            return scale(min(m.samples), self.speed), scale(max(m.samples), self.speed)
+        if isinstance(m, ExecCode):
+            return 1, worst
+        return worst, worst
+
+    def draw(self) -> int:
+        """The next job's execution time (ns)."""
+        if self.fixed is not None:
+            return self.fixed
+        if self._i >= len(self._buf):
+            self._refill()
+        v = self._buf[self._i]
+        self._i += 1
+        return v
+
+    def from_seconds(self, seconds: float) -> int:
+        """An execution time reported by the task's code, capped to [1 ns, wcet]."""
+        ns = min(max(1, round(seconds * 1e9)), self.wcet)
+        return scale(ns, self.speed)
+
+    def _refill(self) -> None:
+        m, rng = self.model, self.rng
+        assert rng is not None
+        if isinstance(m, ExecUniform):
+            raw = rng.integers(m.min, m.max + 1, size=_BATCH)
+        elif isinstance(m, ExecNormal):
+            hi = m.max if m.max is not None else self.wcet
+            out = np.empty(0, dtype=np.int64)
+            while out.size < _BATCH:
+                x = np.rint(rng.normal(m.mean, m.std, size=_BATCH)).astype(np.int64)
+                out = np.concatenate([out, x[(x >= m.min) & (x <= hi)]])
+            raw = out[:_BATCH]
+        elif isinstance(m, ExecEmpirical):
+            raw = rng.choice(np.asarray(m.samples, dtype=np.int64), size=_BATCH)
+        else:  # pragma: no cover - fixed and code never refill
+            raise AssertionError(m)
+        speed = self.speed
+        self._buf = [scale(int(v), speed) for v in raw] if speed != 1.0 else raw.tolist()
+        self._i = 0

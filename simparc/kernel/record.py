@@ -1,0 +1,46 @@
+"""Compact recording of everything the kernel does: fixed-width rows of int64.
+
+A row is packed with ``struct`` and appended to a ``bytearray`` (the hot path: two C calls, no
+Python objects kept per row, 8 bytes per field); ``to_columns()`` turns a table into named numpy
+columns once the run is over.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+__all__ = ["Table", "JOB_MISSED", "JOB_ABORTED", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW"]
+
+JOB_MISSED = 1
+JOB_ABORTED = 2
+JOB_UNFINISHED = 4
+MSG_LOST = 1
+MSG_OVERFLOW = 2
+
+
+class Table:
+    """Integer rows of fixed width: ``table.write(table.pack(v0, v1, ...))`` appends one row;
+    ``table.add(v0, v1, ...)`` does the same, more slowly, for cold paths."""
+
+    __slots__ = ("columns", "buf", "pack", "write")
+
+    def __init__(self, *columns: str):
+        self.columns = columns
+        self.buf = bytearray()
+        self.pack = struct.Struct(f"={len(columns)}q").pack
+        self.write = self.buf.extend
+
+    def add(self, *values: int) -> None:
+        """Append one row."""
+        self.write(self.pack(*values))
+
+    def __len__(self) -> int:
+        return len(self.buf) // (8 * len(self.columns))
+
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """The table as named int64 numpy columns (copies)."""
+        n = len(self.columns)
+        data = np.frombuffer(bytes(self.buf), dtype=np.int64).reshape(-1, n)
+        return {c: data[:, i].copy() for i, c in enumerate(self.columns)}

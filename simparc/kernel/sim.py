@@ -1,0 +1,642 @@
+"""The simulator: builds the runtime components of an ``Architecture`` and runs them on SimPy.
+
+Order of events at one instant (deterministic): every state change at time t (releases,
+completions, interrupts, deliveries, in the order they were scheduled) happens before any
+dispatch decision at t; the CPUs and bus ports that changed then decide, in the order they
+changed. Nothing is released, raised or sampled at or after ``duration``; a job that completes
+exactly at ``duration`` is finished.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from heapq import heappush
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import simpy
+from simpy.events import NORMAL, Event, Timeout
+
+from ..config import Architecture, Task, resolve_code
+from ..errors import SimparcError
+from .bus import BusRT
+from .cpu import CpuRT
+from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
+from .exectime import ExecSampler, scale
+from .record import JOB_ABORTED, JOB_MISSED, MSG_LOST, MSG_OVERFLOW, Table
+from .streams import stream
+
+__all__ = ["Simulator", "SimulationError", "NO_DEADLINE", "priority_ranks"]
+
+#: the absolute deadline of a job without one (sorts after every real deadline)
+NO_DEADLINE = 1 << 62
+LATE = 2  # SimPy priority after NORMAL: dispatch decisions come last at an instant
+
+
+class SimulationError(SimparcError):
+    """The user's task code failed during a run."""
+
+
+class Job:
+    """One activation of a task."""
+
+    __slots__ = ("task", "index", "release", "deadline", "remaining", "start", "key", "aborted", "done", "outputs", "origins", "trigger_data")
+    is_isr = False
+
+    def __init__(self, task: TaskRT, index: int, release: int, deadline: int, remaining: int, key: tuple | None):
+        self.task = task
+        self.index = index
+        self.release = release
+        self.deadline = deadline
+        self.remaining = remaining
+        self.start = -1
+        self.key = key
+        self.aborted = False
+        self.done = False
+        self.outputs: Any = None
+        self.origins: dict[int, int] | None = None
+        self.trigger_data: Any = None
+
+
+class Isr:
+    """One execution of an interrupt service routine."""
+
+    __slots__ = ("irq", "seq", "priority", "remaining", "raised", "start")
+    is_isr = True
+
+    def __init__(self, irq: int, seq: int, priority: int, remaining: int, raised: int):
+        self.irq = irq
+        self.seq = seq
+        self.priority = priority
+        self.remaining = remaining
+        self.raised = raised
+        self.start = -1
+
+
+class IrqRT:
+    """An interrupt line."""
+
+    def __init__(self, sim: Simulator, index: int, name: str, cpu: CpuRT, handler: int, priority: int, period: int | None, offset: int):
+        self.sim = sim
+        self.index = index
+        self.name = name
+        self.cpu = cpu
+        self.handler = handler
+        self.priority = priority
+        self.period = period
+        self.offset = offset
+        self.activates: list[TaskRT] = []
+        self.count = 0
+
+    def start(self) -> None:
+        if self.period is not None and self.offset < self.sim.end:
+            Timeout(self.sim.env, self.offset).callbacks.append(self._tick)
+
+    def _tick(self, _ev: object) -> None:
+        now = self.sim.env.now
+        if now + self.period < self.sim.end:
+            Timeout(self.sim.env, self.period).callbacks.append(self._tick)
+        self.fire(now)
+        self.sim.flush()
+
+    def fire(self, now: int) -> None:
+        """The line is raised now."""
+        if now >= self.sim.end:
+            return
+        self.count += 1
+        self.cpu.raise_isr(Isr(self.index, self.count - 1, self.priority, self.handler, now))
+
+
+class Mailbox:
+    """The receiving end of a message: the latest value, or a bounded FIFO."""
+
+    __slots__ = ("fifo", "capacity", "item", "queue")
+
+    def __init__(self, kind: str, capacity: int):
+        self.fifo = kind == "fifo"
+        self.capacity = capacity
+        self.item: tuple[Any, dict | None] | None = None
+        self.queue: deque = deque()
+
+    def put(self, item: tuple[Any, dict | None]) -> bool:
+        """Store an arrival; False when a full FIFO drops it."""
+        if not self.fifo:
+            self.item = item
+            return True
+        if len(self.queue) >= self.capacity:
+            return False
+        self.queue.append(item)
+        return True
+
+    def take(self) -> tuple[Any, dict | None] | None:
+        """What a reading job gets: the latest value (kept), or the oldest queued (consumed)."""
+        if not self.fifo:
+            return self.item
+        return self.queue.popleft() if self.queue else None
+
+
+class MessageRT:
+    """A message stream from one task to another."""
+
+    def __init__(self, index: int, name: str, src: TaskRT, dst: TaskRT, bus: BusRT | None, size: int, priority: int, mailbox: Mailbox):
+        self.index = index
+        self.name = name
+        self.src = src
+        self.dst = dst
+        self.src_cpu = src.cpu.name
+        self.dst_cpu = dst.cpu.name
+        self.bus = bus
+        self.size = size
+        self.priority = priority
+        self.mailbox = mailbox
+        self.irq: IrqRT | None = None
+        self.triggers: list[TaskRT] = []
+        self.loss = 0.0
+        self.rng: Any = None
+        self.sent = 0
+        self.lost = 0
+        self.overflows = 0
+
+
+class Transmission:
+    """One message instance in flight."""
+
+    __slots__ = ("msg", "seq", "value", "origins", "sent", "first_start", "frames_left", "hop")
+
+    def __init__(self, msg: MessageRT, seq: int, value: Any, origins: dict | None, sent: int):
+        self.msg = msg
+        self.seq = seq
+        self.value = value
+        self.origins = origins
+        self.sent = sent
+        self.first_start = -1
+        self.frames_left = 0
+        self.hop = 0
+
+
+def priority_ranks(model: Architecture) -> dict[str, int]:
+    """Each task's fixed priority: explicit, or deadline monotonic (deadline, period, order)."""
+    ranks: dict[str, int] = {}
+    for cpu in model.cpus:
+        on = [t for t in model.tasks if t.cpu == cpu.name]
+        if all(t.priority is not None for t in on):
+            for t in on:
+                ranks[t.name] = t.priority  # type: ignore[assignment]
+        else:
+            order = sorted(range(len(on)), key=lambda i: (on[i].relative_deadline or NO_DEADLINE, on[i].period or NO_DEADLINE, i))
+            for rank, i in enumerate(order):
+                ranks[on[i].name] = rank
+    return ranks
+
+
+class TaskRT:
+    """Runtime of a task: releases jobs, feeds them their inputs, publishes their outputs."""
+
+    def __init__(self, sim: Simulator, index: int, model: Task, cpu: CpuRT, rank: int, speed: float):
+        self.sim = sim
+        self.env = sim.env
+        self.index = index
+        self.model = model
+        self.name = model.name
+        self.cpu = cpu
+        self.rank = rank
+        self.period = model.period
+        self.offset = model.offset
+        self.jitter = model.jitter
+        self.rel_deadline = model.relative_deadline
+        rng = stream(sim.seed, "exec", model.name) if model.execution_time is not None else None
+        self.sampler = ExecSampler(model.execution_time, model.wcet, speed, rng)
+        self.jitter_rng = stream(sim.seed, "jitter", model.name) if model.jitter else None
+        self._jbuf: list[int] = []
+        self.let = model.io == "let"
+        self.policy = model.miss_policy
+        self.edf = cpu.scheduler == "edf"
+        self.rr = cpu.scheduler == "round_robin"
+        self.code: Callable[..., Any] | None = None
+        self.in_msgs: list[MessageRT] = []
+        self.in_devs: list[SensorRT] = []
+        self.out_msgs: list[MessageRT] = []
+        self.out_devs: list[Any] = []
+        self.followers: list[TaskRT] = []
+        self.chain_head = False
+        self.chain_ends: list[tuple[int, int]] = []  # (chain index, head task index)
+        self.live: deque[Job] = deque()
+        self.count = 0
+        self.skipped = 0
+        self.needs_read = False
+        self.special = self.let or self.policy != "continue"
+        self.has_outputs = False
+
+    # -------------------------------------------------------------- activation
+
+    def start(self) -> None:
+        if self.period is not None:
+            first = self.offset + self._jitter_draw()
+            if first < self.sim.end:
+                ev = Timeout(self.env, first, 0)
+                ev.callbacks.append(self._tick)
+
+    def _jitter_draw(self) -> int:
+        if self.jitter_rng is None:
+            return 0
+        if not self._jbuf:
+            self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=4096).tolist()[::-1]
+        return self._jbuf.pop()
+
+    def _tick(self, ev: Timeout) -> None:
+        k = ev._value
+        env = self.env
+        now = env._now
+        sim = self.sim
+        nominal = self.offset + (k + 1) * self.period
+        if nominal < sim.end:
+            nxt = nominal + self._jitter_draw() if self.jitter_rng is not None else nominal
+            # the processed event is re-armed for the next release (one pending per task)
+            ev.callbacks = [self._tick]
+            ev._value = k + 1
+            heappush(env._queue, (nxt if nxt > now else now, NORMAL, next(env._eid), ev))
+        if self.special or now >= sim.end:
+            self.release(now)
+        else:  # the common case, inlined
+            c = self.count
+            self.count = c + 1
+            rd = self.rel_deadline
+            d = now + rd if rd is not None else NO_DEADLINE
+            fixed = self.sampler.fixed
+            key = (d, now, self.index, c) if self.edf else (None if self.rr else (self.rank, now, self.index, c))
+            self.cpu.add(Job(self, c, now, d, fixed if fixed is not None else (0 if self.sampler.from_code else self.sampler.draw()), key))
+        dirty = sim.dirty
+        if dirty:
+            queue = env._queue
+            if not queue or queue[0][0] > now:
+                while dirty:
+                    c = dirty.pop(0)
+                    if c.dirty:
+                        c.dispatch()
+            else:
+                sim.flush()
+
+    def release(self, now: int, origins: dict | None = None, trigger_data: Any = None) -> None:
+        """Release a job now (a period tick, an ISR, a message, a predecessor's completion)."""
+        if now >= self.sim.end:
+            return
+        if self.special:
+            if self.policy == "skip_next" and self.live and self.live[0].deadline <= now:
+                self.skipped += 1
+                return
+        k = self.count
+        self.count = k + 1
+        rd = self.rel_deadline
+        d = now + rd if rd is not None else NO_DEADLINE
+        if self.edf:
+            key = (d, now, self.index, k)
+        elif self.rr:
+            key = None
+        else:
+            key = (self.rank, now, self.index, k)
+        sampler = self.sampler
+        fixed = sampler.fixed
+        job = Job(self, k, now, d, fixed if fixed is not None else (0 if sampler.from_code else sampler.draw()), key)
+        if origins is not None or trigger_data is not None:
+            job.origins = origins
+            job.trigger_data = trigger_data
+        if self.special:
+            if self.policy == "skip_next":
+                self.live.append(job)
+            if self.let:
+                self.read(job, now)
+                ev = Timeout(self.env, d - now, job)
+                ev.callbacks.append(self._let_write)
+            if self.policy == "abort" and d != NO_DEADLINE:
+                ev = Timeout(self.env, d - now, job)
+                ev.callbacks.append(self._deadline)
+        self.cpu.add(job)
+
+    # -------------------------------------------------------------- I/O
+
+    def read(self, job: Job, now: int) -> None:
+        """The job reads its inputs and runs its code (zero virtual time)."""
+        if not self.needs_read:
+            return
+        code = self.code
+        inputs: dict[str, Any] | None = {} if code is not None else None
+        origins: dict[int, int] | None = None
+        if self.sim.chains:
+            origins = {self.index: now} if self.chain_head else {}
+            up = job.origins
+            if up:
+                for h, t in up.items():
+                    if h not in origins or t < origins[h]:
+                        origins[h] = t
+        for msg in self.in_msgs:
+            item = msg.mailbox.take()
+            if item is None:
+                continue
+            if inputs is not None:
+                inputs[msg.name] = item[0]
+            if origins is not None and item[1]:
+                for h, t in item[1].items():
+                    if h not in origins or t < origins[h]:
+                        origins[h] = t
+        job.origins = origins
+        if code is None:
+            return
+        for dev in self.in_devs:
+            inputs[dev.name] = dev.read()
+        if job.trigger_data is not None:
+            inputs[job.trigger_data[0]] = job.trigger_data[1]
+        try:
+            result = code(now / 1e9, inputs)
+        except Exception as exc:
+            raise SimulationError(f"task {self.name!r} job {job.index} at t={now / 1e9:.9f} s: code raised {type(exc).__name__}: {exc}") from exc
+        if self.sampler.from_code:
+            try:
+                result, seconds = result
+                job.remaining = self.sampler.from_seconds(float(seconds))
+            except (TypeError, ValueError):
+                raise SimulationError(f"task {self.name!r}: execution_time 'code' needs the code to return (outputs, seconds)") from None
+        job.outputs = result
+
+    def write(self, job: Job, now: int) -> None:
+        """The job's outputs appear: messages sent, actuators commanded, followers released."""
+        outputs = job.outputs
+        for msg in self.out_msgs:
+            value = outputs.get(msg.name, outputs) if isinstance(outputs, dict) else outputs
+            self.sim.send(msg, value, job.origins, now)
+        for dev in self.out_devs:
+            if isinstance(dev, ActuatorRT):
+                dev.command(now, outputs.get(dev.name, outputs) if isinstance(outputs, dict) else outputs)
+            else:
+                dev.request(now)
+        for f in self.followers:
+            f.release(now, job.origins, (self.name, outputs))
+        if self.chain_ends and job.origins:
+            for chain, head in self.chain_ends:
+                t0 = job.origins.get(head)
+                if t0 is not None:
+                    self.sim.rec_chains(chain, job.index, t0, now)
+
+    def done(self, job: Job, now: int) -> None:
+        job.done = True
+        if self.special:
+            if self.policy == "skip_next":
+                self.live.remove(job)
+            if self.let and now <= job.deadline:
+                return  # written at the deadline
+        if self.has_outputs:
+            self.write(job, now)
+
+    def _let_write(self, ev: Timeout) -> None:
+        job = ev._value
+        if job.done and not job.aborted:
+            self.write(job, self.env.now)
+            self.sim.flush()
+
+    def _deadline(self, ev: Timeout) -> None:
+        job = ev._value
+        if job.done:
+            return
+        now = self.env.now
+        job.aborted = True
+        if self.policy == "skip_next":
+            self.live.remove(job)
+        self.cpu.abort(job, now)
+        self.sim.record_job(job, now, JOB_ABORTED | JOB_MISSED)
+        self.sim.flush()
+
+
+class Simulator:
+    """One run of an architecture: ``Simulator(model).run() -> Result``."""
+
+    def __init__(
+        self,
+        model: Architecture,
+        seed: int | None = None,
+        sensors: Mapping[str, SensorModel] | None = None,
+        actuators: Mapping[str, ActuatorModel] | None = None,
+        end: int | None = None,
+    ):
+        self.model = model
+        self.seed = model.seed if seed is None else seed
+        self.env = simpy.Environment()
+        self.end = model.duration if end is None else end
+        self.dirty: list = []
+        self._late_pending = False
+        self.jobs = Table("task", "job", "cpu", "release", "start", "finish", "deadline", "flags")
+        self.segments = Table("cpu", "kind", "owner", "index", "start", "end")
+        self.isrs = Table("irq", "seq", "raised", "start", "finish")
+        self.messages = Table("message", "seq", "sent", "tx_start", "delivered", "flags")
+        self.bus_frames = Table("bus", "port", "message", "seq", "frame", "start", "end")
+        self.samples = Table("device", "sampled", "ready")
+        self.actuations = Table("device", "commanded", "applied")
+        self.chain_log = Table("chain", "job", "origin", "end")
+        self.rec_segments = self.segments.add
+        self.rec_bus = self.bus_frames.add
+        self.rec_samples = self.samples.add
+        self.rec_actuations = self.actuations.add
+        self.rec_chains = self.chain_log.add
+        self._isr_rec = self.isrs.add
+        self._msg_rec = self.messages.add
+        self.rec_jobs = self.jobs.add
+        self.chains = bool(model.chains)
+        self._build(sensors or {}, actuators or {})
+
+    # -------------------------------------------------------------- building
+
+    def _build(self, sensors: Mapping[str, SensorModel], actuators: Mapping[str, ActuatorModel]) -> None:
+        m = self.model
+        self.cpus = [CpuRT(self, i, c.name, c.scheduler, c.context_switch, c.quantum, c.interrupt_nesting) for i, c in enumerate(m.cpus)]
+        cpu_by = {c.name: c for c in self.cpus}
+        speed = {c.name: c.speed for c in m.cpus}
+        ranks = priority_ranks(m)
+        self.tasks = [TaskRT(self, i, t, cpu_by[t.cpu], ranks[t.name], speed[t.cpu]) for i, t in enumerate(m.tasks)]
+        task_by = {t.name: t for t in self.tasks}
+        self.irqs = [
+            IrqRT(self, i, q.name, cpu_by[q.cpu], scale(q.handler, speed[q.cpu]), q.priority, q.period, q.offset) for i, q in enumerate(m.interrupts)
+        ]
+        irq_by = {q.name: q for q in self.irqs}
+        cpu_names = [c.name for c in m.cpus]
+        self.buses = [BusRT(self, i, b, cpu_names) for i, b in enumerate(m.buses)]
+        bus_by = {b.name: b for b in self.buses}
+        self.devices: list[SensorRT | ActuatorRT] = []
+        for i, d in enumerate(m.devices):
+            if d.kind == "sensor":
+                model = sensors.get(d.name) or FixedLatencySensor(d.latency)
+                self.devices.append(SensorRT(self, i, d.name, model, d.period, d.offset, irq_by.get(d.irq) if d.irq else None))
+            else:
+                self.devices.append(ActuatorRT(self, i, d.name, actuators.get(d.name) or NullActuator(), d.delay))
+        dev_by = {d.name: d for d in self.devices}
+        self.msgs: list[MessageRT] = []
+        for i, x in enumerate(m.messages):
+            rt = MessageRT(
+                i,
+                x.name,
+                task_by[x.from_],
+                task_by[x.to],
+                bus_by[x.bus] if x.bus else None,
+                x.size,
+                x.priority if x.priority is not None else i,
+                Mailbox(x.mailbox.kind, x.mailbox.capacity),
+            )
+            if x.irq:
+                rt.irq = irq_by[x.irq]
+            if rt.bus is not None and rt.bus.model.loss:
+                rt.loss = rt.bus.model.loss
+                rt.rng = stream(self.seed, "loss", x.name)
+            rt.src.out_msgs.append(rt)
+            rt.dst.in_msgs.append(rt)
+            self.msgs.append(rt)
+        msg_by = {x.name: x for x in self.msgs}
+        for q, qm in zip(self.irqs, m.interrupts):
+            q.activates.extend(task_by[t] for t in qm.activates)
+        for t, tm in zip(self.tasks, m.tasks):
+            if tm.code is not None:
+                t.code = _instantiate(tm.code, tm.params)
+            if tm.trigger is not None:
+                if tm.trigger in irq_by:
+                    if t not in irq_by[tm.trigger].activates:
+                        irq_by[tm.trigger].activates.append(t)
+                elif tm.trigger in msg_by:
+                    msg_by[tm.trigger].triggers.append(t)
+                else:
+                    task_by[tm.trigger].followers.append(t)
+            for r in tm.reads:
+                if r in dev_by:
+                    t.in_devs.append(dev_by[r])  # type: ignore[arg-type]
+            for w in tm.writes:
+                if w in dev_by:
+                    t.out_devs.append(dev_by[w])
+        for ci, ch in enumerate(m.chains):
+            head = task_by[ch.tasks[0]]
+            head.chain_head = True
+            task_by[ch.tasks[-1]].chain_ends.append((ci, head.index))
+        for t in self.tasks:
+            t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
+            t.has_outputs = bool(t.out_msgs or t.out_devs or t.followers or t.chain_ends)
+
+    # -------------------------------------------------------------- kernel services
+
+    def flush(self) -> None:
+        """Let changed CPUs and ports decide, now if nothing else happens at this instant."""
+        if not self.dirty:
+            return
+        env = self.env
+        queue = env._queue
+        if not queue or queue[0][0] > env._now:
+            self._dispatch_all()
+        elif not self._late_pending:
+            self._late_pending = True
+            ev = Event(env)
+            ev._ok = True
+            ev._value = None
+            ev.callbacks.append(self._late)
+            env.schedule(ev, LATE, 0)  # type: ignore[arg-type]
+
+    def _late(self, _ev: object) -> None:
+        self._late_pending = False
+        self._dispatch_all()
+
+    def _dispatch_all(self) -> None:
+        dirty = self.dirty
+        while dirty:
+            c = dirty.pop(0)
+            if c.dirty:
+                c.dispatch()
+
+    def job_started(self, job: Job, now: int) -> None:
+        task = job.task
+        if not task.let:
+            task.read(job, now)
+
+    def job_done(self, job: Job, now: int) -> None:
+        t = job.task
+        self.rec_jobs(t.index, job.index, t.cpu.index, job.release, job.start, now, job.deadline, JOB_MISSED if now > job.deadline else 0)
+        t.done(job, now)
+
+    def record_job(self, job: Job, finish: int, flags: int) -> None:
+        t = job.task
+        self.rec_jobs(t.index, job.index, t.cpu.index, job.release, job.start, finish, job.deadline, flags)
+
+    def isr_done(self, isr: Isr, now: int) -> None:
+        self._isr_rec(isr.irq, isr.seq, isr.raised, isr.start, now)
+        for t in self.irqs[isr.irq].activates:
+            t.release(now)
+
+    def send(self, msg: MessageRT, value: Any, origins: dict | None, now: int) -> None:
+        seq = msg.sent
+        msg.sent += 1
+        tx = Transmission(msg, seq, value, origins, now)
+        if msg.bus is None:
+            tx.first_start = now
+            self.deliver(tx, now)
+            return
+        if msg.loss and msg.rng.random() < msg.loss:
+            msg.lost += 1
+            self._msg_rec(msg.index, seq, now, -1, -1, MSG_LOST)
+            return
+        msg.bus.submit(tx)
+
+    def arrive(self, tx: Transmission, propagation: int) -> None:
+        if propagation:
+            ev = Timeout(self.env, propagation, tx)
+            ev.callbacks.append(self._arrived)
+        else:
+            self.deliver(tx, self.env.now)
+
+    def _arrived(self, ev: Timeout) -> None:
+        self.deliver(ev._value, self.env.now)
+        self.flush()
+
+    def deliver(self, tx: Transmission, now: int) -> None:
+        msg = tx.msg
+        ok = msg.mailbox.put((tx.value, tx.origins))
+        flags = 0
+        if not ok:
+            msg.overflows += 1
+            flags = MSG_OVERFLOW
+        self._msg_rec(msg.index, tx.seq, tx.sent, tx.first_start, now, flags)
+        if msg.irq is not None:
+            msg.irq.fire(now)
+        for t in msg.triggers:
+            t.release(now, tx.origins)
+
+    # -------------------------------------------------------------- running
+
+    def run(self, progress: Callable[[float], None] | None = None, chunks: int = 100) -> Any:
+        """Simulate ``[0, duration)``; ``progress(fraction)`` is called between chunks."""
+        from ..result import Result
+
+        for t in self.tasks:
+            t.start()
+        for q in self.irqs:
+            q.start()
+        for d in self.devices:
+            if isinstance(d, SensorRT):
+                d.start()
+        env = self.env
+        stop = self.end + 1  # completions at exactly `end` are processed
+        if progress is None:
+            env.run(until=stop)
+        else:
+            step = max(1, stop // chunks)
+            at = 0
+            while at < stop:
+                at = min(stop, at + step)
+                env.run(until=at)
+                progress(at / stop)
+        unfinished: list[Job] = []
+        for c in self.cpus:
+            unfinished.extend(c.close(self.end))
+        return Result.from_simulator(self, unfinished)
+
+
+def _instantiate(ref: str, params: Mapping[str, Any]) -> Callable[..., Any]:
+    """Task code: a class (instantiated with ``params``; its ``step`` or the instance is called)
+    or a function ``f(t, inputs)``."""
+    obj = resolve_code(ref)
+    if isinstance(obj, type):
+        inst = obj(**params)
+        return inst.step if hasattr(inst, "step") else inst
+    if params:
+        return lambda t, inputs: obj(t, inputs, **params)
+    return obj

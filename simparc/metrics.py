@@ -1,0 +1,114 @@
+"""Timing metrics of a ``Result``: the ``summary.json`` document.
+
+Times are in seconds (floats); the exact nanosecond values stay in the tables. ``p99`` is the
+nearest-rank 99th percentile, so it is always an observed value.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST
+
+if TYPE_CHECKING:
+    from .result import Result
+
+__all__ = ["stats", "summarize"]
+
+
+def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
+    """min/mean/max(/p99) in seconds of a sample of ns durations; ``None`` for an empty sample."""
+    keys = ("min", "mean", "max", "p99") if p99 else ("min", "mean", "max")
+    if values_ns.size == 0:
+        return {k: None for k in keys}
+    v = np.sort(values_ns)
+    out: dict[str, float | None] = {"min": int(v[0]) / 1e9, "mean": float(v.mean()) / 1e9, "max": int(v[-1]) / 1e9}
+    if p99:
+        out["p99"] = int(v[max(0, math.ceil(0.99 * v.size) - 1)]) / 1e9
+    return out
+
+
+def summarize(r: Result) -> dict[str, Any]:
+    """Per task, CPU, interrupt, bus, message and chain metrics, plus the run's identity."""
+    m = r.model
+    end = r.end
+    jobs = r.jobs
+    flags = jobs["flags"]
+    out: dict[str, Any] = {
+        "name": m.name,
+        "seed": r.seed,
+        "duration": end / 1e9,
+        "complete": r.extra.get("complete", True),
+        "tasks": {},
+        "cpus": {},
+        "interrupts": {},
+        "buses": {},
+        "messages": {},
+        "chains": {},
+    }
+    for i, t in enumerate(m.tasks):
+        mask = jobs["task"] == i
+        f = flags[mask]
+        finished = (jobs["finish"][mask] >= 0) & ((f & JOB_ABORTED) == 0)
+        resp = (jobs["finish"][mask] - jobs["release"][mask])[finished]
+        started = jobs["start"][mask] >= 0
+        st = r.task_stats[i]
+        out["tasks"][t.name] = {
+            "cpu": t.cpu,
+            "jobs": st["released"],
+            "completed": int(finished.sum()),
+            "response_time": stats(resp),
+            "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
+            "start_latency": stats((jobs["start"][mask] - jobs["release"][mask])[started], p99=False),
+            "deadline_misses": int(((f & JOB_MISSED) != 0).sum()),
+            "unfinished": int(((f & JOB_UNFINISHED) != 0).sum()),
+            "aborted": int(((f & JOB_ABORTED) != 0).sum()),
+            "skipped": st["skipped"],
+        }
+    for i, c in enumerate(m.cpus):
+        s = r.cpu_stats[i]
+        out["cpus"][c.name] = {
+            "utilization": (s["busy_task"] + s["busy_isr"]) / end,
+            "task_utilization": s["busy_task"] / end,
+            "isr_utilization": s["busy_isr"] / end,
+            "context_switches": s["context_switches"],
+            "preemptions": s["preemptions"],
+        }
+    isrs = r.isrs
+    for i, q in enumerate(m.interrupts):
+        mask = isrs["irq"] == i
+        out["interrupts"][q.name] = {
+            "raised": r.irq_counts[i],
+            "served": int(mask.sum()),
+            "latency": stats(isrs["start"][mask] - isrs["raised"][mask], p99=False),
+            "response_time": stats(isrs["finish"][mask] - isrs["raised"][mask], p99=False),
+        }
+    for i, b in enumerate(m.buses):
+        ports = r.bus_ports[i]
+        utils = {name: busy / end for name, busy, _ in ports}
+        out["buses"][b.name] = {
+            "kind": b.kind,
+            "utilization": max(utils.values()) if utils else 0.0,
+            "frames": sum(n for _, _, n in ports),
+            "ports": utils if len(ports) > 1 else {},
+        }
+    msgs = r.messages
+    for i, x in enumerate(m.messages):
+        mask = (msgs["message"] == i) & ((msgs["flags"] & MSG_LOST) == 0)
+        st = r.message_stats[i]
+        out["messages"][x.name] = {
+            "sent": st["sent"],
+            "delivered": int(mask.sum()),
+            "lost": st["lost"],
+            "overflows": st["overflows"],
+            "latency": stats(msgs["delivered"][mask] - msgs["sent"][mask]),
+        }
+    ch = r.chains
+    for i, c in enumerate(m.chains):
+        mask = ch["chain"] == i
+        out["chains"][c.name] = {"samples": int(mask.sum()), "latency": stats(ch["end"][mask] - ch["origin"][mask])}
+    out["warnings"] = list(r.warnings)
+    return out

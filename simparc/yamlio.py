@@ -1,0 +1,137 @@
+"""YAML reading that remembers where every value came from.
+
+Errors must name the file and line of the offending key, so the loader returns the plain data
+and a map from each value's path (keys and list indices, as pydantic reports ``loc``) to its line.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError, Issue
+
+__all__ = ["Lines", "locate", "read_yaml", "display_path"]
+
+Path_ = tuple[str | int, ...]
+
+
+class Lines:
+    """Line numbers (1-based) of the values of a YAML document, by path."""
+
+    def __init__(self, file: str):
+        self.file = file
+        self.by_path: dict[Path_, int] = {}
+        #: paths whose value came from a ``--set`` override rather than the file
+        self.overridden: set[Path_] = set()
+
+    def origin(self, path: Path_) -> tuple[str, int | None]:
+        """File and line that ``path``'s value came from (``--set`` for an override)."""
+        path = tuple(path)
+        for n in range(len(path), 0, -1):
+            if path[:n] in self.overridden:
+                return "--set", None
+        return self.file, self.line(path)
+
+    def line(self, path: Path_) -> int | None:
+        """Line of ``path``, or of its nearest ancestor that exists."""
+        path = tuple(path)
+        while path:
+            if path in self.by_path:
+                return self.by_path[path]
+            path = path[:-1]
+        return self.by_path.get(())
+
+
+def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str) -> Any:
+    lines.by_path.setdefault(path, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode):
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                raise ConfigError([Issue(file, key_node.start_mark.line + 1, "", "YAML merge keys ('<<') are not supported")])
+            key = yaml.safe_load(yaml.serialize(key_node)) if not isinstance(key_node, yaml.ScalarNode) else _scalar(key_node)
+            if not isinstance(key, str):
+                key = str(key)
+            if key in out:
+                raise ConfigError([Issue(file, key_node.start_mark.line + 1, display_path(path + (key,), None), "duplicate key")])
+            lines.by_path[path + (key,)] = key_node.start_mark.line + 1
+            out[key] = _construct(value_node, path + (key,), lines, file)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_construct(item, path + (i,), lines, file) for i, item in enumerate(node.value)]
+    return _scalar(node)
+
+
+_SAFE = yaml.SafeLoader("")
+
+
+def _scalar(node: yaml.ScalarNode) -> Any:
+    return _SAFE.construct_object(node, deep=True)
+
+
+def read_yaml(path: str | Path) -> tuple[Any, Lines]:
+    """Parse a YAML file into plain data and its line map; ``ConfigError`` on any problem."""
+    name = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError([Issue(name, None, "", "no such file")]) from None
+    except IsADirectoryError:
+        raise ConfigError([Issue(name, None, "", "is a directory, not a YAML file")]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([Issue(name, None, "", f"cannot read: {exc}")]) from None
+    return parse_yaml(text, name)
+
+
+def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
+    """Parse YAML text (``name`` is used in error messages)."""
+    lines = Lines(name)
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark else None
+        what = exc.problem or "invalid YAML"
+        raise ConfigError([Issue(name, line, "", f"YAML syntax error: {what}")]) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError([Issue(name, None, "", f"YAML syntax error: {exc}")]) from None
+    if node is None:
+        raise ConfigError([Issue(name, 1, "", "the file is empty")])
+    try:
+        data = _construct(node, (), lines, name)
+    except yaml.constructor.ConstructorError as exc:
+        mark = exc.problem_mark
+        raise ConfigError([Issue(name, mark.line + 1 if mark else None, "", f"YAML error: {exc.problem}")]) from None
+    return data, lines
+
+
+def display_path(path: Path_, data: Any) -> str:
+    """A dotted path for users: list items named by their ``name`` when they have one.
+
+    ``('tasks', 1, 'period')`` reads ``tasks.t2.period`` (the spelling ``--set`` accepts) or
+    ``tasks[1].period`` when the item has no name.
+    """
+    parts: list[str] = []
+    node = data
+    for seg in path:
+        if isinstance(seg, int):
+            item = node[seg] if isinstance(node, list) and 0 <= seg < len(node) else None
+            name = item.get("name") if isinstance(item, dict) else None
+            if isinstance(name, str) and name:
+                parts.append(f".{name}" if parts else name)
+            else:
+                parts.append(f"[{seg}]")
+            node = item
+        else:
+            parts.append(f".{seg}" if parts else str(seg))
+            node = node.get(seg) if isinstance(node, dict) else None
+    return "".join(parts)
+
+
+def locate(lines: Lines, data: Any, path: Path_, message: str) -> Issue:
+    """An ``Issue`` at ``path`` in the document ``data`` read with ``lines``."""
+    file, line = lines.origin(path)
+    return Issue(file, line, display_path(path, data), message)
