@@ -1,0 +1,1 @@
+"""Continuous plant models (no simulator imports)."""

@@ -1,0 +1,193 @@
+"""The ``simparc`` command line. Heavy modules (numpy, the kernel, matplotlib) are imported
+inside the commands that need them, so ``simparc --help`` and ``simparc validate`` start fast."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any, NoReturn
+
+import click
+
+EXIT_USER = 2
+
+
+def _fail(exc: Exception) -> NoReturn:
+    from .errors import ConfigError
+
+    err = click.get_text_stream("stderr")
+    if isinstance(exc, ConfigError):
+        for issue in exc.issues:
+            err.write(f"{issue}\n")
+    else:
+        err.write(f"error: {exc}\n")
+    sys.exit(EXIT_USER)
+
+
+def _load(file: str, overrides: tuple[str, ...], seed: int | None = None) -> Any:
+    from .config import load
+
+    sets = list(overrides)
+    if seed is not None:
+        sets.append(f"seed={seed}")
+    try:
+        return load(file, sets)
+    except Exception as exc:
+        from .errors import SimparcError
+
+        if isinstance(exc, SimparcError):
+            _fail(exc)
+        raise
+
+
+def _parse_window(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    from .units import duration_ns
+
+    a, sep, b = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError("expected START:END, e.g. 0:100ms")
+        lo = duration_ns(a.strip() or 0)
+        hi = duration_ns(b.strip())
+    except ValueError as exc:
+        _fail(ValueError(f"--window {text!r}: {exc}"))
+    if hi <= lo:
+        _fail(ValueError(f"--window {text!r}: the end must come after the start"))
+    return lo, hi
+
+
+set_option = click.option("--set", "overrides", multiple=True, metavar="PATH=VALUE", help="Override a field, e.g. tasks.t1.period=5ms (repeatable).")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="simparc")
+def main() -> None:
+    """Simulate multiprocessor controllers: CPUs, interrupts, buses and devices on one virtual clock."""
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@set_option
+def validate(file: str, overrides: tuple[str, ...]) -> None:
+    """Check an architecture file; print what it contains and any warnings."""
+    from .config import warnings_for
+
+    m = _load(file, overrides)
+    click.echo(
+        f"{file}: ok — {len(m.cpus)} cpu(s), {len(m.tasks)} task(s), {len(m.interrupts)} interrupt(s), "
+        f"{len(m.buses)} bus(es), {len(m.messages)} message(s), duration {m.duration / 1e9:g} s"
+    )
+    for w in warnings_for(m):
+        click.echo(f"warning: {w}", err=True)
+
+
+@main.command()
+def schema() -> None:
+    """Print the JSON Schema of architecture files (for editor completion)."""
+    from .config import Architecture
+
+    doc = Architecture.model_json_schema(by_alias=True)
+    doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    doc["title"] = "simparc architecture"
+    click.echo(json.dumps(doc, indent=2))
+
+
+def _simulate(m: Any, show_progress: bool) -> Any:
+    import simparc
+
+    if not show_progress:
+        return simparc.simulate(m)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    started = time.monotonic()
+    state: dict[str, Any] = {}
+
+    def progress(frac: float) -> None:
+        if "bar" not in state:
+            if time.monotonic() - started < 0.5:
+                return
+            bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(), TimeRemainingColumn(), transient=True)
+            bar.start()
+            state["bar"] = bar
+            state["id"] = bar.add_task("sim", total=1.0)
+        state["bar"].update(state["id"], completed=frac)
+
+    try:
+        return simparc.simulate(m, progress=progress)
+    finally:
+        if "bar" in state:
+            state["bar"].stop()
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<name>).")
+@click.option("--json", "as_json", is_flag=True, help="Print summary.json to stdout instead of tables.")
+@click.option("--seed", type=int, default=None, help="Run seed (overrides the file's).")
+@click.option("--no-plots", is_flag=True, help="Skip PNG plots.")
+@click.option("--window", default=None, metavar="START:END", help="Gantt window, e.g. 0:100ms.")
+@set_option
+def run(file: str, out: str | None, as_json: bool, seed: int | None, no_plots: bool, window: str | None, overrides: tuple[str, ...]) -> None:
+    """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots."""
+    win = _parse_window(window)
+    m = _load(file, overrides, seed)
+    from .errors import SimparcError
+    from .output.files import summary_json, write_run
+
+    stderr_tty = sys.stderr.isatty()
+    t0 = time.perf_counter()
+    try:
+        result = _simulate(m, show_progress=stderr_tty)
+    except SimparcError as exc:
+        _fail(exc)
+    wall = time.perf_counter() - t0
+    folder = Path(out) if out else Path("out") / m.name
+    write_run(result, folder, plots=not no_plots, window=win)
+    if as_json:
+        click.echo(summary_json(result), nl=False)
+        return
+    from .report import print_summary
+
+    print_summary(result, folder, wall)
+
+
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print the comparison as JSON.")
+@click.option("--seed", type=int, default=None, help="Seed of the simulation beside the bounds.")
+@click.option("--no-sim", is_flag=True, help="Bounds only, without simulating.")
+@set_option
+def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides: tuple[str, ...]) -> None:
+    """Analytic worst-case response times beside the simulated ones.
+
+    Exit status 1 when a simulated value exceeds its bound (a bug in one of the two).
+    """
+    m = _load(file, overrides, seed)
+    import simparc
+
+    from .analysis import analyze as do_analyze
+    from .analysis import compare
+    from .errors import SimparcError
+
+    rep = do_analyze(m)
+    if not no_sim:
+        try:
+            compare(rep, simparc.simulate(m))
+        except SimparcError as exc:
+            _fail(exc)
+    if as_json:
+        click.echo(json.dumps(rep.as_dict(), indent=2))
+    else:
+        from .report import print_analysis
+
+        print_analysis(rep, m)
+    if rep.violations:
+        sys.exit(1)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

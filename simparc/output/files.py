@@ -1,0 +1,111 @@
+"""The output folder of a run: ``summary.json``, ``jobs.csv``, ``messages.csv``, ``trace.json``
+and plots, written into a temporary folder that replaces the target only once complete, so a
+failed or interrupted write never leaves a half-written folder behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW
+from ..kernel.sim import NO_DEADLINE
+from ..result import Result
+from ..units import format_ns
+from .trace import chrome_trace
+
+__all__ = ["JOB_COLUMNS", "atomic_folder", "write_jobs_csv", "write_messages_csv", "write_run"]
+
+JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted")
+
+
+@contextmanager
+def atomic_folder(target: Path) -> Iterator[Path]:
+    """Yield a fresh temporary folder beside ``target``; on success it becomes ``target``."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        target.rename(old)
+    tmp.rename(target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _s(ns: int) -> str:
+    return format_ns(ns) if ns >= 0 else ""
+
+
+def write_jobs_csv(r: Result, path: Path) -> None:
+    """One row per job; times in exact decimal seconds."""
+    j = r.jobs
+    tasks = r.task_names
+    cpus = r.cpu_names
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write(",".join(JOB_COLUMNS) + "\n")
+        for t, k, c, rel, st, fin, dl, fl in zip(*(j[c].tolist() for c in ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags"))):
+            done = fin >= 0 and not fl & JOB_ABORTED
+            f.write(
+                f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"
+                f"{format_ns(fin - rel) if done else ''},{format_ns(dl) if dl != NO_DEADLINE else ''},"
+                f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0}\n"
+            )
+
+
+def write_messages_csv(r: Result, path: Path) -> None:
+    """One row per message instance sent."""
+    m = r.messages
+    names = [x.name for x in r.model.messages]
+    order = np.lexsort((m["seq"], m["message"], m["sent"]))
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write("message,seq,sent,tx_start,delivered,latency,lost,overflow\n")
+        cols = [m[c][order].tolist() for c in ("message", "seq", "sent", "tx_start", "delivered", "flags")]
+        for x, seq, sent, tx, dl, fl in zip(*cols):
+            ok = dl >= 0
+            f.write(
+                f"{names[x]},{seq},{format_ns(sent)},{_s(tx)},{_s(dl)},{format_ns(dl - sent) if ok else ''},"
+                f"{1 if fl & MSG_LOST else 0},{1 if fl & MSG_OVERFLOW else 0}\n"
+            )
+
+
+def summary_json(r: Result) -> str:
+    """The summary document as JSON text."""
+    return json.dumps(r.summary, indent=2, allow_nan=False) + "\n"
+
+
+def write_run(
+    r: Result,
+    out: Path,
+    plots: bool = True,
+    window: tuple[int, int] | None = None,
+    extra: Callable[[Path], Any] | None = None,
+) -> list[Path]:
+    """Write every output of a run into ``out`` (replaced atomically); the files written."""
+    with atomic_folder(out) as tmp:
+        (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
+        write_jobs_csv(r, tmp / "jobs.csv")
+        write_messages_csv(r, tmp / "messages.csv")
+        with open(tmp / "trace.json", "w", encoding="utf-8") as f:
+            json.dump(chrome_trace(r), f, separators=(",", ":"))
+        if plots:
+            from .plots import gantt
+
+            gantt(r, tmp / "gantt.png", window)
+        if extra is not None:
+            extra(tmp)
+        names = sorted(p.name for p in tmp.iterdir())
+    return [out / n for n in names]

@@ -1,0 +1,79 @@
+"""Plots of a run (matplotlib is imported only here, and only when a plot is drawn)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..kernel.record import JOB_MISSED
+from ..result import Result
+
+__all__ = ["default_window", "gantt"]
+
+
+def default_window(r: Result) -> tuple[int, int]:
+    """A short window at the start: two of the longest periods, at least 100 ms, at most the run."""
+    periods = [t.period for t in r.model.tasks if t.period] + [q.period for q in r.model.interrupts if q.period]
+    span = max(100_000_000, 2 * max(periods)) if periods else 100_000_000
+    return 0, min(r.end, span)
+
+
+def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
+    """A Gantt chart of CPUs (tasks and ISRs) and bus ports over ``window`` (ns)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    a, b = window or default_window(r)
+    m = r.model
+    rows: list[str] = []
+    for c in m.cpus:
+        rows.append(c.name)
+    port_row: dict[tuple[int, int], int] = {}
+    for bi, ports in enumerate(r.bus_ports):
+        for pi, (name, _, _) in enumerate(ports):
+            port_row[(bi, pi)] = len(rows)
+            rows.append(m.buses[bi].name if len(ports) == 1 else f"{m.buses[bi].name} {name}")
+    unit, scale = ("ms", 1e6) if b - a >= 2_000_000 else ("us", 1e3)
+    cmap = plt.get_cmap("tab10" if len(m.tasks) <= 10 else "tab20")
+    fig, ax = plt.subplots(figsize=(12, 1.0 + 0.7 * len(rows)))
+    s = r.segments
+    sel = (s["end"] > a) & (s["start"] < b)
+    for cpu, kind, owner, start, end in zip(*(s[c][sel].tolist() for c in ("cpu", "kind", "owner", "start", "end"))):
+        x0, x1 = max(start, a), min(end, b)
+        y = len(rows) - 1 - cpu
+        if kind == 0:
+            ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=cmap(owner % cmap.N), edgecolor="black", linewidth=0.3)
+        else:
+            ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.45, 0.9), facecolors="black", hatch="////", edgecolor="white", linewidth=0)
+    f = r.bus_frames
+    sel = (f["end"] > a) & (f["start"] < b)
+    for bus, port, msg, start, end in zip(*(f[c][sel].tolist() for c in ("bus", "port", "message", "start", "end"))):
+        x0, x1 = max(start, a), min(end, b)
+        y = len(rows) - 1 - port_row[(bus, port)]
+        ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=plt.get_cmap("Pastel1")(msg % 9), edgecolor="black", linewidth=0.3)
+    j = r.jobs
+    sel = (j["release"] >= a) & (j["release"] < b)
+    for t, cpu, rel in zip(*(j[c][sel].tolist() for c in ("task", "cpu", "release"))):
+        y = len(rows) - 1 - cpu
+        ax.plot([(rel - a) / scale], [y + 0.42], marker="v", markersize=4, color=cmap(t % cmap.N))
+    miss = sel & ((j["flags"] & JOB_MISSED) != 0)
+    for cpu, fin in zip(j["cpu"][miss].tolist(), j["finish"][miss].tolist()):
+        if 0 <= fin <= b:
+            ax.plot([(fin - a) / scale], [len(rows) - 1 - cpu], marker="x", color="red", markersize=8, mew=2)
+    ax.set_yticks(np.arange(len(rows)), list(reversed(rows)))
+    ax.set_xlim(0, (b - a) / scale)
+    ax.set_xlabel(f"time from {a / 1e9:g} s [{unit}]")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % cmap.N)) for i in range(len(m.tasks))]
+    labels = [t.name for t in m.tasks]
+    if m.interrupts:
+        handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="black", hatch="////", edgecolor="white"))
+        labels.append("ISR")
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.25 if len(rows) < 3 else -0.12), ncol=min(8, len(labels)), fontsize=8, frameon=False)
+    ax.set_title(f"{m.name}: schedule (v release, x deadline miss)")
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,112 @@
+"""Terminal rendering (rich tables) of results and analyses, for the CLI."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from .units import human_ns
+
+__all__ = ["print_analysis", "print_summary"]
+
+
+def _t(seconds: float | None) -> str:
+    return "-" if seconds is None else human_ns(seconds * 1e9)
+
+
+def print_summary(r: Any, folder: Path, wall: float) -> None:
+    """The run's summary: tasks, CPUs, interrupts, buses, messages, chains."""
+    con = Console()
+    s = r.summary
+    jobs = sum(t["jobs"] for t in s["tasks"].values())
+    con.print(f"[bold]{s['name']}[/]: {s['duration']:g} s simulated in {wall:.2f} s wall ({jobs / max(wall, 1e-9):,.0f} jobs/s), seed {s['seed']}")
+    if s["tasks"]:
+        t = Table(title="tasks", title_justify="left")
+        for col in ("task", "cpu", "jobs", "R min", "R mean", "R max", "R p99", "misses", "unfinished"):
+            t.add_column(col, justify="left" if col in ("task", "cpu") else "right")
+        for name, v in s["tasks"].items():
+            rt = v["response_time"]
+            miss = v["deadline_misses"]
+            extra = [f"{v['skipped']} skipped"] if v["skipped"] else []
+            extra += [f"{v['aborted']} aborted"] if v["aborted"] else []
+            t.add_row(
+                name,
+                v["cpu"],
+                str(v["jobs"]),
+                _t(rt["min"]),
+                _t(rt["mean"]),
+                _t(rt["max"]),
+                _t(rt["p99"]),
+                (f"[red]{miss}[/]" if miss else "0") + (f" ({', '.join(extra)})" if extra else ""),
+                str(v["unfinished"]),
+            )
+        con.print(t)
+    t = Table(title="cpus", title_justify="left")
+    for col in ("cpu", "utilization", "tasks", "ISRs", "switches", "preemptions"):
+        t.add_column(col, justify="left" if col == "cpu" else "right")
+    for name, v in s["cpus"].items():
+        t.add_row(name, f"{v['utilization']:.1%}", f"{v['task_utilization']:.1%}", f"{v['isr_utilization']:.1%}", str(v["context_switches"]), str(v["preemptions"]))
+    con.print(t)
+    if s["interrupts"]:
+        t = Table(title="interrupts", title_justify="left")
+        for col in ("interrupt", "raised", "latency max", "response max"):
+            t.add_column(col, justify="left" if col == "interrupt" else "right")
+        for name, v in s["interrupts"].items():
+            t.add_row(name, str(v["raised"]), _t(v["latency"]["max"]), _t(v["response_time"]["max"]))
+        con.print(t)
+    if s["buses"]:
+        t = Table(title="buses", title_justify="left")
+        for col in ("bus", "kind", "utilization", "frames"):
+            t.add_column(col, justify="left" if col in ("bus", "kind") else "right")
+        for name, v in s["buses"].items():
+            t.add_row(name, v["kind"], f"{v['utilization']:.1%}", str(v["frames"]))
+        con.print(t)
+    if s["messages"]:
+        t = Table(title="messages", title_justify="left")
+        for col in ("message", "sent", "delivered", "lost", "overflows", "latency min", "mean", "max"):
+            t.add_column(col, justify="left" if col == "message" else "right")
+        for name, v in s["messages"].items():
+            la = v["latency"]
+            t.add_row(name, str(v["sent"]), str(v["delivered"]), str(v["lost"]), str(v["overflows"]), _t(la["min"]), _t(la["mean"]), _t(la["max"]))
+        con.print(t)
+    if s["chains"]:
+        t = Table(title="chains (data age: first read to last write)", title_justify="left")
+        for col in ("chain", "samples", "min", "mean", "max", "p99"):
+            t.add_column(col, justify="left" if col == "chain" else "right")
+        for name, v in s["chains"].items():
+            la = v["latency"]
+            t.add_row(name, str(v["samples"]), _t(la["min"]), _t(la["mean"]), _t(la["max"]), _t(la["p99"]))
+        con.print(t)
+    for w in s["warnings"]:
+        con.print(f"[yellow]warning:[/] {w}")
+    con.print(f"outputs in {folder}/")
+
+
+def print_analysis(rep: Any, m: Any) -> None:
+    """Bounds beside simulated worst cases; violations in red."""
+    con = Console()
+    t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left")
+    for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "note"):
+        t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline") else "left")
+    for b in rep.bounds:
+        st = b.status
+        style = {"EXCEEDED": "bold red", "unschedulable": "yellow", "ok": "green"}.get(st, "dim")
+        t.add_row(
+            b.kind,
+            b.name,
+            b.resource,
+            b.method,
+            "-" if b.bound is None else human_ns(b.bound),
+            "-" if b.simulated is None else human_ns(b.simulated),
+            "-" if b.deadline is None else human_ns(b.deadline),
+            f"[{style}]{st}[/]",
+            b.note,
+        )
+    con.print(t)
+    for name, v in rep.resources.items():
+        con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}")
+    if rep.violations:
+        con.print(f"[bold red]{len(rep.violations)} simulated value(s) above their bound: a bug in the simulator or the analysis[/]")

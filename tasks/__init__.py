@@ -1,0 +1,1 @@
+"""Controller software that runs on the simulated CPUs (plain Python, no simulator imports)."""
