@@ -13,13 +13,18 @@ from .units import human_ns
 __all__ = ["print_analysis", "print_summary"]
 
 
+def _console() -> Console:
+    con = Console()
+    return con if con.is_terminal else Console(width=160)
+
+
 def _t(seconds: float | None) -> str:
     return "-" if seconds is None else human_ns(seconds * 1e9)
 
 
 def print_summary(r: Any, folder: Path, wall: float) -> None:
     """The run's summary: tasks, CPUs, interrupts, buses, messages, chains."""
-    con = Console()
+    con = _console()
     s = r.summary
     jobs = sum(t["jobs"] for t in s["tasks"].values())
     con.print(f"[bold]{s['name']}[/]: {s['duration']:g} s simulated in {wall:.2f} s wall ({jobs / max(wall, 1e-9):,.0f} jobs/s), seed {s['seed']}")
@@ -87,7 +92,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
 
 def print_analysis(rep: Any, m: Any) -> None:
     """Bounds beside simulated worst cases; violations in red."""
-    con = Console()
+    con = _console()
     t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left")
     for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "note"):
         t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline") else "left")

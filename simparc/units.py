@@ -168,9 +168,9 @@ def human_ns(ns: float) -> str:
     """A short human reading of a duration in ns (``1.5 ms``) for terminal tables."""
     a = abs(ns)
     if a >= 1e9:
-        return f"{ns / 1e9:.6g} s"
+        return f"{ns / 1e9:.4g} s"
     if a >= 1e6:
-        return f"{ns / 1e6:.6g} ms"
+        return f"{ns / 1e6:.4g} ms"
     if a >= 1e3:
-        return f"{ns / 1e3:.6g} us"
-    return f"{ns:.6g} ns"
+        return f"{ns / 1e3:.4g} us"
+    return f"{ns:.4g} ns"

@@ -240,7 +240,9 @@ def analyze(m: Architecture, max_iterations: int = 100) -> Report:
                     rows.append((cost[t.name][1] + 2 * cs, a.t, t.relative_deadline, a.j))
                 good = ok and edf_schedulable(rows, isr_int, horizon)
                 for t in on:
-                    R[("task", t.name)] = t.relative_deadline + acts[("task", t.name)].j if good and t.relative_deadline else None
+                    # deadlines count from each job's actual release, so a schedulable task's
+                    # response from its release is at most its deadline
+                    R[("task", t.name)] = t.relative_deadline if good else None
                 continue
             for t in on:
                 a = acts[("task", t.name)]

@@ -107,6 +107,7 @@ class CpuRT:
         if self.running is job:
             self._account(now)
             self.running = None
+            self.token += 1  # its pending timeout is now stale
         if self.current is job:
             self.current = None
         elif self.rr:

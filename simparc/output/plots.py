@@ -71,7 +71,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     if m.interrupts:
         handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="black", hatch="////", edgecolor="white"))
         labels.append("ISR")
-    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.25 if len(rows) < 3 else -0.12), ncol=min(8, len(labels)), fontsize=8, frameon=False)
+    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False)
     ax.set_title(f"{m.name}: schedule (v release, x deadline miss)")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
