@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
-__all__ = ["ConfigError", "load", "loads", "simulate", "__version__"]
+__all__ = ["ConfigError", "__version__", "load", "loads", "simulate"]
 
 from .errors import ConfigError
 

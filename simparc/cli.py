@@ -17,12 +17,11 @@ EXIT_USER = 2
 def _fail(exc: Exception) -> NoReturn:
     from .errors import ConfigError
 
-    err = click.get_text_stream("stderr")
     if isinstance(exc, ConfigError):
         for issue in exc.issues:
-            err.write(f"{issue}\n")
+            click.echo(str(issue), err=True)
     else:
-        err.write(f"error: {exc}\n")
+        click.echo(f"error: {exc}", err=True)
     sys.exit(EXIT_USER)
 
 
@@ -60,7 +59,9 @@ def _parse_window(text: str | None) -> tuple[int, int] | None:
     return lo, hi
 
 
-set_option = click.option("--set", "overrides", multiple=True, metavar="PATH=VALUE", help="Override a field, e.g. tasks.t1.period=5ms (repeatable).")
+set_option = click.option(
+    "--set", "overrides", multiple=True, metavar="PATH=VALUE", help="Override a field, e.g. tasks.t1.period=5ms (repeatable)."
+)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -110,7 +111,14 @@ def _simulate(m: Any, show_progress: bool) -> Any:
         if "bar" not in state:
             if time.monotonic() - started < 0.5:
                 return
-            bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(), TimeRemainingColumn(), transient=True)
+            bar = Progress(
+                TextColumn("simulating"),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                transient=True,
+            )
             bar.start()
             state["bar"] = bar
             state["id"] = bar.add_task("sim", total=1.0)
@@ -131,7 +139,9 @@ def _simulate(m: Any, show_progress: bool) -> Any:
 @click.option("--no-plots", is_flag=True, help="Skip PNG plots.")
 @click.option("--window", default=None, metavar="START:END", help="Gantt window, e.g. 0:100ms.")
 @set_option
-def run(file: str, out: str | None, as_json: bool, seed: int | None, no_plots: bool, window: str | None, overrides: tuple[str, ...]) -> None:
+def run(
+    file: str, out: str | None, as_json: bool, seed: int | None, no_plots: bool, window: str | None, overrides: tuple[str, ...]
+) -> None:
     """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots."""
     win = _parse_window(window)
     m = _load(file, overrides, seed)

@@ -13,7 +13,7 @@ import importlib
 from collections.abc import Iterable, Sequence
 from fractions import Fraction
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
@@ -195,9 +195,7 @@ class ExecCode(_Model):
     distribution: Literal["code"]
 
 
-ExecutionTime = Annotated[
-    Union[ExecFixed, ExecUniform, ExecNormal, ExecEmpirical, ExecCode], Field(discriminator="distribution")
-]
+ExecutionTime = Annotated[ExecFixed | ExecUniform | ExecNormal | ExecEmpirical | ExecCode, Field(discriminator="distribution")]
 
 
 class Task(_Model):
@@ -214,7 +212,9 @@ class Task(_Model):
     wcet: PositiveDuration
     execution_time: ExecutionTime | None = None
     miss_policy: Literal["continue", "abort", "skip_next"] = "continue"
-    io: Literal["implicit", "let"] = Field("implicit", description="implicit: read at start, write at completion; let: read at release, write at deadline")
+    io: Literal["implicit", "let"] = Field(
+        "implicit", description="implicit: read at start, write at completion; let: read at release, write at deadline"
+    )
     code: CodeRef | None = None
     params: dict[str, Any] = Field(default_factory=dict)
     reads: tuple[str, ...] = ()
@@ -284,7 +284,12 @@ def resolve_code(ref: str) -> Any:
 
 def _pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issue]:
     issues = []
-    for err in exc.errors(include_url=False):
+    errors = exc.errors(include_url=False)
+    locs = [tuple(e["loc"]) for e in errors]
+    for err in errors:
+        loc0 = tuple(err["loc"])
+        if err["type"] == "too_short" and any(o[: len(loc0)] == loc0 and o != loc0 for o in locs):
+            continue  # a list emptied by its own failing items: the items' errors say it all
         loc = _data_loc(err["loc"], data)
         msg = err["msg"]
         if msg.startswith("Value error, "):
@@ -409,7 +414,16 @@ def resolve_path(data: Any, dotted: str) -> tuple[str | int, ...]:
         last = i == len(parts) - 1
         if isinstance(node, dict):
             if part not in node and not last:
-                raise ConfigError([Issue("--set", None, dotted, f"no key {part!r} at {display_path(tuple(path), data) or 'top level'}" + _suggest(part, node))])
+                raise ConfigError(
+                    [
+                        Issue(
+                            "--set",
+                            None,
+                            dotted,
+                            f"no key {part!r} at {display_path(tuple(path), data) or 'top level'}" + _suggest(part, node),
+                        )
+                    ]
+                )
             path.append(part)
             node = node.get(part)
         elif isinstance(node, list):
@@ -420,7 +434,9 @@ def resolve_path(data: Any, dotted: str) -> tuple[str | int, ...]:
                 idx = int(part)
             else:
                 where = display_path(tuple(path), data)
-                raise ConfigError([Issue("--set", None, dotted, f"no item named {part!r} in {where}" + _suggest(part, [n for n in names if n]))])
+                raise ConfigError(
+                    [Issue("--set", None, dotted, f"no item named {part!r} in {where}" + _suggest(part, [n for n in names if n]))]
+                )
             path.append(idx)
             node = node[idx]
         else:
@@ -671,4 +687,3 @@ def warnings_for(m: Architecture) -> list[str]:
         if irq.period is None and irq.name not in raised:
             out.append(f"interrupt {irq.name!r} is never raised (no period, no device or message raises it)")
     return out
-

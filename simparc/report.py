@@ -27,7 +27,9 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
     con = _console()
     s = r.summary
     jobs = sum(t["jobs"] for t in s["tasks"].values())
-    con.print(f"[bold]{s['name']}[/]: {s['duration']:g} s simulated in {wall:.2f} s wall ({jobs / max(wall, 1e-9):,.0f} jobs/s), seed {s['seed']}")
+    con.print(
+        f"[bold]{s['name']}[/]: {s['duration']:g} s simulated in {wall:.2f} s wall ({jobs / max(wall, 1e-9):,.0f} jobs/s), seed {s['seed']}"
+    )
     if s["tasks"]:
         t = Table(title="tasks", title_justify="left")
         for col in ("task", "cpu", "jobs", "R min", "R mean", "R max", "R p99", "misses", "unfinished"):
@@ -53,7 +55,14 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
     for col in ("cpu", "utilization", "tasks", "ISRs", "switches", "preemptions"):
         t.add_column(col, justify="left" if col == "cpu" else "right")
     for name, v in s["cpus"].items():
-        t.add_row(name, f"{v['utilization']:.1%}", f"{v['task_utilization']:.1%}", f"{v['isr_utilization']:.1%}", str(v["context_switches"]), str(v["preemptions"]))
+        t.add_row(
+            name,
+            f"{v['utilization']:.1%}",
+            f"{v['task_utilization']:.1%}",
+            f"{v['isr_utilization']:.1%}",
+            str(v["context_switches"]),
+            str(v["preemptions"]),
+        )
     con.print(t)
     if s["interrupts"]:
         t = Table(title="interrupts", title_justify="left")
@@ -75,7 +84,9 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             t.add_column(col, justify="left" if col == "message" else "right")
         for name, v in s["messages"].items():
             la = v["latency"]
-            t.add_row(name, str(v["sent"]), str(v["delivered"]), str(v["lost"]), str(v["overflows"]), _t(la["min"]), _t(la["mean"]), _t(la["max"]))
+            t.add_row(
+                name, str(v["sent"]), str(v["delivered"]), str(v["lost"]), str(v["overflows"]), _t(la["min"]), _t(la["mean"]), _t(la["max"])
+            )
         con.print(t)
     if s["chains"]:
         t = Table(title="chains (data age: first read to last write)", title_justify="left")

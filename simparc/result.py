@@ -78,7 +78,8 @@ class Result:
             actuations=_columns(sim.actuations),
             chains=_columns(sim.chain_log),
             cpu_stats=[
-                {"busy_task": c.busy_task, "busy_isr": c.busy_isr, "context_switches": c.switches, "preemptions": c.preemptions} for c in sim.cpus
+                {"busy_task": c.busy_task, "busy_isr": c.busy_isr, "context_switches": c.switches, "preemptions": c.preemptions}
+                for c in sim.cpus
             ],
             task_stats=[{"released": t.count, "skipped": t.skipped} for t in sim.tasks],
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],

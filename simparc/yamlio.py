@@ -13,7 +13,7 @@ import yaml
 
 from .errors import ConfigError, Issue
 
-__all__ = ["Lines", "locate", "read_yaml", "display_path"]
+__all__ = ["Lines", "display_path", "locate", "read_yaml"]
 
 Path_ = tuple[str | int, ...]
 

@@ -104,7 +104,9 @@ def test_round_robin_quantum():
 
 
 def test_speed_scales_execution_times():
-    r = simulate("duration: 10 ms\ncpus: [{name: c, scheduler: edf, speed: 2.0}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, wcet: 3 ms}\n")
+    r = simulate(
+        "duration: 10 ms\ncpus: [{name: c, scheduler: edf, speed: 2.0}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, wcet: 3 ms}\n"
+    )
     assert r.worst_response("t") == 1500 * US
 
 
@@ -166,7 +168,9 @@ def test_unfinished_at_the_end_is_not_a_miss():
 
 
 def test_completion_exactly_at_the_end_counts_as_finished():
-    r = simulate("duration: 10 ms\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, offset: 2 ms, wcet: 8 ms}\n")
+    r = simulate(
+        "duration: 10 ms\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, offset: 2 ms, wcet: 8 ms}\n"
+    )
     assert rows(r, "t") == [(2 * MS, 2 * MS, 10 * MS)] and r.summary["tasks"]["t"]["unfinished"] == 0
 
 
@@ -242,7 +246,10 @@ def test_adding_a_noise_source_does_not_change_another_sources_draws():
         tasks:
           - {name: u, cpu: c, period: 10 ms, wcet: 2 ms, execution_time: {distribution: uniform, min: 1 ms, max: 2 ms}}
         """
-    two = one + "  - {name: v, cpu: d, period: 7 ms, wcet: 2 ms, jitter: 1 ms, execution_time: {distribution: uniform, min: 1 ms, max: 2 ms}}\n"
+    two = (
+        one
+        + "  - {name: v, cpu: d, period: 7 ms, wcet: 2 ms, jitter: 1 ms, execution_time: {distribution: uniform, min: 1 ms, max: 2 ms}}\n"
+    )
     assert (simulate(one, seed=5).response_times("u") == simulate(two, seed=5).response_times("u")).all()
 
 

@@ -161,7 +161,15 @@ def test_non_preemptive_blocking_is_exact_in_discrete_time():
           - {name: lp, cpu: c, period: 20 ms, offset: 1 ms, wcet: 5 ms, priority: 2}
         """
     )
-    bound = analyze(model("duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority_np}]\ntasks:\n  - {name: hp, cpu: c, period: 20 ms, wcet: 1 ms, priority: 1}\n  - {name: lp, cpu: c, period: 20 ms, wcet: 5 ms, priority: 2}\n")).get("task", "hp").bound
+    bound = (
+        analyze(
+            model(
+                "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority_np}]\ntasks:\n  - {name: hp, cpu: c, period: 20 ms, wcet: 1 ms, priority: 1}\n  - {name: lp, cpu: c, period: 20 ms, wcet: 5 ms, priority: 2}\n"
+            )
+        )
+        .get("task", "hp")
+        .bound
+    )
     assert r.worst_response("hp") == 5 * MS - 1 + 1 * MS == bound
 
 
@@ -186,7 +194,9 @@ def test_edf_meets_every_deadline_at_full_utilisation(ps, data):
 def test_edf_misses_above_full_utilisation():
     r = simulate(_fp_yaml([(3 * MS, 6 * MS), (4 * MS, 8 * MS), (1 * MS, 24 * MS)], scheduler="edf", duration=240 * MS))
     assert sum(v["deadline_misses"] for v in r.summary["tasks"].values()) > 0
-    assert analyze(model(_fp_yaml([(3 * MS, 6 * MS), (4 * MS, 8 * MS), (1 * MS, 24 * MS)], scheduler="edf"))).get("task", "t0").bound is None
+    assert (
+        analyze(model(_fp_yaml([(3 * MS, 6 * MS), (4 * MS, 8 * MS), (1 * MS, 24 * MS)], scheduler="edf"))).get("task", "t0").bound is None
+    )
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -7,7 +7,17 @@ from simparc.units import duration_ns, format_ns, parse_quantity
 
 @pytest.mark.parametrize(
     "text, ns",
-    [("7 ms", 7_000_000), ("250 us", 250_000), ("250µs", 250_000), ("2 min", 120_000_000_000), ("0.1", 100_000_000), (0.03, 30_000_000), (3, 3_000_000_000), ("1e-3 s", 1_000_000), ("15 ns", 15)],
+    [
+        ("7 ms", 7_000_000),
+        ("250 us", 250_000),
+        ("250µs", 250_000),
+        ("2 min", 120_000_000_000),
+        ("0.1", 100_000_000),
+        (0.03, 30_000_000),
+        (3, 3_000_000_000),
+        ("1e-3 s", 1_000_000),
+        ("15 ns", 15),
+    ],
 )
 def test_durations_are_exact_nanoseconds(text, ns):
     assert duration_ns(text) == ns

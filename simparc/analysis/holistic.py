@@ -42,7 +42,7 @@ class Bound:
         return "ok"
 
     def as_dict(self) -> dict[str, Any]:
-        s = lambda v: None if v is None else v / 1e9  # noqa: E731
+        s = lambda v: None if v is None else v / 1e9
         return {
             "kind": self.kind,
             "name": self.name,
@@ -90,7 +90,9 @@ def analyze(m: Architecture, max_iterations: int = 100) -> Report:
     ranks = priority_ranks(m)
     cost = {t.name: ExecSampler(t.execution_time, t.wcet, speed[t.cpu], None).bounds for t in m.tasks}
     isr_c = {q.name: scale(q.handler, speed[q.cpu]) for q in m.interrupts}
-    periods = [t.period for t in m.tasks if t.period] + [q.period for q in m.interrupts if q.period] + [d.period for d in m.devices if d.period]
+    periods = (
+        [t.period for t in m.tasks if t.period] + [q.period for q in m.interrupts if q.period] + [d.period for d in m.devices if d.period]
+    )
     horizon = 1000 * max(periods + [1]) + m.duration
     bus_by = {b.name: b for b in m.buses}
     dev_by = {d.name: d for d in m.devices}
@@ -287,7 +289,7 @@ def analyze(m: Architecture, max_iterations: int = 100) -> Report:
                 R[("message", x.name)] = None
                 continue
             same = [y for y in m.messages if y.bus == x.bus and y is not x]
-            prio = lambda y: y.priority if y.priority is not None else m.messages.index(y)  # noqa: E731
+            prio = lambda y: y.priority if y.priority is not None else m.messages.index(y)
             hp, lp, ok = [], [], True
             for y in same:
                 yb = frame_bits(bus, y.size)
@@ -313,8 +315,14 @@ def analyze(m: Architecture, max_iterations: int = 100) -> Report:
 
     rep = Report()
     for cpu in m.cpus:
-        u = sum((Fraction(cost[t.name][1], acts[("task", t.name)].t) for t in m.tasks if t.cpu == cpu.name and acts[("task", t.name)].t), Fraction(0))
-        u += sum((Fraction(isr_c[q.name], acts[("irq", q.name)].t) for q in m.interrupts if q.cpu == cpu.name and acts[("irq", q.name)].t), Fraction(0))
+        u = sum(
+            (Fraction(cost[t.name][1], acts[("task", t.name)].t) for t in m.tasks if t.cpu == cpu.name and acts[("task", t.name)].t),
+            Fraction(0),
+        )
+        u += sum(
+            (Fraction(isr_c[q.name], acts[("irq", q.name)].t) for q in m.interrupts if q.cpu == cpu.name and acts[("irq", q.name)].t),
+            Fraction(0),
+        )
         rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, "utilization": float(u)}
     method = {"fixed_priority": "FP RTA", "fixed_priority_np": "FP-NP (Davis 2007)", "edf": "EDF demand (QPA)", "round_robin": "-"}
     for q in m.interrupts:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Item", "Interferer", "edf_schedulable", "fp_np_response", "fp_response"]
+__all__ = ["Interferer", "Item", "edf_schedulable", "fp_np_response", "fp_response"]
 
 
 def _ceil(a: int, b: int) -> int:
@@ -64,7 +64,12 @@ def fp_np_response(item: Item, hp: list[Interferer], preemptors: list[Interferer
     # length of the level-i busy period
     t = blocking + item.c
     while True:
-        nxt = blocking + _ceil(t + item.j, item.t) * item.c + sum(_ceil(t + h.j, h.t) * h.c for h in hp) + sum(_ceil(t + p.j, p.t) * p.c for p in preemptors)
+        nxt = (
+            blocking
+            + _ceil(t + item.j, item.t) * item.c
+            + sum(_ceil(t + h.j, h.t) * h.c for h in hp)
+            + sum(_ceil(t + p.j, p.t) * p.c for p in preemptors)
+        )
         if nxt == t:
             break
         if nxt > horizon:

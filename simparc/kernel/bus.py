@@ -53,7 +53,7 @@ def frame_time(bus: Bus, payload_bits: int) -> int:
 class _Port:
     """One non-preemptive frame server with its queue."""
 
-    __slots__ = ("bus", "index", "name", "queue", "busy", "busy_ns", "frames", "dirty", "fifo", "next_hop")
+    __slots__ = ("bus", "busy", "busy_ns", "dirty", "fifo", "frames", "index", "name", "next_hop", "queue")
 
     def __init__(self, bus: BusRT, index: int, name: str, fifo: bool):
         self.bus = bus

@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-__all__ = ["Table", "JOB_MISSED", "JOB_ABORTED", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW"]
+__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "Table"]
 
 JOB_MISSED = 1
 JOB_ABORTED = 2
@@ -24,7 +24,7 @@ class Table:
     """Integer rows of fixed width: ``table.write(table.pack(v0, v1, ...))`` appends one row;
     ``table.add(v0, v1, ...)`` does the same, more slowly, for cold paths."""
 
-    __slots__ = ("columns", "buf", "pack", "write")
+    __slots__ = ("buf", "columns", "pack", "write")
 
     def __init__(self, *columns: str):
         self.columns = columns

@@ -10,8 +10,8 @@ exactly at ``duration`` is finished.
 from __future__ import annotations
 
 from collections import deque
-from heapq import heappush
 from collections.abc import Callable, Mapping
+from heapq import heappush
 from typing import Any
 
 import simpy
@@ -26,7 +26,7 @@ from .exectime import ExecSampler, scale
 from .record import JOB_ABORTED, JOB_MISSED, MSG_LOST, MSG_OVERFLOW, Table
 from .streams import stream
 
-__all__ = ["Simulator", "SimulationError", "NO_DEADLINE", "priority_ranks"]
+__all__ = ["NO_DEADLINE", "SimulationError", "Simulator", "priority_ranks"]
 
 #: the absolute deadline of a job without one (sorts after every real deadline)
 NO_DEADLINE = 1 << 62
@@ -40,7 +40,20 @@ class SimulationError(SimparcError):
 class Job:
     """One activation of a task."""
 
-    __slots__ = ("task", "index", "release", "deadline", "remaining", "start", "key", "aborted", "done", "outputs", "origins", "trigger_data")
+    __slots__ = (
+        "aborted",
+        "deadline",
+        "done",
+        "index",
+        "key",
+        "origins",
+        "outputs",
+        "release",
+        "remaining",
+        "start",
+        "task",
+        "trigger_data",
+    )
     is_isr = False
 
     def __init__(self, task: TaskRT, index: int, release: int, deadline: int, remaining: int, key: tuple | None):
@@ -61,7 +74,7 @@ class Job:
 class Isr:
     """One execution of an interrupt service routine."""
 
-    __slots__ = ("irq", "seq", "priority", "remaining", "raised", "start")
+    __slots__ = ("irq", "priority", "raised", "remaining", "seq", "start")
     is_isr = True
 
     def __init__(self, irq: int, seq: int, priority: int, remaining: int, raised: int):
@@ -110,7 +123,7 @@ class IrqRT:
 class Mailbox:
     """The receiving end of a message: the latest value, or a bounded FIFO."""
 
-    __slots__ = ("fifo", "capacity", "item", "queue")
+    __slots__ = ("capacity", "fifo", "item", "queue")
 
     def __init__(self, kind: str, capacity: int):
         self.fifo = kind == "fifo"
@@ -161,7 +174,7 @@ class MessageRT:
 class Transmission:
     """One message instance in flight."""
 
-    __slots__ = ("msg", "seq", "value", "origins", "sent", "first_start", "frames_left", "hop")
+    __slots__ = ("first_start", "frames_left", "hop", "msg", "origins", "sent", "seq", "value")
 
     def __init__(self, msg: MessageRT, seq: int, value: Any, origins: dict | None, sent: int):
         self.msg = msg
@@ -348,7 +361,9 @@ class TaskRT:
         try:
             result = code(now / 1e9, inputs)
         except Exception as exc:
-            raise SimulationError(f"task {self.name!r} job {job.index} at t={now / 1e9:.9f} s: code raised {type(exc).__name__}: {exc}") from exc
+            raise SimulationError(
+                f"task {self.name!r} job {job.index} at t={now / 1e9:.9f} s: code raised {type(exc).__name__}: {exc}"
+            ) from exc
         if self.sampler.from_code:
             try:
                 result, seconds = result
@@ -452,7 +467,8 @@ class Simulator:
         self.tasks = [TaskRT(self, i, t, cpu_by[t.cpu], ranks[t.name], speed[t.cpu]) for i, t in enumerate(m.tasks)]
         task_by = {t.name: t for t in self.tasks}
         self.irqs = [
-            IrqRT(self, i, q.name, cpu_by[q.cpu], scale(q.handler, speed[q.cpu]), q.priority, q.period, q.offset) for i, q in enumerate(m.interrupts)
+            IrqRT(self, i, q.name, cpu_by[q.cpu], scale(q.handler, speed[q.cpu]), q.priority, q.period, q.offset)
+            for i, q in enumerate(m.interrupts)
         ]
         irq_by = {q.name: q for q in self.irqs}
         cpu_names = [c.name for c in m.cpus]

@@ -57,7 +57,9 @@ def write_jobs_csv(r: Result, path: Path) -> None:
     cpus = r.cpu_names
     with open(path, "w", encoding="utf-8", newline="") as f:
         f.write(",".join(JOB_COLUMNS) + "\n")
-        for t, k, c, rel, st, fin, dl, fl in zip(*(j[c].tolist() for c in ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags"))):
+        for t, k, c, rel, st, fin, dl, fl in zip(
+            *(j[c].tolist() for c in ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags"))
+        ):
             done = fin >= 0 and not fl & JOB_ABORTED
             f.write(
                 f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"

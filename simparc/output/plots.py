@@ -45,15 +45,25 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         x0, x1 = max(start, a), min(end, b)
         y = len(rows) - 1 - cpu
         if kind == 0:
-            ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=cmap(owner % cmap.N), edgecolor="black", linewidth=0.3)
+            ax.broken_barh(
+                [((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=cmap(owner % cmap.N), edgecolor="black", linewidth=0.3
+            )
         else:
-            ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.45, 0.9), facecolors="black", hatch="////", edgecolor="white", linewidth=0)
+            ax.broken_barh(
+                [((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.45, 0.9), facecolors="black", hatch="////", edgecolor="white", linewidth=0
+            )
     f = r.bus_frames
     sel = (f["end"] > a) & (f["start"] < b)
     for bus, port, msg, start, end in zip(*(f[c][sel].tolist() for c in ("bus", "port", "message", "start", "end"))):
         x0, x1 = max(start, a), min(end, b)
         y = len(rows) - 1 - port_row[(bus, port)]
-        ax.broken_barh([((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=plt.get_cmap("Pastel1")(msg % 9), edgecolor="black", linewidth=0.3)
+        ax.broken_barh(
+            [((x0 - a) / scale, (x1 - x0) / scale)],
+            (y - 0.35, 0.7),
+            facecolors=plt.get_cmap("Pastel1")(msg % 9),
+            edgecolor="black",
+            linewidth=0.3,
+        )
     j = r.jobs
     sel = (j["release"] >= a) & (j["release"] < b)
     for t, cpu, rel in zip(*(j[c][sel].tolist() for c in ("task", "cpu", "release"))):

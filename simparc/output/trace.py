@@ -8,7 +8,7 @@ from typing import Any
 from ..kernel.record import JOB_MISSED
 from ..result import Result
 
-__all__ = ["chrome_trace", "MAX_EVENTS"]
+__all__ = ["MAX_EVENTS", "chrome_trace"]
 
 #: a trace beyond this many execution slices is cut (the tables keep everything)
 MAX_EVENTS = 400_000
@@ -47,9 +47,21 @@ def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
             break
         n += 1
         if kind == 0:
-            ev.append({"ph": "X", "pid": 1, "tid": 2 * cpu, "name": tasks[owner], "ts": _us(start), "dur": _us(end - start), "args": {"job": idx}})
+            ev.append(
+                {"ph": "X", "pid": 1, "tid": 2 * cpu, "name": tasks[owner], "ts": _us(start), "dur": _us(end - start), "args": {"job": idx}}
+            )
         else:
-            ev.append({"ph": "X", "pid": 1, "tid": 2 * cpu + 1, "name": irqs[owner], "ts": _us(start), "dur": _us(end - start), "args": {"n": idx}})
+            ev.append(
+                {
+                    "ph": "X",
+                    "pid": 1,
+                    "tid": 2 * cpu + 1,
+                    "name": irqs[owner],
+                    "ts": _us(start),
+                    "dur": _us(end - start),
+                    "args": {"n": idx},
+                }
+            )
     f = r.bus_frames
     msgs = [x.name for x in m.messages]
     for b, p, msg, seq, frame, start, end in zip(*(f[c].tolist() for c in ("bus", "port", "message", "seq", "frame", "start", "end"))):
@@ -57,7 +69,17 @@ def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
             cut = True
             break
         n += 1
-        ev.append({"ph": "X", "pid": 2, "tid": port_tid[(b, p)], "name": msgs[msg], "ts": _us(start), "dur": _us(end - start), "args": {"seq": seq, "frame": frame}})
+        ev.append(
+            {
+                "ph": "X",
+                "pid": 2,
+                "tid": port_tid[(b, p)],
+                "name": msgs[msg],
+                "ts": _us(start),
+                "dur": _us(end - start),
+                "args": {"seq": seq, "frame": frame},
+            }
+        )
     j = r.jobs
     for t, k, cpu, fin, fl in zip(*(j[c].tolist() for c in ("task", "job", "cpu", "finish", "flags"))):
         if fl & JOB_MISSED and n < max_events:

@@ -1,0 +1,177 @@
+"""Buses and messages against hand-computed transmissions, and the CAN analysis."""
+
+from __future__ import annotations
+
+from simparc.analysis import analyze
+
+from .conftest import MS, US, model, simulate
+
+TWO_CPUS = """
+duration: DUR
+seed: 3
+cpus:
+  - {name: a, scheduler: fixed_priority}
+  - {name: b, scheduler: fixed_priority}
+"""
+
+
+def msgs(r, name):
+    i = [x.name for x in r.model.messages].index(name)
+    m = r.messages
+    mask = m["message"] == i
+    return list(zip(m["sent"][mask].tolist(), m["tx_start"][mask].tolist(), m["delivered"][mask].tolist()))
+
+
+def test_shared_bus_transmission_time():
+    r = simulate(
+        TWO_CPUS.replace("DUR", "20 ms")
+        + """
+buses: [{name: vme, kind: shared, bandwidth: 40 Mbit/s, overhead: 5 us, propagation: 1 us}]
+tasks:
+  - {name: p, cpu: a, period: 10 ms, wcet: 1 ms}
+  - {name: q, cpu: b, trigger: m, wcet: 1 ms, deadline: 10 ms}
+messages:
+  - {name: m, from: p, to: q, bus: vme, size: 24 B}
+"""
+    )
+    # 192 bits / 40 Mbit/s = 4.8 us + 5 us overhead + 1 us propagation
+    assert msgs(r, "m") == [(1 * MS, 1 * MS, 1 * MS + 10800), (11 * MS, 11 * MS, 11 * MS + 10800)]
+    assert r.task_jobs("q")["release"].tolist() == [1 * MS + 10800, 11 * MS + 10800]
+
+
+CAN = (
+    TWO_CPUS.replace("DUR", "10 ms")
+    + """
+buses: [{name: can0, kind: can, bandwidth: 500 kbit/s}]
+tasks:
+  - {name: p, cpu: a, period: 10 ms, wcet: 1 ms}
+  - {name: q, cpu: b, period: 10 ms, wcet: 1 ms}
+messages:
+  - {name: low, from: p, to: q, bus: can0, size: 3 B, priority: 9}
+  - {name: high, from: p, to: q, bus: can0, size: 8 B, priority: 1}
+  - {name: big, from: p, to: q, bus: can0, size: 20 B, priority: 5}
+"""
+)
+
+
+def test_can_frames_worst_case_stuffing_and_identifier_arbitration():
+    r = simulate(CAN)
+    # all queued at 1 ms; 2 us per bit: high 8 B = 135 bits = 270 us first (lowest identifier),
+    # then big: 8 B + 8 B + 4 B = 270 + 270 + 190 us, then low: 3 B = 85 bits = 170 us
+    assert msgs(r, "high") == [(1 * MS, 1 * MS, 1270 * US)]
+    assert msgs(r, "big") == [(1 * MS, 1270 * US, 2000 * US)]
+    assert msgs(r, "low") == [(1 * MS, 2000 * US, 2170 * US)]
+    assert r.summary["buses"]["can0"]["frames"] == 5
+
+
+def test_can_analysis_on_a_hand_example():
+    text = (
+        TWO_CPUS.replace("DUR", "100 ms")
+        + """
+buses: [{name: can0, kind: can, bandwidth: 500 kbit/s}]
+tasks:
+  - {name: p1, cpu: a, period: 5 ms, wcet: 100 us, priority: 1}
+  - {name: p2, cpu: a, period: 10 ms, wcet: 100 us, priority: 2}
+  - {name: q, cpu: b, period: 10 ms, wcet: 1 ms}
+messages:
+  - {name: m1, from: p1, to: q, bus: can0, size: 8 B, priority: 1}
+  - {name: m2, from: p2, to: q, bus: can0, size: 8 B, priority: 2}
+  - {name: m3, from: p2, to: q, bus: can0, size: 2 B, priority: 3}
+"""
+    )
+    rep = analyze(model(text))
+    # m1: blocked by the longest lower frame (270 us) minus 1 ns, then its own 270 us;
+    # m2: + one m1 frame; m3: no blocking, m1 and m2 ahead: 270 + 270 + 150 us
+    # (senders p1, p2 have no output jitter: fixed execution times, p2 is preempted by p1 only
+    # at time 0, giving m2 and m3 a jitter of 100 us: R = J + w + C)
+    assert rep.get("message", "m1").bound == 270 * US - 1 + 270 * US
+    assert rep.get("message", "m3").bound == 100 * US + 270 * US + 270 * US + 150 * US
+    r = simulate(text)
+    for name in ("m1", "m2", "m3"):
+        worst = max(d - s for s, _, d in msgs(r, name))
+        assert worst <= rep.get("message", name).bound
+
+
+def test_switched_store_and_forward():
+    r = simulate(
+        TWO_CPUS.replace("DUR", "10 ms")
+        + """
+buses: [{name: eth, kind: switched, bandwidth: 100 Mbit/s, overhead: 2 us, propagation: 500 ns, switch_delay: 3 us}]
+tasks:
+  - {name: p, cpu: a, period: 10 ms, wcet: 1 ms}
+  - {name: p2, cpu: b, period: 10 ms, wcet: 1 ms}
+  - {name: q, cpu: b, period: 10 ms, wcet: 1 ms}
+messages:
+  - {name: m, from: p, to: q, bus: eth, size: 125 B}
+  - {name: n, from: p2, to: q, bus: eth, size: 125 B}
+"""
+    )
+    # 1000 bits at 100 Mbit/s = 10 us + 2 us per hop; uplink 1.000-1.012, +0.5 +3 us,
+    # output port 1.0155-1.0275 ms, +0.5 us -> 1.028 ms. n goes b -> switch -> b on the same
+    # output port at the same time: FIFO, queued first at the switch (it has the same path
+    # length), so m waits behind it.
+    (s_n, _, d_n) = msgs(r, "n")[0]
+    (s_m, _, d_m) = msgs(r, "m")[0]
+    assert s_m == s_n == 1 * MS
+    assert sorted([d_m, d_n]) == [1 * MS + 28000, 1 * MS + 40000]
+
+
+def test_tdma_waits_for_its_slot():
+    r = simulate(
+        TWO_CPUS.replace("DUR", "10 ms")
+        + """
+buses:
+  - {name: tt, kind: tdma, bandwidth: 10 Mbit/s, slots: [{owner: a, length: 1 ms}, {owner: b, length: 1 ms}]}
+tasks:
+  - {name: p, cpu: b, period: 10 ms, offset: 100 us, wcet: 100 us}
+  - {name: q, cpu: a, period: 10 ms, wcet: 1 ms}
+messages:
+  - {name: m, from: p, to: q, bus: tt, size: 125 B}
+"""
+    )
+    # sent at 0.2 ms by b, whose slot opens at 1 ms: 1000 bits at 10 Mbit/s = 100 us
+    assert msgs(r, "m") == [(200 * US, 1 * MS, 1100 * US)]
+
+
+def test_fifo_mailbox_overflows_are_counted():
+    r = simulate(
+        """
+duration: 100 ms
+cpus: [{name: c, scheduler: fixed_priority}]
+tasks:
+  - {name: fast, cpu: c, period: 1 ms, wcet: 100 us, priority: 1}
+  - {name: slow, cpu: c, period: 10 ms, wcet: 100 us, priority: 2}
+messages:
+  - {name: m, from: fast, to: slow, mailbox: {kind: fifo, capacity: 3}}
+"""
+    )
+    s = r.summary["messages"]["m"]
+    # each slow job drains one of 10 arrivals per period: the FIFO fills and drops
+    assert s["sent"] == 100 and s["overflows"] > 50
+    assert s["overflows"] == int((r.messages["flags"] & 2 != 0).sum())
+
+
+def test_message_raises_interrupt_at_receiver_and_losses_are_seeded():
+    text = (
+        TWO_CPUS.replace("DUR", "1 s")
+        + """
+buses: [{name: radio, kind: shared, bandwidth: 1 Mbit/s, loss: 0.3}]
+interrupts:
+  - {name: rx, cpu: b, handler: 50 us, activates: [q]}
+tasks:
+  - {name: p, cpu: a, period: 10 ms, wcet: 1 ms}
+  - {name: q, cpu: b, wcet: 1 ms, deadline: 10 ms}
+messages:
+  - {name: m, from: p, to: q, bus: radio, size: 10 B, irq: rx}
+"""
+    )
+    r1, r2, r3 = simulate(text, seed=1), simulate(text, seed=1), simulate(text, seed=2)
+    s = r1.summary["messages"]["m"]
+    assert s["sent"] == 100 and 15 < s["lost"] < 45
+    assert r1.summary["tasks"]["q"]["jobs"] == s["delivered"] == r1.summary["interrupts"]["rx"]["raised"]
+    assert (r1.messages["flags"] == r2.messages["flags"]).all()
+    assert not (r1.messages["flags"] == r3.messages["flags"]).all()
+    # q is released when the ISR ends: delivery + 50 us
+    first = msgs(r1, "m")
+    deliveries = [d for _, _, d in first if d >= 0]
+    assert r1.task_jobs("q")["release"].tolist() == [d + 50 * US for d in deliveries]
