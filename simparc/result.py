@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .config import Architecture
-from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, Table
+from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_SPLIT, JOB_UNFINISHED, Table
+from .kernel.sim import NO_DEADLINE
 
 if TYPE_CHECKING:
     from .kernel.sim import Job, Simulator
@@ -23,6 +24,35 @@ Columns = dict[str, np.ndarray]
 
 def _columns(table: Table) -> Columns:
     return table.to_columns()
+
+
+def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray) -> Columns:
+    """All execution slices: those recorded for interrupted items, plus the single slice
+    [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU and time."""
+    whole = (jobs["start"] >= 0) & (jobs["finish"] >= 0) & ((jobs["flags"] & JOB_SPLIT) == 0) & (jobs["finish"] > jobs["start"])
+    iw = isrs["split"] == 0
+    parts = [
+        split,
+        {
+            "cpu": jobs["cpu"][whole],
+            "kind": np.zeros(int(whole.sum()), dtype=np.int64),
+            "owner": jobs["task"][whole],
+            "index": jobs["job"][whole],
+            "start": jobs["start"][whole],
+            "end": jobs["finish"][whole],
+        },
+        {
+            "cpu": irq_cpu[isrs["irq"][iw]],
+            "kind": np.ones(int(iw.sum()), dtype=np.int64),
+            "owner": isrs["irq"][iw],
+            "index": isrs["seq"][iw],
+            "start": isrs["start"][iw],
+            "end": isrs["finish"][iw],
+        },
+    ]
+    seg = {c: np.concatenate([p[c] for p in parts]) for c in split}
+    order = np.lexsort((seg["start"], seg["cpu"]))
+    return {c: v[order] for c, v in seg.items()}
 
 
 @dataclass
@@ -50,28 +80,48 @@ class Result:
 
     @classmethod
     def from_simulator(cls, sim: Simulator, unfinished: list[Job]) -> Result:
+        """Assemble the tables of a finished run (derived columns computed here, off the hot path)."""
         jobs = _columns(sim.jobs)
         if unfinished:
             extra = {
                 "task": [j.task.index for j in unfinished],
                 "job": [j.index for j in unfinished],
-                "cpu": [j.task.cpu.index for j in unfinished],
                 "release": [j.release for j in unfinished],
                 "start": [j.start for j in unfinished],
                 "finish": [-1] * len(unfinished),
-                "deadline": [j.deadline for j in unfinished],
-                "flags": [JOB_UNFINISHED | (JOB_MISSED if j.deadline < sim.end else 0) for j in unfinished],
+                "flags": [JOB_UNFINISHED | (JOB_SPLIT if j.split else 0) for j in unfinished],
             }
             jobs = {c: np.concatenate([jobs[c], np.asarray(extra[c], dtype=np.int64)]) for c in jobs}
         order = np.lexsort((jobs["job"], jobs["task"], jobs["release"]))
         jobs = {c: v[order] for c, v in jobs.items()}
+        # derived columns: cpu (tasks are partitioned), absolute deadline, missed
+        task_cpu = np.asarray([t.cpu.index for t in sim.tasks] or [0], dtype=np.int64)
+        rel_dl = np.asarray([t.rel_deadline if t.rel_deadline is not None else -1 for t in sim.tasks] or [0], dtype=np.int64)
+        rd = rel_dl[jobs["task"]]
+        deadline = np.where(rd >= 0, jobs["release"] + rd, NO_DEADLINE)
+        flags = jobs["flags"]
+        late = (jobs["finish"] >= 0) & (jobs["finish"] > deadline)
+        cut = ((flags & JOB_UNFINISHED) != 0) & (deadline < sim.end)
+        flags = flags | np.where(late | cut | ((flags & JOB_ABORTED) != 0), JOB_MISSED, 0)
+        jobs = {
+            "task": jobs["task"],
+            "job": jobs["job"],
+            "cpu": task_cpu[jobs["task"]],
+            "release": jobs["release"],
+            "start": jobs["start"],
+            "finish": jobs["finish"],
+            "deadline": deadline,
+            "flags": flags,
+        }
+        isrs = _columns(sim.isrs)
+        segments = _segments(_columns(sim.segments), jobs, isrs, np.asarray([q.cpu.index for q in sim.irqs] or [0], dtype=np.int64))
         return cls(
             model=sim.model,
             seed=sim.seed,
             end=sim.end,
             jobs=jobs,
-            segments=_columns(sim.segments),
-            isrs=_columns(sim.isrs),
+            segments=segments,
+            isrs={c: v for c, v in isrs.items() if c != "split"},
             messages=_columns(sim.messages),
             bus_frames=_columns(sim.bus_frames),
             samples=_columns(sim.samples),

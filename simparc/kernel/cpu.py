@@ -1,8 +1,10 @@
 """A processor: the dispatcher of its jobs and interrupt service routines.
 
-The CPU reacts to events (a job released, an interrupt raised, the running item's timer); the
-running item's completion is one pending timeout tagged with a token, so a preempted item's
-timeout is simply ignored when it fires.
+Each CPU owns one pending wake-up at a time: the earliest of its running item's completion (or
+round-robin quantum end) and the next entry of its release calendar (the periodic tasks and timer
+interrupts mapped on it). Re-arming it earlier leaves the old event in SimPy's queue, tagged with
+a stale token, and it is ignored when it fires (invalidated, not waited out). Releases by other
+components (an ISR, a message, a predecessor's completion) arrive through ``add``.
 
 Dispatch rules (all deterministic):
 - ISRs come before tasks. A raised ISR runs at once unless another ISR is running; with
@@ -11,8 +13,9 @@ Dispatch rules (all deterministic):
 - ``fixed_priority``: the ready job with the lowest (priority, release, declaration order, job
   index) runs; a job is preempted only by a strictly better key. ``fixed_priority_np``: the same
   order, but a started job runs to completion (ISRs still interrupt it). ``edf``: the key is
-  (absolute deadline, release, declaration order, job index). ``round_robin``: FIFO of ready jobs,
-  the running job moves to the tail when its quantum of execution is used and another job waits.
+  (absolute deadline, release, declaration order, job index). ``round_robin``: FIFO of ready jobs
+  (simultaneous releases in declaration order), the running job moves to the tail when its
+  quantum of execution is used and another job waits.
 - ``context_switch`` is added to a job's remaining work whenever it is dispatched and it is not
   the last job that ran on this CPU (ISRs do not count): a preemption costs one switch to the
   preempting job and one back.
@@ -21,10 +24,10 @@ Dispatch rules (all deterministic):
 from __future__ import annotations
 
 from collections import deque
-from heapq import heappop, heappush
-from typing import TYPE_CHECKING
+from heapq import heappop, heappush, heapreplace
+from typing import TYPE_CHECKING, Any
 
-from simpy.events import NORMAL, Event, Timeout
+from simpy.events import NORMAL, Event
 
 if TYPE_CHECKING:
     from .sim import Isr, Job, Simulator
@@ -56,6 +59,7 @@ class CpuRT:
         self.scheduler = scheduler
         self.preemptive = scheduler in ("fixed_priority", "edf")
         self.rr = scheduler == "round_robin"
+        self.edf = scheduler == "edf"
         self.cs = context_switch
         self.quantum = quantum or 0
         self.nesting = nesting
@@ -63,10 +67,14 @@ class CpuRT:
         self.current: Job | None = None  # the task job holding the CPU (maybe interrupted)
         self.running: Job | Isr | None = None  # what executes right now
         self.since = 0
+        self.done_at = -1  # when the running item ends (or its quantum does); -1: idle
+        self.calendar: list[tuple[int, int, int, Any]] = []  # (time, order, k, source)
+        self.wake_at = -1  # time of the armed wake-up; -1: none
         self.token = 0
         self.last_job: Job | None = None
         self.q_left = 0
         self.isr_pending: list = []
+        self.isr_order = 0
         self.isr_stack: list[Isr] = []
         self.dirty = False
         # counters
@@ -79,25 +87,31 @@ class CpuRT:
 
     # ------------------------------------------------------------------ inputs
 
+    def add_periodic(self, source: Any, order: int, first: int) -> None:
+        """Put a periodic source in the release calendar; ``source.periodic(now, k)`` is called
+        at each of its instants and returns the next one (or -1)."""
+        heappush(self.calendar, (first, order, 0, source))
+
     def add(self, job: Job) -> None:
         """A job is released on this CPU."""
         cur = self.current
         if self.rr:
             self.ready.append(job)
+            if cur is not None or self.isr_stack:
+                return
         else:
             heappush(self.ready, (job.key, job))
-            # fast path: a job that cannot change what runs needs no dispatch decision
-            if cur is not None and (not self.preemptive or job.key > cur.key) and not self.dirty:
+            # a job that cannot change what runs needs no dispatch decision
+            if cur is not None and (not self.preemptive or job.key > cur.key):
                 return
-        if self.rr and (cur is not None or self.isr_stack):
-            return
         if not self.dirty:
             self.dirty = True
             self.sim.dirty.append(self)
 
     def raise_isr(self, isr: Isr) -> None:
         """An interrupt line of this CPU fires."""
-        heappush(self.isr_pending, (isr.priority, isr.seq, isr))
+        self.isr_order += 1
+        heappush(self.isr_pending, (isr.priority, self.isr_order, isr))
         if not self.dirty:
             self.dirty = True
             self.sim.dirty.append(self)
@@ -107,7 +121,7 @@ class CpuRT:
         if self.running is job:
             self._account(now)
             self.running = None
-            self.token += 1  # its pending timeout is now stale
+            self.done_at = -1
         if self.current is job:
             self.current = None
         elif self.rr:
@@ -123,10 +137,12 @@ class CpuRT:
     # ------------------------------------------------------------------ dispatch
 
     def _account(self, now: int) -> None:
+        """The running item stops executing now (preempted, aborted or cut by the end)."""
         run = self.running
         elapsed = now - self.since
         if elapsed:
             run.remaining -= elapsed
+            run.split = True
             if run.is_isr:
                 self.busy_isr += elapsed
                 self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, self.since, now))
@@ -136,12 +152,29 @@ class CpuRT:
                     self.q_left -= elapsed
                 self._seg_write(self._seg_pack(self.index, 0, run.task.index, run.index, self.since, now))
 
-    def dispatch(self) -> None:
-        """Decide what runs now; (re)arm the timer if that changed."""
-        self.dirty = False
+    def arm(self) -> None:
+        """Arm the wake-up at the earliest of the running item's end and the next calendar
+        entry (a new event only if that time changed)."""
+        t = self.done_at
+        cal = self.calendar
+        if cal and (t < 0 or cal[0][0] < t):
+            t = cal[0][0]
+        if t == self.wake_at:
+            return
+        self.token = token = self.token + 1
+        self.wake_at = t
+        if t < 0:
+            return
         env = self.env
-        now = env._now
-        # ISRs first
+        ev = _new_wake(Wake)
+        ev.callbacks = [self._on_wake]
+        ev._value = token
+        heappush(env._queue, (t, NORMAL, next(env._eid), ev))
+
+    def dispatch(self) -> None:
+        """Decide what runs now, then re-arm the wake-up."""
+        self.dirty = False
+        now = self.env._now
         pend = self.isr_pending
         stack = self.isr_stack
         if pend and (not stack or (self.nesting and pend[0][0] < stack[-1].priority)):
@@ -165,34 +198,31 @@ class CpuRT:
                     heappush(ready, (cur.key, cur))
                     self.preemptions += 1
         running = self.running
-        if chosen is running:
-            return
-        if running is not None:
-            self._account(now)
-        self.running = chosen
-        if chosen is None:
-            return
-        self.since = now
-        self.token = token = self.token + 1
-        if not chosen.is_isr:
-            if chosen.start < 0:
-                chosen.start = now
-                task = chosen.task
-                if task.needs_read and not task.let:
-                    task.read(chosen, now)
-            if chosen is not self.last_job:
-                chosen.remaining += self.cs
-                self.last_job = chosen
-                self.switches += 1
-            delay = chosen.remaining
-            if self.rr and self.q_left < delay:
-                delay = self.q_left
-        else:
-            delay = chosen.remaining
-        ev = _new_wake(Wake)
-        ev.callbacks = [self._on_timer]
-        ev._value = token
-        heappush(env._queue, (now + delay, NORMAL, next(env._eid), ev))
+        if chosen is not running:
+            if running is not None:
+                self._account(now)
+            self.running = chosen
+            if chosen is None:
+                self.done_at = -1
+            else:
+                self.since = now
+                if not chosen.is_isr:
+                    if chosen.start < 0:
+                        chosen.start = now
+                        task = chosen.task
+                        if task.needs_read and not task.let:
+                            task.read(chosen, now)
+                    if chosen is not self.last_job:
+                        chosen.remaining += self.cs
+                        self.last_job = chosen
+                        self.switches += 1
+                    delay = chosen.remaining
+                    if self.rr and self.q_left < delay:
+                        delay = self.q_left
+                else:
+                    delay = chosen.remaining
+                self.done_at = now + delay
+        self.arm()
 
     def _choose_rr(self) -> Job | None:
         cur = self.current
@@ -210,44 +240,73 @@ class CpuRT:
         self.current = cur
         return cur
 
-    def _on_timer(self, ev: Timeout) -> None:
+    def _on_wake(self, ev: Wake) -> None:
         if ev._value != self.token:
-            return  # stale: the item was preempted since this timeout was armed
+            return  # stale: re-armed since
+        self.wake_at = -1
         env = self.env
         now = env._now
-        run = self.running
-        since = self.since
-        elapsed = now - since
-        run.remaining -= elapsed
-        self.running = None
         sim = self.sim
-        if run.is_isr:
-            self.busy_isr += elapsed
-            self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
-            if run.remaining <= 0:
-                self.isr_stack.pop()
-                sim.isr_done(run, now)
-        else:
-            self.busy_task += elapsed
-            task = run.task
-            self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
-            if self.rr:
-                self.q_left -= elapsed
-            if run.remaining <= 0:
-                self.current = None
-                d = run.deadline
-                sim.jobs.write(sim.jobs.pack(task.index, run.index, self.index, run.release, run.start, now, d, 1 if now > d else 0))
-                if task.special or task.has_outputs:
-                    task.done(run, now)
-            # else: the round-robin quantum expired
+        if self.done_at == now:
+            run = self.running
+            since = self.since
+            elapsed = now - since
+            run.remaining -= elapsed
+            self.running = None
+            self.done_at = -1
+            if run.is_isr:
+                self.busy_isr += elapsed
+                if run.remaining <= 0:
+                    if run.split:
+                        self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
+                    self.isr_stack.pop()
+                    sim.isr_done(run, now)
+                else:  # pragma: no cover - ISRs have no quantum
+                    self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
+                    run.split = True
+            else:
+                self.busy_task += elapsed
+                task = run.task
+                if self.rr:
+                    self.q_left -= elapsed
+                if run.remaining <= 0:
+                    self.current = None
+                    if run.split:
+                        self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
+                        sim.jobs.write(sim.jobs.pack(task.index, run.index, run.release, run.start, now, 8))
+                    else:
+                        sim.jobs.write(sim.jobs.pack(task.index, run.index, run.release, run.start, now, 0))
+                    if task.special or task.has_outputs:
+                        task.done(run, now)
+                else:  # the round-robin quantum expired
+                    self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
+                    run.split = True
+        cal = self.calendar
+        while cal and cal[0][0] == now:
+            _, order, k, src = cal[0]
+            nxt = src.periodic(now, k)
+            if nxt >= 0:
+                heapreplace(cal, (nxt, order, k + 1, src))
+            else:
+                heappop(cal)
         queue = env._queue
-        if sim.dirty or (queue and queue[0][0] == now):
+        if queue and queue[0][0] == now:  # more happens at this instant: decide after it
             if not self.dirty:
                 self.dirty = True
                 sim.dirty.append(self)
             sim.flush()
-        else:
-            self.dispatch()
+            return
+        dirty = sim.dirty
+        if dirty:
+            if len(dirty) == 1 and dirty[0] is self:
+                dirty.clear()
+            else:
+                if not self.dirty:
+                    self.dirty = True
+                    dirty.append(self)
+                sim.flush()
+                return
+        self.dispatch()
 
     # ------------------------------------------------------------------ end of run
 

@@ -11,11 +11,14 @@ import struct
 
 import numpy as np
 
-__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "Table"]
+__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_SPLIT", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "Table"]
 
 JOB_MISSED = 1
 JOB_ABORTED = 2
 JOB_UNFINISHED = 4
+#: the job was interrupted: its execution slices are in the segments table (an uninterrupted
+#: job's only slice is [start, finish] and is not recorded twice)
+JOB_SPLIT = 8
 MSG_LOST = 1
 MSG_OVERFLOW = 2
 

@@ -23,7 +23,7 @@ from .bus import BusRT
 from .cpu import CpuRT
 from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
 from .exectime import ExecSampler, scale
-from .record import JOB_ABORTED, JOB_MISSED, MSG_LOST, MSG_OVERFLOW, Table
+from .record import JOB_ABORTED, JOB_SPLIT, MSG_LOST, MSG_OVERFLOW, Table
 from .streams import stream
 
 __all__ = ["NO_DEADLINE", "SimulationError", "Simulator", "priority_ranks"]
@@ -48,6 +48,7 @@ class Job:
         "key",
         "origins",
         "outputs",
+        "split",
         "release",
         "remaining",
         "start",
@@ -66,6 +67,7 @@ class Job:
         self.key = key
         self.aborted = False
         self.done = False
+        self.split = False
         self.outputs: Any = None
         self.origins: dict[int, int] | None = None
         self.trigger_data: Any = None
@@ -74,7 +76,7 @@ class Job:
 class Isr:
     """One execution of an interrupt service routine."""
 
-    __slots__ = ("irq", "priority", "raised", "remaining", "seq", "start")
+    __slots__ = ("irq", "priority", "raised", "remaining", "seq", "start", "split")
     is_isr = True
 
     def __init__(self, irq: int, seq: int, priority: int, remaining: int, raised: int):
@@ -84,6 +86,7 @@ class Isr:
         self.remaining = remaining
         self.raised = raised
         self.start = -1
+        self.split = False
 
 
 class IrqRT:
@@ -103,14 +106,13 @@ class IrqRT:
 
     def start(self) -> None:
         if self.period is not None and self.offset < self.sim.end:
-            Timeout(self.sim.env, self.offset).callbacks.append(self._tick)
+            self.cpu.add_periodic(self, -1 - self.index, self.offset)
 
-    def _tick(self, _ev: object) -> None:
-        now = self.sim.env.now
-        if now + self.period < self.sim.end:
-            Timeout(self.sim.env, self.period).callbacks.append(self._tick)
+    def periodic(self, now: int, k: int) -> int:
+        """A timer tick now; the next one, or -1."""
         self.fire(now)
-        self.sim.flush()
+        nxt = self.offset + (k + 1) * self.period
+        return nxt if nxt < self.sim.end else -1
 
     def fire(self, now: int) -> None:
         """The line is raised now."""
@@ -246,8 +248,7 @@ class TaskRT:
         if self.period is not None:
             first = self.offset + self._jitter_draw()
             if first < self.sim.end:
-                ev = Timeout(self.env, first, 0)
-                ev.callbacks.append(self._tick)
+                self.cpu.add_periodic(self, self.index, first)
 
     def _jitter_draw(self) -> int:
         if self.jitter_rng is None:
@@ -256,19 +257,10 @@ class TaskRT:
             self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=4096).tolist()[::-1]
         return self._jbuf.pop()
 
-    def _tick(self, ev: Timeout) -> None:
-        k = ev._value
-        env = self.env
-        now = env._now
-        sim = self.sim
-        nominal = self.offset + (k + 1) * self.period
-        if nominal < sim.end:
-            nxt = nominal + self._jitter_draw() if self.jitter_rng is not None else nominal
-            # the processed event is re-armed for the next release (one pending per task)
-            ev.callbacks = [self._tick]
-            ev._value = k + 1
-            heappush(env._queue, (nxt if nxt > now else now, NORMAL, next(env._eid), ev))
-        if self.special or now >= sim.end:
+    def periodic(self, now: int, k: int) -> int:
+        """Release job ``k`` of a periodic task now; the time of the next release, or -1."""
+        end = self.sim.end
+        if self.special:
             self.release(now)
         else:  # the common case, inlined
             c = self.count
@@ -278,16 +270,13 @@ class TaskRT:
             fixed = self.sampler.fixed
             key = (d, now, self.index, c) if self.edf else (None if self.rr else (self.rank, now, self.index, c))
             self.cpu.add(Job(self, c, now, d, fixed if fixed is not None else (0 if self.sampler.from_code else self.sampler.draw()), key))
-        dirty = sim.dirty
-        if dirty:
-            queue = env._queue
-            if not queue or queue[0][0] > now:
-                while dirty:
-                    c = dirty.pop(0)
-                    if c.dirty:
-                        c.dispatch()
-            else:
-                sim.flush()
+        nominal = self.offset + (k + 1) * self.period
+        if nominal >= end:
+            return -1
+        nxt = nominal + self._jitter_draw() if self.jitter_rng is not None else nominal
+        if nxt < now:
+            nxt = now
+        return nxt if nxt < end else -1
 
     def release(self, now: int, origins: dict | None = None, trigger_data: Any = None) -> None:
         """Release a job now (a period tick, an ISR, a message, a predecessor's completion)."""
@@ -416,7 +405,7 @@ class TaskRT:
         if self.policy == "skip_next":
             self.live.remove(job)
         self.cpu.abort(job, now)
-        self.sim.record_job(job, now, JOB_ABORTED | JOB_MISSED)
+        self.sim.record_job(job, now, JOB_ABORTED)
         self.sim.flush()
 
 
@@ -437,9 +426,9 @@ class Simulator:
         self.end = model.duration if end is None else end
         self.dirty: list = []
         self._late_pending = False
-        self.jobs = Table("task", "job", "cpu", "release", "start", "finish", "deadline", "flags")
+        self.jobs = Table("task", "job", "release", "start", "finish", "flags")
         self.segments = Table("cpu", "kind", "owner", "index", "start", "end")
-        self.isrs = Table("irq", "seq", "raised", "start", "finish")
+        self.isrs = Table("irq", "seq", "raised", "start", "finish", "split")
         self.messages = Table("message", "seq", "sent", "tx_start", "delivered", "flags")
         self.bus_frames = Table("bus", "port", "message", "seq", "frame", "start", "end")
         self.samples = Table("device", "sampled", "ready")
@@ -566,15 +555,15 @@ class Simulator:
 
     def job_done(self, job: Job, now: int) -> None:
         t = job.task
-        self.rec_jobs(t.index, job.index, t.cpu.index, job.release, job.start, now, job.deadline, JOB_MISSED if now > job.deadline else 0)
+        self.rec_jobs(t.index, job.index, job.release, job.start, now, JOB_SPLIT if job.split else 0)
         t.done(job, now)
 
     def record_job(self, job: Job, finish: int, flags: int) -> None:
         t = job.task
-        self.rec_jobs(t.index, job.index, t.cpu.index, job.release, job.start, finish, job.deadline, flags)
+        self.rec_jobs(t.index, job.index, job.release, job.start, finish, flags | (JOB_SPLIT if job.split else 0))
 
     def isr_done(self, isr: Isr, now: int) -> None:
-        self._isr_rec(isr.irq, isr.seq, isr.raised, isr.start, now)
+        self._isr_rec(isr.irq, isr.seq, isr.raised, isr.start, now, 1 if isr.split else 0)
         for t in self.irqs[isr.irq].activates:
             t.release(now)
 
@@ -629,6 +618,8 @@ class Simulator:
         for d in self.devices:
             if isinstance(d, SensorRT):
                 d.start()
+        for c in self.cpus:
+            c.arm()
         env = self.env
         stop = self.end + 1  # completions at exactly `end` are processed
         if progress is None:
