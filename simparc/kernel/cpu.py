@@ -84,6 +84,10 @@ class CpuRT:
         self.preemptions = 0
         self._seg_write = sim.segments.write
         self._seg_pack = sim.segments.pack
+        self._job_write = sim.jobs.write
+        self._wake_cb = self._on_wake
+        self._spare: Wake | None = None
+        self._job_pack = sim.jobs.pack
 
     # ------------------------------------------------------------------ inputs
 
@@ -167,7 +171,7 @@ class CpuRT:
             return
         env = self.env
         ev = _new_wake(Wake)
-        ev.callbacks = [self._on_wake]
+        ev.callbacks = [self._wake_cb]
         ev._value = token
         heappush(env._queue, (t, NORMAL, next(env._eid), ev))
 
@@ -177,26 +181,29 @@ class CpuRT:
         now = self.env._now
         pend = self.isr_pending
         stack = self.isr_stack
-        if pend and (not stack or (self.nesting and pend[0][0] < stack[-1].priority)):
-            chosen = heappop(pend)[2]
-            chosen.start = now
-            stack.append(chosen)
-        elif stack:
-            chosen = stack[-1]
+        if pend or stack:
+            if pend and (not stack or (self.nesting and pend[0][0] < stack[-1].priority)):
+                chosen = heappop(pend)[2]
+                chosen.start = now
+                stack.append(chosen)
+            else:
+                chosen = stack[-1]
         elif self.rr:
             chosen = self._choose_rr()
         else:
             chosen = cur = self.current
             ready = self.ready
-            while ready and ready[0][1].aborted:
-                heappop(ready)
             if ready:
-                if cur is None:
-                    chosen = self.current = heappop(ready)[1]
-                elif self.preemptive and ready[0][0] < cur.key:
-                    chosen = self.current = heappop(ready)[1]
-                    heappush(ready, (cur.key, cur))
-                    self.preemptions += 1
+                if ready[0][1].aborted:
+                    while ready and ready[0][1].aborted:
+                        heappop(ready)
+                if ready:
+                    if cur is None:
+                        chosen = self.current = heappop(ready)[1]
+                    elif self.preemptive and ready[0][0] < cur.key:
+                        chosen = self.current = heappop(ready)[1]
+                        heappush(ready, (cur.key, cur))
+                        self.preemptions += 1
         running = self.running
         if chosen is not running:
             if running is not None:
@@ -206,7 +213,9 @@ class CpuRT:
                 self.done_at = -1
             else:
                 self.since = now
-                if not chosen.is_isr:
+                if chosen.is_isr:
+                    self.done_at = now + chosen.remaining
+                else:
                     if chosen.start < 0:
                         chosen.start = now
                         task = chosen.task
@@ -219,10 +228,25 @@ class CpuRT:
                     delay = chosen.remaining
                     if self.rr and self.q_left < delay:
                         delay = self.q_left
+                    self.done_at = now + delay
+        # arm the wake-up at the earliest of the running item's end and the next calendar entry
+        t = self.done_at
+        cal = self.calendar
+        if cal and (t < 0 or cal[0][0] < t):
+            t = cal[0][0]
+        if t != self.wake_at:
+            self.token = token = self.token + 1
+            self.wake_at = t
+            if t >= 0:
+                env = self.env
+                ev = self._spare
+                if ev is None:
+                    ev = _new_wake(Wake)
                 else:
-                    delay = chosen.remaining
-                self.done_at = now + delay
-        self.arm()
+                    self._spare = None
+                ev.callbacks = [self._wake_cb]
+                ev._value = token
+                heappush(env._queue, (t, NORMAL, next(env._eid), ev))
 
     def _choose_rr(self) -> Job | None:
         cur = self.current
@@ -241,6 +265,8 @@ class CpuRT:
         return cur
 
     def _on_wake(self, ev: Wake) -> None:
+        # SimPy is done with a processed event: it is kept to carry the next wake-up
+        self._spare = ev
         if ev._value != self.token:
             return  # stale: re-armed since
         self.wake_at = -1
@@ -273,39 +299,39 @@ class CpuRT:
                     self.current = None
                     if run.split:
                         self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
-                        sim.jobs.write(sim.jobs.pack(task.index, run.index, run.release, run.start, now, 8))
+                        self._job_write(self._job_pack(task.index, run.index, run.release, run.start, now, 8))
                     else:
-                        sim.jobs.write(sim.jobs.pack(task.index, run.index, run.release, run.start, now, 0))
+                        self._job_write(self._job_pack(task.index, run.index, run.release, run.start, now, 0))
                     if task.special or task.has_outputs:
                         task.done(run, now)
                 else:  # the round-robin quantum expired
                     self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
                     run.split = True
         cal = self.calendar
-        while cal and cal[0][0] == now:
-            _, order, k, src = cal[0]
-            nxt = src.periodic(now, k)
-            if nxt >= 0:
-                heapreplace(cal, (nxt, order, k + 1, src))
-            else:
-                heappop(cal)
+        if cal and cal[0][0] == now:
+            # releases due now; ``dirty`` is raised meanwhile so that they do not queue this
+            # CPU for a decision it is about to take anyway
+            was_dirty = self.dirty
+            self.dirty = True
+            while cal and cal[0][0] == now:
+                _, order, k, src = cal[0]
+                nxt = src.periodic(now, k)
+                if nxt >= 0:
+                    heapreplace(cal, (nxt, order, k + 1, src))
+                else:
+                    heappop(cal)
+            self.dirty = was_dirty
         queue = env._queue
-        if queue and queue[0][0] == now:  # more happens at this instant: decide after it
+        dirty = sim.dirty
+        if (queue and queue[0][0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
+            # more happens at this instant, or other components wait for a decision
             if not self.dirty:
                 self.dirty = True
-                sim.dirty.append(self)
+                dirty.append(self)
             sim.flush()
             return
-        dirty = sim.dirty
         if dirty:
-            if len(dirty) == 1 and dirty[0] is self:
-                dirty.clear()
-            else:
-                if not self.dirty:
-                    self.dirty = True
-                    dirty.append(self)
-                sim.flush()
-                return
+            dirty.clear()
         self.dispatch()
 
     # ------------------------------------------------------------------ end of run
