@@ -114,7 +114,13 @@ class Result:
             "flags": flags,
         }
         isrs = _columns(sim.isrs)
+        cpu_busy: list[tuple[int, int]] = []
         segments = _segments(_columns(sim.segments), jobs, isrs, np.asarray([q.cpu.index for q in sim.irqs] or [0], dtype=np.int64))
+        for c in sim.cpus:
+            on = segments["cpu"] == c.index
+            busy = segments["end"][on] - segments["start"][on]
+            kind = segments["kind"][on]
+            cpu_busy.append((int(busy[kind == 0].sum()), int(busy[kind == 1].sum())))
         return cls(
             model=sim.model,
             seed=sim.seed,
@@ -128,8 +134,8 @@ class Result:
             actuations=_columns(sim.actuations),
             chains=_columns(sim.chain_log),
             cpu_stats=[
-                {"busy_task": c.busy_task, "busy_isr": c.busy_isr, "context_switches": c.switches, "preemptions": c.preemptions}
-                for c in sim.cpus
+                {"busy_task": b[0], "busy_isr": b[1], "context_switches": c.switches, "preemptions": c.preemptions}
+                for c, b in zip(sim.cpus, cpu_busy)
             ],
             task_stats=[{"released": t.count, "skipped": t.skipped} for t in sim.tasks],
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],

@@ -76,10 +76,9 @@ class CpuRT:
         self.isr_pending: list = []
         self.isr_order = 0
         self.isr_stack: list[Isr] = []
+        self.aborts = False  # some task here may abort jobs (set by the simulator)
         self.dirty = False
-        # counters
-        self.busy_task = 0
-        self.busy_isr = 0
+        # counters (busy time is derived from the recorded executions)
         self.switches = 0
         self.preemptions = 0
         self._seg_write = sim.segments.write
@@ -87,6 +86,7 @@ class CpuRT:
         self._job_write = sim.jobs.write
         self._wake_cb = self._on_wake
         self._spare: Wake | None = None
+        self.ahead = -1
         self._job_pack = sim.jobs.pack
 
     # ------------------------------------------------------------------ inputs
@@ -148,10 +148,8 @@ class CpuRT:
             run.remaining -= elapsed
             run.split = True
             if run.is_isr:
-                self.busy_isr += elapsed
                 self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, self.since, now))
             else:
-                self.busy_task += elapsed
                 if self.rr:
                     self.q_left -= elapsed
                 self._seg_write(self._seg_pack(self.index, 0, run.task.index, run.index, self.since, now))
@@ -175,8 +173,14 @@ class CpuRT:
         ev._value = token
         heappush(env._queue, (t, NORMAL, next(env._eid), ev))
 
-    def dispatch(self) -> None:
-        """Decide what runs now, then re-arm the wake-up."""
+    def dispatch(self, ahead: bool = False) -> None:
+        """Decide what runs now, then re-arm the wake-up.
+
+        With ``ahead`` (only from this CPU's own wake-up handler), a wake-up earlier than every
+        event in SimPy's queue is not queued but left in ``self.ahead`` for the handler to
+        process at once: nothing else can happen before it, so this is exactly what the next
+        ``env.step()`` would do, without the round trip through the queue.
+        """
         self.dirty = False
         now = self.env._now
         pend = self.isr_pending
@@ -194,7 +198,7 @@ class CpuRT:
             chosen = cur = self.current
             ready = self.ready
             if ready:
-                if ready[0][1].aborted:
+                if self.aborts:
                     while ready and ready[0][1].aborted:
                         heappop(ready)
                 if ready:
@@ -219,7 +223,7 @@ class CpuRT:
                     if chosen.start < 0:
                         chosen.start = now
                         task = chosen.task
-                        if task.needs_read and not task.let:
+                        if task.read_at_start:
                             task.read(chosen, now)
                     if chosen is not self.last_job:
                         chosen.remaining += self.cs
@@ -239,6 +243,10 @@ class CpuRT:
             self.wake_at = t
             if t >= 0:
                 env = self.env
+                queue = env._queue
+                if ahead and queue and t < queue[0][0]:
+                    self.ahead = t
+                    return
                 ev = self._spare
                 if ev is None:
                     ev = _new_wake(Wake)
@@ -269,9 +277,18 @@ class CpuRT:
         self._spare = ev
         if ev._value != self.token:
             return  # stale: re-armed since
-        self.wake_at = -1
         env = self.env
-        now = env._now
+        while True:
+            self._wake(env._now)
+            t = self.ahead
+            if t < 0:
+                return
+            self.ahead = -1
+            env._now = t  # run ahead: see dispatch()
+
+    def _wake(self, now: int) -> None:
+        """The wake-up at ``now``: completion, due releases, then the decision."""
+        env = self.env
         sim = self.sim
         if self.done_at == now:
             run = self.running
@@ -281,7 +298,6 @@ class CpuRT:
             self.running = None
             self.done_at = -1
             if run.is_isr:
-                self.busy_isr += elapsed
                 if run.remaining <= 0:
                     if run.split:
                         self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
@@ -291,7 +307,6 @@ class CpuRT:
                     self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
                     run.split = True
             else:
-                self.busy_task += elapsed
                 task = run.task
                 if self.rr:
                     self.q_left -= elapsed
@@ -302,7 +317,7 @@ class CpuRT:
                         self._job_write(self._job_pack(task.index, run.index, run.release, run.start, now, 8))
                     else:
                         self._job_write(self._job_pack(task.index, run.index, run.release, run.start, now, 0))
-                    if task.special or task.has_outputs:
+                    if task.after_done:
                         task.done(run, now)
                 else:  # the round-robin quantum expired
                     self._seg_write(self._seg_pack(self.index, 0, task.index, run.index, since, now))
@@ -332,7 +347,7 @@ class CpuRT:
             return
         if dirty:
             dirty.clear()
-        self.dispatch()
+        self.dispatch(True)
 
     # ------------------------------------------------------------------ end of run
 

@@ -241,6 +241,8 @@ class TaskRT:
         self.needs_read = False
         self.special = self.let or self.policy != "continue"
         self.has_outputs = False
+        self.after_done = False  # completion needs more than recording (outputs, policies)
+        self.read_at_start = False
 
     # -------------------------------------------------------------- activation
 
@@ -518,6 +520,10 @@ class Simulator:
         for t in self.tasks:
             t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
             t.has_outputs = bool(t.out_msgs or t.out_devs or t.followers or t.chain_ends)
+            t.after_done = t.special or t.has_outputs
+            t.read_at_start = t.needs_read and not t.let
+            if t.policy == "abort":
+                t.cpu.aborts = True
 
     # -------------------------------------------------------------- kernel services
 
@@ -547,11 +553,6 @@ class Simulator:
             c = dirty.pop(0)
             if c.dirty:
                 c.dispatch()
-
-    def job_started(self, job: Job, now: int) -> None:
-        task = job.task
-        if not task.let:
-            task.read(job, now)
 
     def job_done(self, job: Job, now: int) -> None:
         t = job.task
