@@ -26,10 +26,15 @@ def _columns(table: Table) -> Columns:
     return table.to_columns()
 
 
+def _whole_jobs(jobs: Columns) -> np.ndarray:
+    """Jobs that ran uninterrupted from start to finish (their one slice is not recorded)."""
+    return (jobs["start"] >= 0) & (jobs["finish"] >= 0) & ((jobs["flags"] & JOB_SPLIT) == 0) & (jobs["finish"] > jobs["start"])
+
+
 def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray) -> Columns:
     """All execution slices: those recorded for interrupted items, plus the single slice
     [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU and time."""
-    whole = (jobs["start"] >= 0) & (jobs["finish"] >= 0) & ((jobs["flags"] & JOB_SPLIT) == 0) & (jobs["finish"] > jobs["start"])
+    whole = _whole_jobs(jobs)
     iw = isrs["split"] == 0
     parts = [
         split,
@@ -63,7 +68,8 @@ class Result:
     seed: int
     end: int
     jobs: Columns
-    segments: Columns
+    split_segments: Columns  # the slices of interrupted jobs and ISRs only: see ``segments``
+    irq_cpu: list[int]
     isrs: Columns
     messages: Columns
     bus_frames: Columns
@@ -80,7 +86,8 @@ class Result:
 
     @classmethod
     def from_simulator(cls, sim: Simulator, unfinished: list[Job]) -> Result:
-        """Assemble the tables of a finished run (derived columns computed here, off the hot path)."""
+        """Assemble the tables of a finished run (derived columns computed here, off the hot
+        path, one column at a time to keep the peak memory low)."""
         jobs = _columns(sim.jobs)
         if unfinished:
             extra = {
@@ -91,22 +98,29 @@ class Result:
                 "finish": [-1] * len(unfinished),
                 "flags": [JOB_UNFINISHED | (JOB_SPLIT if j.split else 0) for j in unfinished],
             }
-            jobs = {c: np.concatenate([jobs[c], np.asarray(extra[c], dtype=np.int64)]) for c in jobs}
+            for c in jobs:
+                jobs[c] = np.concatenate([jobs[c], np.asarray(extra[c], dtype=np.int64)])
         order = np.lexsort((jobs["job"], jobs["task"], jobs["release"]))
-        jobs = {c: v[order] for c, v in jobs.items()}
+        for c in jobs:
+            jobs[c] = jobs[c][order]
+        del order
         # derived columns: cpu (tasks are partitioned), absolute deadline, missed
+        task = jobs["task"]
         task_cpu = np.asarray([t.cpu.index for t in sim.tasks] or [0], dtype=np.int64)
         rel_dl = np.asarray([t.rel_deadline if t.rel_deadline is not None else -1 for t in sim.tasks] or [0], dtype=np.int64)
-        rd = rel_dl[jobs["task"]]
+        rd = rel_dl[task]
         deadline = np.where(rd >= 0, jobs["release"] + rd, NO_DEADLINE)
+        del rd
         flags = jobs["flags"]
         late = (jobs["finish"] >= 0) & (jobs["finish"] > deadline)
-        cut = ((flags & JOB_UNFINISHED) != 0) & (deadline < sim.end)
-        flags = flags | np.where(late | cut | ((flags & JOB_ABORTED) != 0), JOB_MISSED, 0)
+        late |= ((flags & JOB_UNFINISHED) != 0) & (deadline < sim.end)
+        late |= (flags & JOB_ABORTED) != 0
+        flags |= np.where(late, JOB_MISSED, 0)
+        del late
         jobs = {
-            "task": jobs["task"],
+            "task": task,
             "job": jobs["job"],
-            "cpu": task_cpu[jobs["task"]],
+            "cpu": task_cpu[task],
             "release": jobs["release"],
             "start": jobs["start"],
             "finish": jobs["finish"],
@@ -114,34 +128,46 @@ class Result:
             "flags": flags,
         }
         isrs = _columns(sim.isrs)
-        cpu_busy: list[tuple[int, int]] = []
-        segments = _segments(_columns(sim.segments), jobs, isrs, np.asarray([q.cpu.index for q in sim.irqs] or [0], dtype=np.int64))
+        split = _columns(sim.segments)
+        irq_cpu = [q.cpu.index for q in sim.irqs]
+        whole = _whole_jobs(jobs)
+        cpu_stats = []
         for c in sim.cpus:
-            on = segments["cpu"] == c.index
-            busy = segments["end"][on] - segments["start"][on]
-            kind = segments["kind"][on]
-            cpu_busy.append((int(busy[kind == 0].sum()), int(busy[kind == 1].sum())))
+            on_jobs = whole & (jobs["cpu"] == c.index)
+            task_busy = int((jobs["finish"][on_jobs] - jobs["start"][on_jobs]).sum())
+            on = split["cpu"] == c.index
+            seg = split["end"][on] - split["start"][on]
+            kind = split["kind"][on]
+            task_busy += int(seg[kind == 0].sum())
+            isr_busy = int(seg[kind == 1].sum())
+            mine = np.isin(isrs["irq"], [i for i, cpu in enumerate(irq_cpu) if cpu == c.index]) & (isrs["split"] == 0)
+            isr_busy += int((isrs["finish"][mine] - isrs["start"][mine]).sum())
+            cpu_stats.append({"busy_task": task_busy, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions})
         return cls(
             model=sim.model,
             seed=sim.seed,
             end=sim.end,
             jobs=jobs,
-            segments=segments,
-            isrs={c: v for c, v in isrs.items() if c != "split"},
+            split_segments=split,
+            irq_cpu=irq_cpu,
+            isrs=isrs,
             messages=_columns(sim.messages),
             bus_frames=_columns(sim.bus_frames),
             samples=_columns(sim.samples),
             actuations=_columns(sim.actuations),
             chains=_columns(sim.chain_log),
-            cpu_stats=[
-                {"busy_task": b[0], "busy_isr": b[1], "context_switches": c.switches, "preemptions": c.preemptions}
-                for c, b in zip(sim.cpus, cpu_busy)
-            ],
+            cpu_stats=cpu_stats,
             task_stats=[{"released": t.count, "skipped": t.skipped} for t in sim.tasks],
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],
             bus_ports=[[(p.name, p.busy_ns, p.frames) for p in b.ports] for b in sim.buses],
             irq_counts=[q.count for q in sim.irqs],
         )
+
+    @cached_property
+    def segments(self) -> Columns:
+        """Every execution slice (cpu, kind 0 task / 1 ISR, owner, index, start, end), sorted by
+        CPU and time; built on first use (the trace and the Gantt chart need it)."""
+        return _segments(self.split_segments, self.jobs, self.isrs, np.asarray(self.irq_cpu or [0], dtype=np.int64))
 
     # ------------------------------------------------------------------ views
 

@@ -42,8 +42,12 @@ class Table:
     def __len__(self) -> int:
         return len(self.buf) // (8 * len(self.columns))
 
-    def to_columns(self) -> dict[str, np.ndarray]:
-        """The table as named int64 numpy columns (copies)."""
+    def to_columns(self, release: bool = True) -> dict[str, np.ndarray]:
+        """The table as named int64 numpy columns; with ``release`` the row buffer is freed."""
         n = len(self.columns)
-        data = np.frombuffer(bytes(self.buf), dtype=np.int64).reshape(-1, n)
-        return {c: data[:, i].copy() for i, c in enumerate(self.columns)}
+        data = np.frombuffer(self.buf, dtype=np.int64).reshape(-1, n)
+        out = {c: data[:, i].copy() for i, c in enumerate(self.columns)}
+        del data
+        if release:
+            self.buf.clear()
+        return out

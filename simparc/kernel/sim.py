@@ -11,11 +11,10 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Mapping
-from heapq import heappush
 from typing import Any
 
 import simpy
-from simpy.events import NORMAL, Event, Timeout
+from simpy.events import Event, Timeout
 
 from ..config import Architecture, Task, resolve_code
 from ..errors import SimparcError
@@ -48,9 +47,9 @@ class Job:
         "key",
         "origins",
         "outputs",
-        "split",
         "release",
         "remaining",
+        "split",
         "start",
         "task",
         "trigger_data",
@@ -76,7 +75,7 @@ class Job:
 class Isr:
     """One execution of an interrupt service routine."""
 
-    __slots__ = ("irq", "priority", "raised", "remaining", "seq", "start", "split")
+    __slots__ = ("irq", "priority", "raised", "remaining", "seq", "split", "start")
     is_isr = True
 
     def __init__(self, irq: int, seq: int, priority: int, remaining: int, raised: int):

@@ -19,9 +19,9 @@ from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, M
 from ..kernel.sim import NO_DEADLINE
 from ..result import Result
 from ..units import format_ns
-from .trace import chrome_trace
+from .trace import write_chrome_trace
 
-__all__ = ["JOB_COLUMNS", "atomic_folder", "write_jobs_csv", "write_messages_csv", "write_run"]
+__all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_messages_csv", "write_run"]
 
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted")
 
@@ -32,6 +32,9 @@ def atomic_folder(target: Path) -> Iterator[Path]:
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once in place, not mkdtemp's 0700
     try:
         yield tmp
     except BaseException:
@@ -50,22 +53,31 @@ def _s(ns: int) -> str:
     return format_ns(ns) if ns >= 0 else ""
 
 
+def chunks(columns: dict[str, np.ndarray], names: tuple[str, ...], size: int = 65536) -> Iterator[tuple[list[int], ...]]:
+    """The named columns as Python lists, ``size`` rows at a time (bounded memory)."""
+    n = len(columns[names[0]])
+    for a in range(0, n, size):
+        yield tuple(columns[c][a : a + size].tolist() for c in names)
+
+
 def write_jobs_csv(r: Result, path: Path) -> None:
     """One row per job; times in exact decimal seconds."""
-    j = r.jobs
     tasks = r.task_names
     cpus = r.cpu_names
     with open(path, "w", encoding="utf-8", newline="") as f:
         f.write(",".join(JOB_COLUMNS) + "\n")
-        for t, k, c, rel, st, fin, dl, fl in zip(
-            *(j[c].tolist() for c in ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags"))
-        ):
-            done = fin >= 0 and not fl & JOB_ABORTED
-            f.write(
-                f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"
-                f"{format_ns(fin - rel) if done else ''},{format_ns(dl) if dl != NO_DEADLINE else ''},"
-                f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0}\n"
-            )
+        for part in chunks(r.jobs, ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags")):
+            f.writelines(_job_rows(tasks, cpus, part))
+
+
+def _job_rows(tasks: list[str], cpus: list[str], part: tuple[list[int], ...]) -> Iterator[str]:
+    for t, k, c, rel, st, fin, dl, fl in zip(*part):
+        done = fin >= 0 and not fl & JOB_ABORTED
+        yield (
+            f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"
+            f"{format_ns(fin - rel) if done else ''},{format_ns(dl) if dl != NO_DEADLINE else ''},"
+            f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0}\n"
+        )
 
 
 def write_messages_csv(r: Result, path: Path) -> None:
@@ -101,8 +113,7 @@ def write_run(
         (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
         write_jobs_csv(r, tmp / "jobs.csv")
         write_messages_csv(r, tmp / "messages.csv")
-        with open(tmp / "trace.json", "w", encoding="utf-8") as f:
-            json.dump(chrome_trace(r), f, separators=(",", ":"))
+        write_chrome_trace(r, tmp / "trace.json")
         if plots:
             from .plots import gantt
 

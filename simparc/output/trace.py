@@ -3,6 +3,9 @@ tasks, one per CPU for its ISRs, one per bus port; instants for releases and dea
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 from ..kernel.record import JOB_MISSED
@@ -20,39 +23,64 @@ def _us(ns: int) -> float:
 
 def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
     """The trace document (``{"traceEvents": [...]}``; times in microseconds)."""
+    meta: dict[str, Any] = {}
+    events = list(trace_events(r, max_events, meta))
+    return {"traceEvents": events, "displayTimeUnit": "ns", "otherData": meta}
+
+
+def write_chrome_trace(r: Result, path: Path, max_events: int = MAX_EVENTS) -> None:
+    """Stream the trace document to ``path`` (events are never all in memory at once)."""
+    meta: dict[str, Any] = {}
+    with open(path, "w", encoding="utf-8") as f:
+        f.write('{"traceEvents":[')
+        first = True
+        for ev in trace_events(r, max_events, meta):
+            if not first:
+                f.write(",")
+            f.write(json.dumps(ev, separators=(",", ":")))
+            first = False
+        f.write('],"displayTimeUnit":"ns","otherData":' + json.dumps(meta) + "}")
+
+
+def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[dict[str, Any]]:
+    """The trace's events in order; ``meta`` receives the document's ``otherData``."""
+    from .files import chunks
+
     m = r.model
     tasks = r.task_names
     irqs = [q.name for q in m.interrupts]
-    ev: list[dict[str, Any]] = [
-        {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}},
-        {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}},
-    ]
+    msgs = [x.name for x in m.messages]
+    meta.update({"model": m.name, "seed": r.seed, "truncated": False})
+    yield {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}}
+    yield {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}}
     for i, c in enumerate(m.cpus):
-        ev.append({"ph": "M", "pid": 1, "tid": 2 * i, "name": "thread_name", "args": {"name": f"{c.name} tasks"}})
-        ev.append({"ph": "M", "pid": 1, "tid": 2 * i + 1, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}})
-        ev.append({"ph": "M", "pid": 1, "tid": 2 * i, "name": "thread_sort_index", "args": {"sort_index": 2 * i}})
+        yield {"ph": "M", "pid": 1, "tid": 2 * i, "name": "thread_name", "args": {"name": f"{c.name} tasks"}}
+        yield {"ph": "M", "pid": 1, "tid": 2 * i + 1, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}}
     port_tid: dict[tuple[int, int], int] = {}
     for b, ports in enumerate(r.bus_ports):
         for p, (name, _, _) in enumerate(ports):
-            tid = len(port_tid)
-            port_tid[(b, p)] = tid
+            port_tid[(b, p)] = tid = len(port_tid)
             label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
-            ev.append({"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}})
-    s = r.segments
+            yield {"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}}
     n = 0
-    cut = False
-    for cpu, kind, owner, idx, start, end in zip(*(s[c].tolist() for c in ("cpu", "kind", "owner", "index", "start", "end"))):
-        if n >= max_events:
-            cut = True
-            break
-        n += 1
-        if kind == 0:
-            ev.append(
-                {"ph": "X", "pid": 1, "tid": 2 * cpu, "name": tasks[owner], "ts": _us(start), "dur": _us(end - start), "args": {"job": idx}}
-            )
-        else:
-            ev.append(
-                {
+    for part in chunks(r.segments, ("cpu", "kind", "owner", "index", "start", "end")):
+        for cpu, kind, owner, idx, start, end in zip(*part):
+            if n >= max_events:
+                meta["truncated"] = True
+                return
+            n += 1
+            if kind == 0:
+                yield {
+                    "ph": "X",
+                    "pid": 1,
+                    "tid": 2 * cpu,
+                    "name": tasks[owner],
+                    "ts": _us(start),
+                    "dur": _us(end - start),
+                    "args": {"job": idx},
+                }
+            else:
+                yield {
                     "ph": "X",
                     "pid": 1,
                     "tid": 2 * cpu + 1,
@@ -61,16 +89,13 @@ def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
                     "dur": _us(end - start),
                     "args": {"n": idx},
                 }
-            )
-    f = r.bus_frames
-    msgs = [x.name for x in m.messages]
-    for b, p, msg, seq, frame, start, end in zip(*(f[c].tolist() for c in ("bus", "port", "message", "seq", "frame", "start", "end"))):
-        if n >= max_events:
-            cut = True
-            break
-        n += 1
-        ev.append(
-            {
+    for part in chunks(r.bus_frames, ("bus", "port", "message", "seq", "frame", "start", "end")):
+        for b, p, msg, seq, frame, start, end in zip(*part):
+            if n >= max_events:
+                meta["truncated"] = True
+                return
+            n += 1
+            yield {
                 "ph": "X",
                 "pid": 2,
                 "tid": port_tid[(b, p)],
@@ -79,11 +104,11 @@ def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
                 "dur": _us(end - start),
                 "args": {"seq": seq, "frame": frame},
             }
-        )
     j = r.jobs
-    for t, k, cpu, fin, fl in zip(*(j[c].tolist() for c in ("task", "job", "cpu", "finish", "flags"))):
-        if fl & JOB_MISSED and n < max_events:
-            n += 1
-            at = fin if fin >= 0 else r.end
-            ev.append({"ph": "i", "pid": 1, "tid": 2 * cpu, "name": f"miss {tasks[t]}#{k}", "ts": _us(at), "s": "t"})
-    return {"traceEvents": ev, "displayTimeUnit": "ns", "otherData": {"model": m.name, "seed": r.seed, "truncated": cut}}
+    missed = (j["flags"] & JOB_MISSED) != 0
+    for t, k, cpu, fin in zip(*(j[c][missed].tolist() for c in ("task", "job", "cpu", "finish"))):
+        if n >= max_events:
+            meta["truncated"] = True
+            return
+        n += 1
+        yield {"ph": "i", "pid": 1, "tid": 2 * cpu, "name": f"miss {tasks[t]}#{k}", "ts": _us(fin if fin >= 0 else r.end), "s": "t"}
