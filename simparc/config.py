@@ -569,20 +569,14 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                 resolve_code(t.code)
             except Exception as exc:  # an import of user code can raise anything
                 bad(p + ("code",), f"cannot import {t.code!r}: {type(exc).__name__}: {exc}")
-        for j, r in enumerate(t.reads):
-            msg = next((x for x in m.messages if x.name == r), None)
-            if msg is not None:
-                if msg.to != t.name:
-                    bad(p + ("reads", j), f"message {r!r} is addressed to {msg.to!r}, not to this task")
-            elif not any(d.name == r for d in m.devices):
-                bad(p + ("reads", j), f"no device or message named {r!r}")
-        for j, w in enumerate(t.writes):
-            msg = next((x for x in m.messages if x.name == w), None)
-            if msg is not None:
-                if msg.from_ != t.name:
-                    bad(p + ("writes", j), f"message {w!r} is sent by {msg.from_!r}, not by this task")
-            elif not any(d.name == w for d in m.devices):
-                bad(p + ("writes", j), f"no device or message named {w!r}")
+        for key, end, verb in (("reads", "to", "addressed to"), ("writes", "from_", "sent by")):
+            for j, ref_name in enumerate(getattr(t, key)):
+                msg = next((x for x in m.messages if x.name == ref_name), None)
+                if msg is not None:
+                    if getattr(msg, end) != t.name:
+                        bad(p + (key, j), f"message {ref_name!r} is {verb} {getattr(msg, end)!r}, not this task")
+                elif not any(d.name == ref_name for d in m.devices):
+                    bad(p + (key, j), f"no device or message named {ref_name!r}")
 
     for i, t in enumerate(m.tasks):  # completion-trigger cycles
         seen_chain = [t.name]

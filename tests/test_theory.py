@@ -87,6 +87,16 @@ def test_deadline_monotonic_default():
     assert r.worst_response("fast") == 6 * MS
 
 
+def assert_within_bounds(text: str, n: int) -> None:
+    """Every task's simulated worst case is at most its analytic bound (where there is one)."""
+    rep = analyze(model(text))
+    r = simulate(text)
+    for i in range(n):
+        b = rep.get("task", f"t{i}").bound
+        if b is not None:
+            assert r.worst_response(f"t{i}") <= b
+
+
 # ---------------------------------------------------------------------------- exact at the critical instant
 
 periods = st.sampled_from([2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 24, 30])
@@ -125,12 +135,7 @@ def test_offsets_jitter_and_context_switches_stay_below_the_bound(ts, cs_us, jit
         for i, (c, t) in enumerate(ts)
     )
     text = f"duration: 400 ms\nseed: {seed}\ncpus:\n  - {{name: c, scheduler: fixed_priority, context_switch: {cs_us} us}}\ninterrupts:\n  - {{name: tick, cpu: c, handler: 50 us, period: 3 ms}}\ntasks:\n{tasks}\n"
-    rep = analyze(model(text))
-    r = simulate(text)
-    for i in range(len(ts)):
-        b = rep.get("task", f"t{i}").bound
-        if b is not None:
-            assert r.worst_response(f"t{i}") <= b
+    assert_within_bounds(text, len(ts))
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -142,12 +147,7 @@ def test_non_preemptive_stays_below_davis_bound(ts, seed):
         for i, (c, t) in enumerate(ts)
     )
     text = f"duration: 300 ms\nseed: {seed}\ncpus:\n  - {{name: c, scheduler: fixed_priority_np, context_switch: 5 us}}\ntasks:\n{tasks}\n"
-    rep = analyze(model(text))
-    r = simulate(text)
-    for i in range(len(ts)):
-        b = rep.get("task", f"t{i}").bound
-        if b is not None:
-            assert r.worst_response(f"t{i}") <= b
+    assert_within_bounds(text, len(ts))
 
 
 def test_non_preemptive_blocking_is_exact_in_discrete_time():

@@ -37,6 +37,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
             port_row[(bi, pi)] = len(rows)
             rows.append(m.buses[bi].name if len(ports) == 1 else f"{m.buses[bi].name} {name}")
     unit, scale = ("ms", 1e6) if b - a >= 2_000_000 else ("us", 1e3)
+    thin = (b - a) / scale / 600  # narrowest bar drawn, so short ISRs and frames stay visible
     cmap = plt.get_cmap("tab10" if len(m.tasks) <= 10 else "tab20")
     fig, ax = plt.subplots(figsize=(12, 1.0 + 0.7 * len(rows)))
     s = r.segments
@@ -46,11 +47,20 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         y = len(rows) - 1 - cpu
         if kind == 0:
             ax.broken_barh(
-                [((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.35, 0.7), facecolors=cmap(owner % cmap.N), edgecolor="black", linewidth=0.3
+                [(x0 / scale, max(thin, (x1 - x0) / scale))],
+                (y - 0.35, 0.7),
+                facecolors=cmap(owner % cmap.N),
+                edgecolor="black",
+                linewidth=0.3,
             )
         else:
             ax.broken_barh(
-                [((x0 - a) / scale, (x1 - x0) / scale)], (y - 0.45, 0.9), facecolors="black", hatch="////", edgecolor="white", linewidth=0
+                [(x0 / scale, max(thin, (x1 - x0) / scale))],
+                (y - 0.45, 0.9),
+                facecolors="black",
+                hatch="////",
+                edgecolor="white",
+                linewidth=0,
             )
     f = r.bus_frames
     sel = (f["end"] > a) & (f["start"] < b)
@@ -58,7 +68,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         x0, x1 = max(start, a), min(end, b)
         y = len(rows) - 1 - port_row[(bus, port)]
         ax.broken_barh(
-            [((x0 - a) / scale, (x1 - x0) / scale)],
+            [(x0 / scale, max(thin, (x1 - x0) / scale))],
             (y - 0.35, 0.7),
             facecolors=plt.get_cmap("Pastel1")(msg % 9),
             edgecolor="black",
@@ -68,14 +78,14 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     sel = (j["release"] >= a) & (j["release"] < b)
     for t, cpu, rel in zip(*(j[c][sel].tolist() for c in ("task", "cpu", "release"))):
         y = len(rows) - 1 - cpu
-        ax.plot([(rel - a) / scale], [y + 0.42], marker="v", markersize=4, color=cmap(t % cmap.N))
+        ax.plot([rel / scale], [y + 0.42], marker="v", markersize=4, color=cmap(t % cmap.N))
     miss = sel & ((j["flags"] & JOB_MISSED) != 0)
     for cpu, fin in zip(j["cpu"][miss].tolist(), j["finish"][miss].tolist()):
         if 0 <= fin <= b:
-            ax.plot([(fin - a) / scale], [len(rows) - 1 - cpu], marker="x", color="red", markersize=8, mew=2)
+            ax.plot([fin / scale], [len(rows) - 1 - cpu], marker="x", color="red", markersize=8, mew=2)
     ax.set_yticks(np.arange(len(rows)), list(reversed(rows)))
-    ax.set_xlim(0, (b - a) / scale)
-    ax.set_xlabel(f"time from {a / 1e9:g} s [{unit}]")
+    ax.set_xlim(a / scale, b / scale)
+    ax.set_xlabel(f"time [{unit}]")
     handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % cmap.N)) for i in range(len(m.tasks))]
     labels = [t.name for t in m.tasks]
     if m.interrupts:
