@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from simparc.analysis import analyze
 
 from .conftest import MS, US, model, simulate
@@ -175,3 +178,32 @@ messages:
     first = msgs(r1, "m")
     deliveries = [d for _, _, d in first if d >= 0]
     assert r1.task_jobs("q")["release"].tolist() == [d + 50 * US for d in deliveries]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(st.tuples(st.sampled_from([5, 10, 20, 25, 50]), st.integers(1, 8), st.integers(0, 900)), min_size=2, max_size=6),
+    st.sampled_from(["125 kbit/s", "250 kbit/s", "500 kbit/s"]),
+    st.integers(0, 2**16),
+)
+def test_can_latencies_stay_below_the_analysis(msgs_spec, rate, seed):
+    # one sender task per message (period, payload bytes, offset in us), identifiers by order
+    tasks = "\n".join(
+        f"  - {{name: p{i}, cpu: a, period: {p} ms, offset: {off} us, wcet: 50 us, priority: {i},"
+        f" execution_time: {{distribution: uniform, min: 10 us, max: 50 us}}}}"
+        for i, (p, _, off) in enumerate(msgs_spec)
+    )
+    messages = "\n".join(
+        f"  - {{name: m{i}, from: p{i}, to: q, bus: can0, size: {s} B, priority: {i}}}" for i, (_, s, _) in enumerate(msgs_spec)
+    )
+    text = (
+        TWO_CPUS.replace("DUR", "500 ms").replace("seed: 3", f"seed: {seed}")
+        + f"buses: [{{name: can0, kind: can, bandwidth: {rate}}}]\ntasks:\n{tasks}\n  - {{name: q, cpu: b, period: 10 ms, wcet: 1 ms}}\nmessages:\n{messages}\n"
+    )
+    rep = analyze(model(text))
+    r = simulate(text)
+    for i in range(len(msgs_spec)):
+        bound = rep.get("message", f"m{i}").bound
+        lat = [d - s for s, _, d in msgs(r, f"m{i}")]
+        if bound is not None and lat:
+            assert max(lat) <= bound
