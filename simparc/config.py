@@ -38,10 +38,13 @@ __all__ = [
     "Device",
     "Interrupt",
     "Message",
+    "PlantSpec",
     "Task",
     "apply_overrides",
+    "build_plant",
     "load",
     "load_data",
+    "plant_quantity",
     "resolve_code",
     "warnings_for",
 ]
@@ -149,6 +152,10 @@ class Device(_Model):
     latency: NonNegativeDuration = Field(0, description="sensor: time from sampling to data ready")
     delay: NonNegativeDuration = Field(0, description="actuator: time from command to application")
     irq: str | None = Field(None, description="interrupt raised when a sensor's data is ready")
+    sensor: str | None = Field(None, description="sensor: the plant sensor it reads (plant.sensors)")
+    inputs: tuple[str, ...] = Field((), description="actuator: the plant inputs it drives, in the order of the commanded values")
+    lag: NonNegativeDuration = Field(0, description="actuator: first-order lag time constant")
+    saturation: Annotated[float, Field(gt=0)] | None = Field(None, description="actuator: |command| limit, in the inputs' unit")
 
 
 class Interrupt(_Model):
@@ -251,6 +258,29 @@ class Chain(_Model):
     tasks: Annotated[tuple[str, ...], Field(min_length=2)]
 
 
+class Integrator(_Model):
+    """How the plant is integrated between I/O instants (inputs held constant)."""
+
+    method: Literal["rk4", "solve_ivp"] = Field(
+        "rk4", description="rk4: fixed-step Runge-Kutta 4 (fast); solve_ivp: scipy's adaptive RK45 (reference)"
+    )
+    step: PositiveDuration = Field(10_000_000, description="rk4: largest sub-step")
+    rtol: Annotated[float, Field(gt=0)] = 1e-9
+    atol: Annotated[float, Field(gt=0)] = 1e-9
+
+
+class PlantSpec(_Model):
+    """A continuous plant coupled to the devices (DESIGN decision 5: lazy integration)."""
+
+    model: CodeRef
+    params: dict[str, Any] = Field(default_factory=dict, description="the model's parameters (its own schema)")
+    initial: dict[str, Any] = Field(default_factory=dict, description="the model's initial values (its own schema)")
+    sensors: dict[str, dict[str, Any]] = Field(default_factory=dict, description="named sensors: {kind: ..., model-specific keys}")
+    integrator: Integrator = Integrator()
+    record: PositiveDuration = Field(100_000_000, description="period of timeseries.csv rows")
+    metrics: dict[str, Any] = Field(default_factory=dict, description="settings of the model's control metrics")
+
+
 class Architecture(_Model):
     """A whole architecture file."""
 
@@ -264,6 +294,7 @@ class Architecture(_Model):
     tasks: tuple[Task, ...] = ()
     messages: tuple[Message, ...] = ()
     chains: tuple[Chain, ...] = ()
+    plant: PlantSpec | None = None
 
     def task(self, name: str) -> Task:
         return next(t for t in self.tasks if t.name == name)
@@ -372,6 +403,10 @@ def _allowed_keys(path: Sequence[str | int], data: Any) -> list[str]:
             model = Mailbox
         elif model is Bus and seg == "slots":
             model = Slot
+        elif model is Architecture and seg == "plant":
+            model = PlantSpec
+        elif model is PlantSpec and seg == "integrator":
+            model = Integrator
         else:
             return []
     assert model is not None
@@ -526,6 +561,11 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             bad(("devices", i, key), "applies to sensors only")
         if dev.kind == "sensor" and dev.delay:
             bad(("devices", i, "delay"), "applies to actuators only (a sensor's answer time is 'latency')")
+        if dev.kind == "sensor" and (dev.inputs or dev.lag or dev.saturation is not None):
+            key = "inputs" if dev.inputs else "lag" if dev.lag else "saturation"
+            bad(("devices", i, key), "applies to actuators only")
+        if dev.kind == "actuator" and dev.sensor is not None:
+            bad(("devices", i, "sensor"), "applies to sensors only")
 
     cpu_of: dict[str, str] = {}
     for i, t in enumerate(m.tasks):
@@ -655,6 +695,86 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             linked = tb.trigger == a or any(x.from_ == a and x.to == b for x in m.messages)
             if not linked:
                 bad(("chains", i, "tasks", j), f"{b!r} neither receives a message from {a!r} nor is triggered by it")
+    issues.extend(check_plant(m, data, lines))
+    return issues
+
+
+def plant_quantity(value: Any, dimension: str) -> float:
+    """The quantity reader handed to plant models: units as everywhere else, SI floats out
+    (``dimension`` ``number``: a plain number)."""
+    if dimension == "number":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError("expected a number")
+        return float(value)
+    v = parse_quantity(value, dimension)
+    return float(v) / 1e9 if dimension == "duration" else float(v)
+
+
+def build_plant(spec: PlantSpec) -> tuple[Any, dict[str, Any]]:
+    """Instantiate the plant model and its sensor functions (``ValueError((path), msg)`` on a
+    bad parameter, the path relative to ``plant``)."""
+    cls = resolve_code(spec.model)
+    try:
+        model = cls.from_config(spec.params, spec.initial, plant_quantity)
+    except ValueError as exc:
+        path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
+        if not path or path[0] != "initial":
+            path = ("params", *path)
+        raise ValueError(path, msg) from None
+    sensors = {}
+    for name, sspec in spec.sensors.items():
+        try:
+            sensors[name] = model.sensor(sspec, plant_quantity)
+        except ValueError as exc:
+            path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
+            raise ValueError(("sensors", name, *path), msg) from None
+    return model, sensors
+
+
+def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
+    """The plant section against its model, and devices against the plant."""
+    issues: list[Issue] = []
+
+    def bad(path: tuple[str | int, ...], msg: str) -> None:
+        issues.append(locate(lines, data, path, msg))
+
+    plant_inputs: tuple[str, ...] = ()
+    sensors: dict[str, Any] = {}
+    if m.plant is not None:
+        try:
+            cls = resolve_code(m.plant.model)
+        except Exception as exc:
+            bad(("plant", "model"), f"cannot import {m.plant.model!r}: {type(exc).__name__}: {exc}")
+            return issues
+        for attr in ("from_config", "derivatives", "initial_state", "STATE", "INPUTS"):
+            if not hasattr(cls, attr):
+                bad(("plant", "model"), f"{m.plant.model!r} is not a plant model (it has no {attr!r})")
+                return issues
+        plant_inputs = tuple(cls.INPUTS)
+        try:
+            _, sensors = build_plant(m.plant)
+            if hasattr(cls, "check_metrics") and m.plant.metrics:
+                try:
+                    cls.check_metrics(m.plant.metrics, plant_quantity)
+                except ValueError as exc:
+                    path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
+                    raise ValueError(("metrics", *path), msg) from None
+        except ValueError as exc:
+            path, msg = exc.args
+            bad(("plant", *path), str(msg))
+            return issues
+    for i, dev in enumerate(m.devices):
+        if dev.sensor is not None:
+            if m.plant is None:
+                bad(("devices", i, "sensor"), "there is no plant to sense (add a 'plant' section)")
+            elif dev.sensor not in sensors:
+                bad(("devices", i, "sensor"), f"no plant sensor named {dev.sensor!r}" + _suggest(dev.sensor, sensors))
+        for j, inp in enumerate(dev.inputs):
+            if m.plant is None:
+                bad(("devices", i, "inputs"), "there is no plant to drive (add a 'plant' section)")
+                break
+            if inp not in plant_inputs:
+                bad(("devices", i, "inputs", j), f"the plant has no input {inp!r}; its inputs are {', '.join(plant_inputs)}")
     return issues
 
 

@@ -110,5 +110,9 @@ def summarize(r: Result) -> dict[str, Any]:
     for i, c in enumerate(m.chains):
         mask = ch["chain"] == i
         out["chains"][c.name] = {"samples": int(mask.sum()), "latency": stats(ch["end"][mask] - ch["origin"][mask])}
+    if r.control is not None:
+        out["control"] = r.control
+    if "ideal" in r.extra:
+        out["ideal"] = r.extra["ideal"]
     out["warnings"] = list(r.warnings)
     return out

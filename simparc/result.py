@@ -60,6 +60,41 @@ def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray)
     return {c: v[order] for c, v in seg.items()}
 
 
+def rows_to_columns(rows: list[dict[str, Any]]) -> Columns:
+    """Recorded rows (dicts) as columns; a signal missing from a row is NaN."""
+    names: dict[str, None] = {}
+    for row in rows:
+        for k in row:
+            names.setdefault(k, None)
+    cols = {k: np.array([row.get(k, np.nan) for row in rows], dtype=float) for k in names if k != "t"}
+    return {"t": np.array([row["t"] for row in rows], dtype=np.int64), **cols}
+
+
+def plant_outputs(sim: Any) -> tuple[Columns | None, dict[str, Any] | None]:
+    """Timeseries and control metrics of a run with a plant (None, None without)."""
+    plant = sim.plant
+    if plant is None:
+        return None, None
+    plant.advance(sim.end)
+    ts = rows_to_columns(plant.rows)
+    control = control_metrics(plant.model, ts, sim.model.plant, plant.collided_at, plant.min_clearance)
+    return ts, control
+
+
+def control_metrics(model: Any, ts: Columns, spec: Any, collided_at: int | None, min_clearance: float) -> dict[str, Any]:
+    """The model's own control metrics, plus the collision facts every plant shares."""
+    from .config import plant_quantity
+
+    out: dict[str, Any] = {}
+    fn = getattr(model, "control_metrics", None)
+    if fn is not None:
+        out.update(fn(ts, spec.metrics, plant_quantity, spec.record / 1e9))
+    out["collided"] = collided_at is not None
+    out["collision_time"] = None if collided_at is None else collided_at / 1e9
+    out["min_clearance"] = None if not np.isfinite(min_clearance) else float(min_clearance)
+    return out
+
+
 @dataclass
 class Result:
     """The outcome of one simulation (times in integer nanoseconds)."""
@@ -81,6 +116,9 @@ class Result:
     message_stats: list[dict[str, int]]
     bus_ports: list[list[tuple[str, int, int]]]  # per bus: (port name, busy ns, frames)
     irq_counts: list[int]
+    timeseries: Columns | None = None  # plant runs: one row per record period (SI floats, t in ns)
+    control: dict[str, Any] | None = None  # plant runs: the model's control metrics
+    plant: Any = None  # plant runs: the model object (for plots)
     warnings: list[str] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -143,7 +181,11 @@ class Result:
             mine = np.isin(isrs["irq"], [i for i, cpu in enumerate(irq_cpu) if cpu == c.index]) & (isrs["split"] == 0)
             isr_busy += int((isrs["finish"][mine] - isrs["start"][mine]).sum())
             cpu_stats.append({"busy_task": task_busy, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions})
+        ts, control = plant_outputs(sim)
         return cls(
+            timeseries=ts,
+            control=control,
+            plant=sim.plant.model if sim.plant is not None else None,
             model=sim.model,
             seed=sim.seed,
             end=sim.end,

@@ -9,9 +9,10 @@ exactly at ``duration`` is finished.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import simpy
 from simpy.events import Event, Timeout
@@ -22,10 +23,13 @@ from .bus import BusRT
 from .cpu import CpuRT
 from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
 from .exectime import ExecSampler, scale
+
+if TYPE_CHECKING:
+    from .plantrt import PlantRT
 from .record import JOB_ABORTED, JOB_SPLIT, MSG_LOST, MSG_OVERFLOW, Table
 from .streams import stream
 
-__all__ = ["NO_DEADLINE", "SimulationError", "Simulator", "priority_ranks"]
+__all__ = ["NO_DEADLINE", "SimulationError", "Simulator", "flatten", "instantiate", "priority_ranks"]
 
 #: the absolute deadline of a job without one (sorts after every real deadline)
 NO_DEADLINE = 1 << 62
@@ -242,6 +246,7 @@ class TaskRT:
         self.has_outputs = False
         self.after_done = False  # completion needs more than recording (outputs, policies)
         self.read_at_start = False
+        self.last_outputs: Any = None
 
     # -------------------------------------------------------------- activation
 
@@ -365,6 +370,7 @@ class TaskRT:
     def write(self, job: Job, now: int) -> None:
         """The job's outputs appear: messages sent, actuators commanded, followers released."""
         outputs = job.outputs
+        self.last_outputs = outputs
         for msg in self.out_msgs:
             value = outputs.get(msg.name, outputs) if isinstance(outputs, dict) else outputs
             self.sim.send(msg, value, job.origins, now)
@@ -464,6 +470,21 @@ class Simulator:
         cpu_names = [c.name for c in m.cpus]
         self.buses = [BusRT(self, i, b, cpu_names) for i, b in enumerate(m.buses)]
         bus_by = {b.name: b for b in self.buses}
+        self.plant: PlantRT | None = None
+        plant_sensors: dict[str, Any] = {}
+        if m.plant is not None:
+            from ..config import build_plant
+            from .plantrt import PlantActuator, PlantRT, PlantSensor
+
+            plant_model, plant_sensors = build_plant(m.plant)
+            self.plant = PlantRT(self.env, m.plant, plant_model, self.end)
+            sensors = dict(sensors)
+            actuators = dict(actuators)
+            for d in m.devices:
+                if d.sensor is not None and d.name not in sensors:
+                    sensors[d.name] = PlantSensor(self.plant, plant_sensors[d.sensor], stream(self.seed, "sensor", d.name))
+                if d.inputs and d.name not in actuators:
+                    actuators[d.name] = PlantActuator(self.plant, d.inputs, d.saturation, d.lag / 1e9)
         self.devices: list[SensorRT | ActuatorRT] = []
         for i, d in enumerate(m.devices):
             if d.kind == "sensor":
@@ -497,7 +518,7 @@ class Simulator:
             q.activates.extend(task_by[t] for t in qm.activates)
         for t, tm in zip(self.tasks, m.tasks):
             if tm.code is not None:
-                t.code = _instantiate(tm.code, tm.params)
+                t.code = instantiate(tm.code, tm.params)
             if tm.trigger is not None:
                 if tm.trigger in irq_by:
                     if t not in irq_by[tm.trigger].activates:
@@ -516,6 +537,8 @@ class Simulator:
             head = task_by[ch.tasks[0]]
             head.chain_head = True
             task_by[ch.tasks[-1]].chain_ends.append((ci, head.index))
+        if self.plant is not None:
+            self.plant.probes.append(self._probe)
         for t in self.tasks:
             t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
             t.has_outputs = bool(t.out_msgs or t.out_devs or t.followers or t.chain_ends)
@@ -523,6 +546,19 @@ class Simulator:
             t.read_at_start = t.needs_read and not t.let
             if t.policy == "abort":
                 t.cpu.aborts = True
+
+    def _probe(self) -> dict[str, Any]:
+        """Signals recorded beside the plant state: sensor readings and task outputs."""
+        out: dict[str, Any] = {}
+        for d in self.devices:
+            if isinstance(d, SensorRT):
+                v = d.latest
+                if v is None or isinstance(v, (int, float)):
+                    out[d.name] = math.nan if v is None else float(v)
+        for t in self.tasks:
+            if t.code is not None and isinstance(t.last_outputs, dict):
+                flatten(t.name, t.last_outputs, out)
+        return out
 
     # -------------------------------------------------------------- kernel services
 
@@ -620,6 +656,8 @@ class Simulator:
                 d.start()
         for c in self.cpus:
             c.arm()
+        if self.plant is not None:
+            self.plant.start_recording()
         env = self.env
         stop = self.end + 1  # completions at exactly `end` are processed
         if progress is None:
@@ -637,7 +675,19 @@ class Simulator:
         return Result.from_simulator(self, unfinished)
 
 
-def _instantiate(ref: str, params: Mapping[str, Any]) -> Callable[..., Any]:
+def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
+    """Numeric entries of a task's outputs as ``task.key`` / ``task.key[i]`` columns."""
+    for k, v in outputs.items():
+        if isinstance(v, bool):
+            out[f"{prefix}.{k}"] = float(v)
+        elif isinstance(v, (int, float)):
+            out[f"{prefix}.{k}"] = float(v)
+        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            for i, x in enumerate(v):
+                out[f"{prefix}.{k}[{i}]"] = float(x)
+
+
+def instantiate(ref: str, params: Mapping[str, Any]) -> Callable[..., Any]:
     """Task code: a class (instantiated with ``params``; its ``step`` or the instance is called)
     or a function ``f(t, inputs)``."""
     obj = resolve_code(ref)

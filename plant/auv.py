@@ -1,0 +1,323 @@
+"""A fully actuated torpedo AUV (7 m x 1 m) in the vertical plane, Fossen form.
+
+State η = (x, z, θ) in the world frame (x forward, z down, θ pitch, nose up positive) and
+ν = (u, w, q) in the body frame. Dynamics (Fossen 1994; the paper's eq. 32)::
+
+    M ν̇ + C(ν) ν + D(ν) ν + g(η) = τ,       τ = B f,  f = (axial, vert_fore, vert_aft)
+
+with rigid-body plus added mass M, Coriolis and centripetal terms C (with the Munk moment), a
+quadratic-plus-linear damping D and the restoring moment g of a neutrally buoyant hull with its
+centre of gravity z_g below the centre of buoyancy. Default coefficients: the published REMUS 100
+set (Prestero 2001) scaled to a 7 m hull (factor 5.25, L/D 6.97):
+m = 4411 kg, I_y = 13 760 kg m², z_g = 0.10 m, −X_u̇ = 135 kg, −Z_ẇ = 5137 kg, −M_q̇ = 19 460 kg m².
+
+Thrusters: one axial, two vertical at x_fore and x_aft: X = f_axial, Z = f_fore + f_aft,
+M = −(x_fore f_fore + x_aft f_aft). A constant water current (world frame) enters through the
+relative velocity (the paper's Γ_p).
+
+Sensors: ``altimeter`` (an acoustic ray from a mount point at angle β to the body vertical,
+positive forward: first hit on the sea bottom, Gaussian noise, max range, dropout when nothing
+is hit; the answer takes the sound's round trip 2·range/c) and ``state`` (navigation: u, w, q,
+θ, z, x, exact or with noise).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from .seabed import Seabed, _plain, _q
+
+__all__ = ["Hydrodynamics", "TorpedoAUV3DOF", "allocate", "thrust_to_tau"]
+
+Quantity = Callable[[Any, str], float]
+
+#: parameter name -> (dimension, default)
+PARAMS: dict[str, tuple[str | None, float]] = {
+    "m11": (None, 4546.0),  # m - X_udot
+    "m13": (None, 441.0),  # m z_g
+    "m22": (None, 9548.0),  # m - Z_wdot
+    "m33": (None, 33223.0),  # I_y - M_qdot
+    "d_u0": (None, 227.0),  # surge damping 227 e^(-3|u|) + 80 |u|
+    "d_u_exp": (None, 3.0),
+    "d_uu": (None, 80.0),
+    "d_w": (None, 477.0),  # heave damping 477 + 3611 |w| + 788 |u|
+    "d_ww": (None, 3611.0),
+    "d_wu": (None, 788.0),
+    "d_q": (None, 19180.0),  # pitch damping 19180 + 46000 |q|
+    "d_qq": (None, 46000.0),
+    "restoring": (None, 4327.0),  # W z_g (N m)
+    "length": ("length", 7.0),
+    "radius": ("length", 0.5),
+    "x_fore": ("length", 2.5),
+    "x_aft": ("length", -2.5),
+}
+
+INITIAL: dict[str, tuple[str, float]] = {
+    "x": ("length", 0.0),
+    "altitude": ("length", 50.0),  # hull bottom above the sea bottom, below the start point
+    "pitch": ("angle", 0.0),
+    "surge": ("speed", 0.0),
+    "heave": ("speed", 0.0),
+    "pitch_rate": ("angle", 0.0),  # rad/s
+}
+
+
+def thrust_to_tau(f: tuple[float, float, float], x_fore: float, x_aft: float) -> tuple[float, float, float]:
+    """Generalised forces (X, Z, M) of the thrusts (axial, vert_fore, vert_aft)."""
+    return f[0], f[1] + f[2], -(x_fore * f[1] + x_aft * f[2])
+
+
+def allocate(tau: tuple[float, float, float], x_fore: float, x_aft: float) -> tuple[float, float, float]:
+    """Thrusts (axial, vert_fore, vert_aft) that produce (X, Z, M): the inverse of ``thrust_to_tau``."""
+    X, Z, M = tau
+    # f_f + f_a = Z ; x_f f_f + x_a f_a = -M
+    f_fore = (-M - x_aft * Z) / (x_fore - x_aft)
+    return X, f_fore, Z - f_fore
+
+
+class Hydrodynamics:
+    """The vehicle's rigid-body and hydrodynamic model, without environment: the plant's and
+    also a model-based controller's (feedback linearisation) view of the vehicle."""
+
+    def __init__(self, params: Mapping[str, float] | None = None):
+        p = {k: v for k, (_, v) in PARAMS.items()}
+        p.update(params or {})
+        self.p = p
+        m11, m13, m33 = p["m11"], p["m13"], p["m33"]
+        det = m11 * m33 - m13 * m13
+        # inverse of M = [[m11, 0, m13], [0, m22, 0], [m13, 0, m33]]
+        self._mi = (m33 / det, -m13 / det, 1.0 / p["m22"], m11 / det)
+
+    def mass_times(self, a: tuple[float, float, float]) -> tuple[float, float, float]:
+        """M a."""
+        p = self.p
+        return p["m11"] * a[0] + p["m13"] * a[2], p["m22"] * a[1], p["m13"] * a[0] + p["m33"] * a[2]
+
+    def mass_solve(self, r: tuple[float, float, float]) -> tuple[float, float, float]:
+        """M⁻¹ r."""
+        a, b, c, d = self._mi
+        return a * r[0] + b * r[2], c * r[1], b * r[0] + d * r[2]
+
+    def bias(self, theta: float, ur: float, wr: float, q: float) -> tuple[float, float, float]:
+        """C(ν) ν + D(ν) ν + g(η) at relative velocity (ur, wr, q) and pitch θ."""
+        p = self.p
+        m11, m13, m22 = p["m11"], p["m13"], p["m22"]
+        c1 = m22 * wr * q
+        c2 = -(m11 * ur + m13 * q) * q
+        c3 = -m22 * wr * ur + (m11 * ur + m13 * q) * wr
+        au, aw, aq = abs(ur), abs(wr), abs(q)
+        d1 = (p["d_u0"] * math.exp(-p["d_u_exp"] * au) + p["d_uu"] * au) * ur
+        d2 = (p["d_w"] + p["d_ww"] * aw + p["d_wu"] * au) * wr
+        d3 = (p["d_q"] + p["d_qq"] * aq) * q
+        return c1 + d1, c2 + d2, c3 + d3 + p["restoring"] * math.sin(theta)
+
+
+class TorpedoAUV3DOF(Hydrodynamics):
+    """The plant: ``derivatives`` for the integrator, sensors, collision event, metrics."""
+
+    STATE = ("x", "z", "theta", "u", "w", "q")
+    INPUTS = ("axial", "vert_fore", "vert_aft")
+
+    def __init__(
+        self,
+        seabed: Seabed,
+        params: Mapping[str, float] | None = None,
+        initial: Mapping[str, float] | None = None,
+        current: tuple[float, float] = (0.0, 0.0),
+    ):
+        super().__init__(params)
+        p = self.p
+        self.seabed = seabed
+        self.current = current
+        init = {k: v for k, (_, v) in INITIAL.items()}
+        init.update(initial or {})
+        x0 = init["x"]
+        below = seabed.depth_below(x0, -1e6)
+        if below is None:
+            raise ValueError(("initial", "x"), f"no sea bottom under x = {x0:g} m")
+        z_bottom = -1e6 + below
+        z0 = z_bottom - init["altitude"] - p["radius"]
+        self._initial = [x0, z0, init["pitch"], init["surge"], init["heave"], init["pitch_rate"]]
+
+    # ------------------------------------------------------------------ configuration
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any], initial: Mapping[str, Any], quantity: Quantity = _plain) -> TorpedoAUV3DOF:
+        """Build from the YAML ``plant.params`` (coefficients, ``seabed``, ``current``) and
+        ``plant.initial``; errors are ``ValueError((path...), message)``."""
+        params = dict(params)
+        if "seabed" not in params:
+            raise ValueError(("seabed",), "the AUV needs a sea bottom ('seabed')")
+        try:
+            seabed = Seabed.from_config(params.pop("seabed"), quantity)
+        except ValueError as exc:
+            path, msg = exc.args if len(exc.args) == 2 else ((), str(exc))
+            raise ValueError(("seabed", *path), msg) from None
+        current = (0.0, 0.0)
+        if "current" in params:
+            c = params.pop("current")
+            if not isinstance(c, (list, tuple)) or len(c) != 2:
+                raise ValueError(("current",), "expected [u_x, u_z] (world frame)")
+            current = (_q(quantity, c[0], "speed", ("current", 0)), _q(quantity, c[1], "speed", ("current", 1)))
+        p = {}
+        for k, v in params.items():
+            if k not in PARAMS:
+                raise ValueError((k,), f"unknown parameter {k!r}; known: {', '.join(PARAMS)}, seabed, current")
+            dim = PARAMS[k][0]
+            p[k] = _q(quantity, v, dim, (k,)) if dim else _q(_plain, v, "number", (k,))
+        init = {}
+        for k, v in initial.items():
+            if k not in INITIAL:
+                raise ValueError(("initial", k), f"unknown initial value {k!r}; known: {', '.join(INITIAL)}")
+            init[k] = _q(quantity, v, INITIAL[k][0], ("initial", k))
+        if init.get("altitude", 1.0) < 0:
+            raise ValueError(("initial", "altitude"), "must not be negative")
+        return cls(seabed, p, init, current)
+
+    def sensor(
+        self, spec: Mapping[str, Any], quantity: Quantity = _plain
+    ) -> Callable[[float, list[float], np.random.Generator], tuple[Any, float]]:
+        """A sensor function ``f(t, state, rng) -> (value, answer latency in s)`` for the YAML
+        ``plant.sensors.<name>`` mapping."""
+        spec = dict(spec)
+        kind = spec.pop("kind", None)
+        if kind == "altimeter":
+            allowed = {"mount", "beam", "noise", "max_range", "sound_speed", "dropout"}
+            for k in spec:
+                if k not in allowed:
+                    raise ValueError((k,), f"unknown key {k!r}; an altimeter has {', '.join(sorted(allowed))}")
+            mount = spec.get("mount", [0.0, self.p["radius"]])
+            if not isinstance(mount, (list, tuple)) or len(mount) != 2:
+                raise ValueError(("mount",), "expected [x, z] in the body frame")
+            mx = _q(quantity, mount[0], "length", ("mount", 0))
+            mz = _q(quantity, mount[1], "length", ("mount", 1))
+            beta = _q(quantity, spec.get("beam", 0.0), "angle", ("beam",))
+            if abs(beta) >= math.pi / 2:
+                raise ValueError(("beam",), "the beam angle must stay within ±90 deg of the body vertical")
+            sigma = _q(quantity, spec.get("noise", 0.0), "length", ("noise",))
+            max_range = _q(quantity, spec.get("max_range", 1000.0), "length", ("max_range",))
+            c = _q(quantity, spec.get("sound_speed", 1500.0), "speed", ("sound_speed",))
+            dropout = float(spec.get("dropout", 0.0))
+            if sigma < 0 or max_range <= 0 or c <= 0 or not 0 <= dropout < 1:
+                key = "noise" if sigma < 0 else "max_range" if max_range <= 0 else "sound_speed" if c <= 0 else "dropout"
+                raise ValueError((key,), "out of range")
+            seabed = self.seabed
+            sb, cb = math.sin(beta), math.cos(beta)
+
+            def altimeter(t: float, s: list[float], rng: np.random.Generator) -> tuple[Any, float]:
+                x, z, th = s[0], s[1], s[2]
+                ct, st = math.cos(th), math.sin(th)
+                px = x + mx * ct + mz * st
+                pz = z - mx * st + mz * ct
+                dx = sb * ct + cb * st
+                dz = -sb * st + cb * ct
+                r = seabed.raycast(px, pz, dx, dz, max_range)
+                if r is None or (dropout and rng.random() < dropout):
+                    return None, 2 * max_range / c
+                value = r + (rng.normal(0.0, sigma) if sigma else 0.0)
+                return max(0.0, value), 2 * r / c
+
+            altimeter.geometry = {"mount": (mx, mz), "beam": beta, "max_range": max_range}  # type: ignore[attr-defined]
+            return altimeter
+        if kind == "state":
+            for k in spec:
+                if k != "noise":
+                    raise ValueError((k,), f"unknown key {k!r}; a state sensor has 'noise'")
+            sigma = float(spec.get("noise", 0.0))
+
+            def nav(t: float, s: list[float], rng: np.random.Generator) -> tuple[Any, float]:
+                names = ("x", "z", "theta", "u", "w", "q")
+                if sigma:
+                    return {n: v + rng.normal(0, sigma) for n, v in zip(names, s)}, 0.0
+                return dict(zip(names, s)), 0.0
+
+            return nav
+        raise ValueError(("kind",), f"unknown sensor kind {kind!r}; this plant has 'altimeter' and 'state'")
+
+    # ------------------------------------------------------------------ dynamics
+
+    def initial_state(self) -> list[float]:
+        return list(self._initial)
+
+    def derivatives(self, t: float, s: list[float], f: list[float]) -> list[float]:
+        """ds/dt for thrusts f = (axial, vert_fore, vert_aft) held constant."""
+        p = self.p
+        _, _, th, u, w, q = s
+        ct, st = math.cos(th), math.sin(th)
+        cx, cz = self.current
+        # relative velocity: the body-frame current subtracted (the paper's Γ_p)
+        ur = u - (cx * ct - cz * st)
+        wr = w - (cx * st + cz * ct)
+        b1, b2, b3 = self.bias(th, ur, wr, q)
+        du, dw, dq = self.mass_solve((f[0] - b1, f[1] + f[2] - b2, -(p["x_fore"] * f[1] + p["x_aft"] * f[2]) - b3))
+        return [u * ct + w * st, -u * st + w * ct, q, du, dw, dq]
+
+    # ------------------------------------------------------------------ environment queries
+
+    def altitude(self, s: list[float]) -> float:
+        """Hull bottom to sea bottom, vertically below the vehicle's origin (m)."""
+        d = self.seabed.depth_below(s[0], s[1])
+        return (d if d is not None else math.inf) - self.p["radius"]
+
+    def clearance(self, s: list[float]) -> float:
+        """Smallest distance from the hull (a capsule) to the sea bottom; negative: collision."""
+        x, z, th = s[0], s[1], s[2]
+        h = self.p["length"] / 2 - self.p["radius"]
+        ct, st = math.cos(th), math.sin(th)
+        p = (x - h * ct, z + h * st)
+        q = (x + h * ct, z - h * st)
+        return self.seabed.distance_to_segment(p, q) - self.p["radius"]
+
+    def outputs(self, s: list[float]) -> dict[str, float]:
+        """Signals recorded beside the state."""
+        return {"altitude": self.altitude(s)}
+
+    # ------------------------------------------------------------------ control metrics
+
+    METRICS = {"y_d": "length", "tube": "length", "settle": "duration"}
+
+    @classmethod
+    def check_metrics(cls, spec: Mapping[str, Any], quantity: Quantity = _plain) -> dict[str, float]:
+        """The metric settings ``{y_d, tube (Δy_d), settle}`` as SI floats."""
+        out = {}
+        for k, v in spec.items():
+            if k not in cls.METRICS:
+                raise ValueError((k,), f"unknown metric setting {k!r}; known: {', '.join(cls.METRICS)}")
+            out[k] = _q(quantity, v, cls.METRICS[k], (k,))
+        if "y_d" not in out:
+            raise ValueError(("y_d",), "the desired altitude y_d is required for the control metrics")
+        return out
+
+    def control_metrics(self, ts: Mapping[str, np.ndarray], spec: Mapping[str, Any], quantity: Quantity, dt: float) -> dict[str, Any]:
+        """Bottom-following performance over a recorded run (altitudes of the hull bottom):
+        altitude error (all and after ``settle``), time outside y_d ± tube, total variation of
+        the pitch rate (chattering), effort ∫ Σ|thrust| dt, minimum altitude."""
+        m = self.check_metrics(spec, quantity)
+        y_d = m["y_d"]
+        tube = m.get("tube", 0.1 * y_d)
+        t = ts["t"] / 1e9
+        alt = ts["altitude"]
+        err = alt - y_d
+        ok = np.isfinite(err)
+
+        def rms_max(mask: np.ndarray) -> dict[str, float | None]:
+            e = err[mask & ok]
+            return {"rms": float(np.sqrt(np.mean(e * e))), "max": float(np.max(np.abs(e)))} if e.size else {"rms": None, "max": None}
+
+        settled = t >= m.get("settle", 0.0)
+        effort = sum(np.abs(ts[n]) for n in self.INPUTS if n in ts)
+        return {
+            "y_d": y_d,
+            "tube": tube,
+            "min_altitude": float(np.nanmin(alt)) if alt.size else None,
+            "altitude_error": rms_max(np.ones_like(ok)),
+            "altitude_error_settled": rms_max(settled),
+            "tube_violation_time": float(np.sum(np.abs(err[settled & ok]) > tube) * dt),
+            "pitch_rate_variation": float(np.sum(np.abs(np.diff(ts["q"])))) if "q" in ts else None,
+            "effort": float(np.sum(effort) * dt) if not np.isscalar(effort) else 0.0,
+            "distance": float(ts["x"][-1] - ts["x"][0]) if "x" in ts and ts["x"].size else None,
+        }

@@ -1,0 +1,254 @@
+"""Sea-bottom profiles in the vertical plane, as data.
+
+World frame: x forward (m), z down (m, depth). A profile is built from a start point and a list
+of segments, each continuing from the end of the previous one:
+
+- ``{line: L}`` a straight run of length L at the current slope, or ``{line: L, slope: a}``
+  at elevation angle a (positive: the bottom rises ahead);
+- ``{arc: R, angle: phi}`` a circular arc of radius R turning the slope by phi (positive:
+  counterclockwise, the bottom bends upwards) — a smooth curve;
+- ``{break: d_alpha}`` an instantaneous slope change (r_min = 0): an *edge* when d_alpha < 0
+  (the bottom falls away), a *corner* when d_alpha > 0 (a wall ahead), up to ±100 deg.
+
+Profiles are stored as a fine polyline (arcs at most 1 deg per chord). ``random_profile`` draws
+a seeded profile of lines, arcs, edges and corners.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Seabed", "random_segments"]
+
+Quantity = Callable[[Any, str], float]
+
+
+def _plain(value: Any, dimension: str) -> float:
+    """Fallback quantity reader: plain numbers only (SI), angles in radians."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"expected a number ({dimension})")
+    return float(value)
+
+
+class Seabed:
+    """A polyline bottom profile with ray casting and vertical distance queries."""
+
+    def __init__(self, points: np.ndarray):
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise ValueError(("segments",), "a profile needs at least one segment")
+        self.points = pts
+        self.a = pts[:-1]
+        self.b = pts[1:]
+        self.ab = self.b - self.a
+        self.xmin = np.minimum(self.a[:, 0], self.b[:, 0])
+        self.xmax = np.maximum(self.a[:, 0], self.b[:, 0])
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_config(cls, spec: Mapping[str, Any], quantity: Quantity = _plain) -> Seabed:
+        """Build from the YAML mapping ``{start: [x, z], slope: a, segments: [...]}`` or
+        ``{random: {...}}``; errors are ``ValueError((path...), message)``."""
+        spec = dict(spec)
+        allowed = {"start", "slope", "segments", "random"}
+        for key in spec:
+            if key not in allowed:
+                raise ValueError((key,), f"unknown key {key!r}; expected one of {', '.join(sorted(allowed))}")
+        start = spec.get("start", [0.0, 50.0])
+        if not isinstance(start, (list, tuple)) or len(start) != 2:
+            raise ValueError(("start",), "expected [x, depth]")
+        x0 = _q(quantity, start[0], "length", ("start", 0))
+        z0 = _q(quantity, start[1], "length", ("start", 1))
+        slope = _q(quantity, spec.get("slope", 0.0), "angle", ("slope",))
+        if "random" in spec:
+            if "segments" in spec:
+                raise ValueError(("random",), "give either segments or random, not both")
+            r = spec["random"]
+            if not isinstance(r, Mapping):
+                raise ValueError(("random",), "expected a mapping {seed, length, max_break}")
+            segs = random_segments(
+                int(r.get("seed", 0)),
+                _q(quantity, r.get("length", 2000.0), "length", ("random", "length")),
+                _q(quantity, r.get("max_break", math.radians(45)), "angle", ("random", "max_break")),
+            )
+            return cls.from_segments(x0, z0, slope, segs)
+        segs_in = spec.get("segments")
+        if not isinstance(segs_in, Sequence) or isinstance(segs_in, str) or not segs_in:
+            raise ValueError(("segments",), "expected a non-empty list of {line|arc|break: ...}")
+        segs: list[tuple[str, float, float | None]] = []
+        for i, seg in enumerate(segs_in):
+            if not isinstance(seg, Mapping):
+                raise ValueError(("segments", i), "expected {line: L}, {arc: R, angle: phi} or {break: d_alpha}")
+            kinds = [k for k in ("line", "arc", "break") if k in seg]
+            if len(kinds) != 1:
+                raise ValueError(("segments", i), "each segment is exactly one of line, arc, break")
+            kind = kinds[0]
+            extra = set(seg) - {kind, "slope", "angle"}
+            if extra:
+                raise ValueError(("segments", i, sorted(extra)[0]), f"unknown key {sorted(extra)[0]!r}")
+            if kind == "line":
+                length = _q(quantity, seg["line"], "length", ("segments", i, "line"))
+                if length <= 0:
+                    raise ValueError(("segments", i, "line"), "must be positive")
+                sl = _q(quantity, seg["slope"], "angle", ("segments", i, "slope")) if "slope" in seg else None
+                segs.append(("line", length, sl))
+            elif kind == "arc":
+                radius = _q(quantity, seg["arc"], "length", ("segments", i, "arc"))
+                if radius <= 0:
+                    raise ValueError(("segments", i, "arc"), "must be positive")
+                if "angle" not in seg:
+                    raise ValueError(("segments", i), "an arc needs an angle")
+                segs.append(("arc", radius, _q(quantity, seg["angle"], "angle", ("segments", i, "angle"))))
+            else:
+                d = _q(quantity, seg["break"], "angle", ("segments", i, "break"))
+                if abs(d) > math.radians(100) + 1e-9:
+                    raise ValueError(("segments", i, "break"), "slope breaks are limited to ±100 deg")
+                segs.append(("break", d, None))
+        return cls.from_segments(x0, z0, slope, segs)
+
+    @classmethod
+    def from_segments(cls, x0: float, z0: float, slope: float, segs: Sequence[tuple[str, float, float | None]]) -> Seabed:
+        """Build from (kind, value, extra) tuples (see the module docstring)."""
+        pts = [(x0, z0)]
+        x, z, a = x0, z0, slope
+        for kind, v, extra in segs:
+            if kind == "line":
+                if extra is not None:
+                    a = extra
+                x += v * math.cos(a)
+                z -= v * math.sin(a)
+                pts.append((x, z))
+            elif kind == "arc":
+                phi = float(extra or 0.0)
+                n = max(1, math.ceil(abs(math.degrees(phi))))
+                dphi = phi / n
+                for _ in range(n):
+                    # chord of an arc step: length 2 R sin(dphi/2) along the mean direction
+                    chord = 2 * v * math.sin(abs(dphi) / 2)
+                    mid = a + dphi / 2
+                    x += chord * math.cos(mid)
+                    z -= chord * math.sin(mid)
+                    a += dphi
+                    pts.append((x, z))
+            else:
+                a += v
+        return cls(np.asarray(pts))
+
+    # ------------------------------------------------------------------ queries
+
+    def raycast(self, px: float, pz: float, dx: float, dz: float, max_range: float) -> float | None:
+        """Distance along the unit direction (dx, dz) from (px, pz) to the first bottom point
+        hit within ``max_range``; ``None`` when nothing is hit."""
+        ex = px + dx * max_range
+        lo, hi = (px, ex) if px <= ex else (ex, px)
+        cand = np.nonzero((self.xmax >= lo) & (self.xmin <= hi))[0]
+        if cand.size == 0:
+            return None
+        a = self.a[cand]
+        ab = self.ab[cand]
+        # p + t d = a + s ab  ->  t = cross(a - p, ab) / cross(d, ab), s = cross(a - p, d) / cross(d, ab)
+        den = dx * ab[:, 1] - dz * ab[:, 0]
+        apx = a[:, 0] - px
+        apz = a[:, 1] - pz
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (apx * ab[:, 1] - apz * ab[:, 0]) / den
+            s = (apx * dz - apz * dx) / den
+        ok = (np.abs(den) > 1e-12) & (s >= -1e-12) & (s <= 1 + 1e-12) & (t >= 0) & (t <= max_range)
+        if not ok.any():
+            return None
+        return float(t[ok].min())
+
+    def depth_below(self, x: float, z: float) -> float | None:
+        """Vertical distance from (x, z) down to the first bottom point (None if none below)."""
+        return self.raycast(x, z, 0.0, 1.0, 1e7)
+
+    def distance_to_segment(self, p: tuple[float, float], q: tuple[float, float]) -> float:
+        """Smallest distance between the segment p-q (a hull axis) and the profile, negative
+        when the segment crosses the profile."""
+        px, pz = p
+        qx, qz = q
+        lo, hi = min(px, qx) - 1e3, max(px, qx) + 1e3
+        cand = np.nonzero((self.xmax >= lo) & (self.xmin <= hi))[0]
+        if cand.size == 0:
+            return math.inf
+        a = self.a[cand]
+        b = self.b[cand]
+        d = _seg_seg_distance(np.array([px, pz]), np.array([qx, qz]), a, b)
+        return float(d.min())
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return float(self.points[:, 0].min()), float(self.points[:, 0].max())
+
+
+def _seg_seg_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from segment p-q to each segment a_i-b_i (0 where they intersect, as negative)."""
+
+    def point_seg(pt: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+        d = s1 - s0
+        L2 = np.maximum((d * d).sum(axis=-1), 1e-18)
+        t = np.clip(((pt - s0) * d).sum(axis=-1) / L2, 0.0, 1.0)
+        c = s0 + t[..., None] * d
+        return np.sqrt(((pt - c) ** 2).sum(axis=-1))
+
+    dist = np.minimum.reduce(
+        [
+            point_seg(p[None, :], a, b),
+            point_seg(q[None, :], a, b),
+            point_seg(a, p[None, :], q[None, :]),
+            point_seg(b, p[None, :], q[None, :]),
+        ]
+    )
+    # proper intersection test
+    r = q - p
+    s = b - a
+    den = r[0] * s[:, 1] - r[1] * s[:, 0]
+    ap = a - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ap[:, 0] * s[:, 1] - ap[:, 1] * s[:, 0]) / den
+        u = (ap[:, 0] * r[1] - ap[:, 1] * r[0]) / den
+    cross = (np.abs(den) > 1e-12) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    return np.where(cross, -1.0, dist)
+
+
+def random_segments(seed: int, length: float, max_break: float) -> list[tuple[str, float, float | None]]:
+    """A seeded random profile: lines, arcs and slope breaks, total horizontal extent ~length."""
+    rng = np.random.default_rng(seed)
+    out: list[tuple[str, float, float | None]] = [("line", 150.0, 0.0)]
+    total = 150.0
+    slope = 0.0
+    while total < length:
+        kind = rng.choice(["line", "arc", "break"], p=[0.4, 0.3, 0.3])
+        if kind == "line":
+            L = float(rng.uniform(60, 200))
+            out.append(("line", L, None))
+            total += L * abs(math.cos(slope))
+        elif kind == "arc":
+            R = float(rng.uniform(80, 300))
+            phi = float(rng.uniform(-0.5, 0.5))
+            phi = max(-math.radians(45) - slope, min(math.radians(45) - slope, phi))
+            out.append(("arc", R, phi))
+            slope += phi
+            total += R * abs(phi)
+        else:
+            d = float(rng.uniform(-max_break, max_break))
+            new = max(-math.radians(60), min(math.radians(60), slope + d))
+            out.append(("break", new - slope, None))
+            slope = new
+            L = float(rng.uniform(60, 150))
+            out.append(("line", L, None))
+            total += L * abs(math.cos(slope))
+    return out
+
+
+def _q(quantity: Quantity, value: Any, dimension: str, path: tuple[Any, ...]) -> float:
+    try:
+        return float(quantity(value, dimension))
+    except ValueError as exc:
+        msg = exc.args[-1] if exc.args else str(exc)
+        raise ValueError(path, str(msg)) from None

@@ -1,0 +1,199 @@
+"""The continuous plant on the kernel's clock (DESIGN decision 5).
+
+The plant state is integrated lazily: only when a sensor samples, an actuator changes an input,
+or a timeseries row is due, from the last such instant to the current one, with every input held
+(zero-order hold), so that each segment is a smooth ODE. Two integrators: fixed-step RK4 with
+sub-steps no longer than ``integrator.step`` (the default, fast) and scipy's adaptive RK45
+(``solve_ivp``, the accurate reference). Actuator lags are first-order states integrated with
+the plant. The collision event (the model's ``clearance`` crossing zero) is located inside the
+segment by bisection.
+
+A plant model (see ``plant/auv.py``) provides ``STATE``, ``INPUTS``, ``initial_state()``,
+``derivatives(t, state, inputs)`` and optionally ``clearance(state)`` and ``outputs(state)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from simpy.events import Timeout
+
+from ..config import PlantSpec
+
+__all__ = ["PlantActuator", "PlantRT", "PlantSensor"]
+
+
+class PlantRT:
+    """The plant's state on the virtual clock."""
+
+    def __init__(self, env: Any, spec: PlantSpec, model: Any, end: int):
+        self.env = env
+        self.spec = spec
+        self.model = model
+        self.f = model.derivatives
+        self.n = len(model.STATE)
+        self.inputs_names = tuple(model.INPUTS)
+        self.s = list(model.initial_state())
+        self.t = 0
+        self.cmd = [0.0] * len(self.inputs_names)
+        self.act = [0.0] * len(self.inputs_names)
+        self.tau = [0.0] * len(self.inputs_names)  # lag time constants (s); 0: none
+        self.h = spec.integrator.step / 1e9
+        self.method = spec.integrator.method
+        self.end = end
+        self.clearance: Callable[[list[float]], float] | None = getattr(model, "clearance", None)
+        self.min_clearance = math.inf
+        self.collided_at: int | None = None
+        self._next_check = 0.0
+        self.rows: list[dict[str, Any]] = []
+        self.probes: list[Callable[[], dict[str, Any]]] = []
+        self.integration_steps = 0
+
+    # ------------------------------------------------------------------ integration
+
+    def _deriv(self, t: float, y: Sequence[float]) -> list[float]:
+        n = self.n
+        tau = self.tau
+        if any(tau):
+            u = list(y[n:])
+            dy = self.f(t, list(y[:n]), u)
+            dy.extend((c - a) / T if T else 0.0 for c, a, T in zip(self.cmd, u, tau))
+            return dy
+        return self.f(t, list(y), self.cmd)
+
+    def _state(self) -> list[float]:
+        return self.s + self.act if any(self.tau) else list(self.s)
+
+    def _set(self, y: Sequence[float]) -> None:
+        n = self.n
+        self.s = list(y[:n])
+        if any(self.tau):
+            self.act = list(y[n:])
+        else:
+            self.act = list(self.cmd)
+
+    def _integrate(self, y: list[float], t0: float, t1: float) -> list[float]:
+        if t1 <= t0:
+            return y
+        if self.method == "solve_ivp":
+            from scipy.integrate import solve_ivp
+
+            sol = solve_ivp(self._deriv, (t0, t1), y, method="RK45", rtol=self.spec.integrator.rtol, atol=self.spec.integrator.atol)
+            self.integration_steps += sol.nfev
+            return list(sol.y[:, -1])
+        steps = max(1, math.ceil((t1 - t0) / self.h - 1e-9))
+        dt = (t1 - t0) / steps
+        f = self._deriv
+        t = t0
+        for _ in range(steps):
+            k1 = f(t, y)
+            k2 = f(t + dt / 2, [a + dt / 2 * b for a, b in zip(y, k1)])
+            k3 = f(t + dt / 2, [a + dt / 2 * b for a, b in zip(y, k2)])
+            k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)])
+            y = [a + dt / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
+            t += dt
+        self.integration_steps += steps
+        return y
+
+    def advance(self, t_ns: int) -> None:
+        """Integrate the plant up to ``t_ns`` with the inputs held."""
+        if t_ns <= self.t:
+            return
+        t0, t1 = self.t / 1e9, t_ns / 1e9
+        y0 = self._state()
+        y1 = self._integrate(y0, t0, t1)
+        if self.clearance is not None and self.collided_at is None and (t1 >= self._next_check or self.min_clearance < 50):
+            c = self.clearance(y1[: self.n])
+            self.min_clearance = min(self.min_clearance, c)
+            self._next_check = t1 + 1.0
+            if c <= 0:
+                self.collided_at = self._locate_collision(y0, t0, t1)
+        self._set(y1)
+        self.t = t_ns
+
+    def _locate_collision(self, y0: list[float], t0: float, t1: float) -> int:
+        lo, hi = t0, t1
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            if self.clearance(self._integrate(y0, t0, mid)[: self.n]) <= 0:  # type: ignore[misc]
+                hi = mid
+            else:
+                lo = mid
+            if hi - lo < 1e-7:
+                break
+        return round(hi * 1e9)
+
+    # ------------------------------------------------------------------ inputs
+
+    def command(self, t_ns: int, indices: Sequence[int], values: Sequence[float], limit: float | None) -> None:
+        """Set commanded inputs from ``t_ns`` on (the plant is first brought up to date)."""
+        self.advance(t_ns)
+        for i, v in zip(indices, values):
+            v = float(v)
+            if limit is not None:
+                v = max(-limit, min(limit, v))
+            self.cmd[i] = v
+            if not self.tau[i]:
+                self.act[i] = v
+
+    # ------------------------------------------------------------------ recording
+
+    def start_recording(self) -> None:
+        Timeout(self.env, 0).callbacks.append(self._record)
+
+    def _record(self, _ev: object) -> None:
+        now = self.env.now
+        self.advance(now)
+        row: dict[str, Any] = {"t": now}
+        row.update(zip(self.model.STATE, self.s))
+        outputs = getattr(self.model, "outputs", None)
+        if outputs is not None:
+            row.update(outputs(self.s))
+        row.update(zip(self.inputs_names, self.act))
+        for probe in self.probes:
+            row.update(probe())
+        self.rows.append(row)
+        nxt = now + self.spec.record
+        if nxt <= self.end:
+            Timeout(self.env, self.spec.record).callbacks.append(self._record)
+
+
+class PlantSensor:
+    """A kernel ``SensorModel`` that measures the plant: value and answer latency."""
+
+    def __init__(self, plant: PlantRT, fn: Callable[..., tuple[Any, float]], rng: Any):
+        self.plant = plant
+        self.fn = fn
+        self.rng = rng
+
+    def sample(self, t_ns: int) -> tuple[Any, int]:
+        p = self.plant
+        p.advance(t_ns)
+        value, latency = self.fn(t_ns / 1e9, p.s, self.rng)
+        return value, max(0, round(latency * 1e9))
+
+
+class PlantActuator:
+    """A kernel ``ActuatorModel`` that drives plant inputs (saturation, lag)."""
+
+    def __init__(self, plant: PlantRT, inputs: Sequence[str], limit: float | None, lag_s: float):
+        self.plant = plant
+        self.indices = [plant.inputs_names.index(n) for n in inputs]
+        self.names = tuple(inputs)
+        self.limit = limit
+        for i in self.indices:
+            plant.tau[i] = lag_s
+
+    def apply(self, t_ns: int, value: Any) -> None:
+        if value is None:
+            return
+        if isinstance(value, dict):
+            pairs = [(i, value[n]) for i, n in zip(self.indices, self.names) if n in value]
+            idx = [i for i, _ in pairs]
+            vals = [v for _, v in pairs]
+        else:
+            vals = [value] if isinstance(value, (int, float)) else list(value)
+            idx = self.indices[: len(vals)]
+        self.plant.command(t_ns, idx, vals, self.limit)

@@ -1,0 +1,246 @@
+"""The task-function level of bottom following (the paper's sections 3-7), as task code.
+
+Each class is a task's code: ``step(t, inputs)`` reads the altimeter ranges published by the
+acquisition task (message ``ranges``) and the navigation state (device ``nav``), evaluates its
+task function and returns the desired heave and pitch velocities by the control law (eq. 35)::
+
+    {"e": e, "w_d": (w_d, q_d), "wd_dot": ẇ_d, "mode": ...}
+
+ẇ_d, the low level's feed-forward (eq. 37), is −k_e (w + Ĵ⁻¹ ∂ê/∂t): the derivative of eq. 35
+with Ĵ held constant and ė = Ĵ w + ∂e/∂t.
+
+- ``ContourFollower``: two rays, contour following only (section 7.1-7.2, eq. 38-39).
+- ``CostFunctionBottomFollower``: two contour rays and a front ray, merged through the cost
+  function (section 4 and 7.3, eq. 18-19, 26, 48-49).
+- ``SwitchingBottomFollower``: contour following that switches smoothly to a junction path when
+  the front ray detects a slope break (section 5.2 and 7.2-7.3, eq. 25, 41-46, 51-52, CUSUM).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from .features import AltimeterFeature
+from .taskfunction import (
+    ContourFollowing,
+    CusumDetector,
+    JunctionPath,
+    ObstacleAvoidance,
+    TaskValue,
+    _solve,
+    control_law,
+    cost_function_combination,
+    switching_combination,
+)
+
+__all__ = ["ContourFollower", "CostFunctionBottomFollower", "SwitchingBottomFollower"]
+
+DEG = math.pi / 180
+
+
+#: default sensor positions (body frame, m): rear and front of the hull bottom, then the nose
+DEFAULT_MOUNTS = ((-2.5, 0.5), (2.5, 0.5), (3.0, 0.3))
+
+
+def _features(betas_deg: Sequence[float], mounts: Sequence[Sequence[float]] | None) -> list[AltimeterFeature]:
+    mounts = mounts or DEFAULT_MOUNTS[: len(betas_deg)]
+    return [AltimeterFeature(b * DEG, (float(m[0]), float(m[1]))) for b, m in zip(betas_deg, mounts)]
+
+
+class _Base:
+    def __init__(self, y_d: float, k_e: float = 0.3, k2: float = 1.0, u0: float = 3.0, ranges: str = "ranges", nav: str = "nav"):
+        self.y_d = float(y_d)
+        self.k_e = float(k_e)
+        self.k2 = float(k2)
+        self.u0 = float(u0)
+        self.ranges_key = ranges
+        self.nav_key = nav
+        self.w_d: tuple[float, float] = (0.0, 0.0)
+
+    def _output(self, task: TaskValue, nav: Any, mode: int = 0) -> dict[str, Any]:
+        w_d = control_law(task, self.k_e)
+        self.w_d = w_d
+        wd_dot = (0.0, 0.0)
+        if isinstance(nav, dict):
+            corr = _solve(task.J, task.dedt)
+            wd_dot = (-self.k_e * (nav["w"] + corr[0]), -self.k_e * (nav["q"] + corr[1]))
+        return {"e": task.e, "w_d": w_d, "wd_dot": wd_dot, "mode": mode}
+
+    def _hold(self) -> dict[str, Any]:
+        return {"e": (0.0, 0.0), "w_d": self.w_d, "wd_dot": (0.0, 0.0), "mode": -1}
+
+    def _ranges(self, inputs: dict[str, Any]) -> list[float | None]:
+        msg = inputs.get(self.ranges_key)
+        if isinstance(msg, dict):
+            return list(msg.get("ranges", []))
+        return list(msg or [])
+
+
+class ContourFollower(_Base):
+    """Contour following with two rays (``betas`` in degrees, ``use``: which ranges)."""
+
+    def __init__(
+        self,
+        betas: Sequence[float] = (-10.0, 10.0),
+        use: Sequence[int] = (0, 1),
+        mounts: Sequence[Sequence[float]] | None = None,
+        surge_feedforward: bool = False,
+        **kw: Any,
+    ):
+        super().__init__(**kw)
+        f = _features(betas, mounts)
+        self.use = tuple(use)
+        self.task = ContourFollowing((f[0], f[1]), self.y_d, self.k2, self.u0, surge_feedforward)
+
+    def step(self, t: float, inputs: dict[str, Any]) -> dict[str, Any]:
+        r = self._ranges(inputs)
+        d = [r[i] if i < len(r) else None for i in self.use]
+        if any(x is None for x in d):
+            return self._hold()
+        return self._output(self.task.value(d), inputs.get(self.nav_key))
+
+
+class CostFunctionBottomFollower(_Base):
+    """Rear/below rays for contour following and a front ray for obstacle avoidance, merged
+    by the cost function (eq. 18-19); ``betas`` = (β1, β2, β3) degrees."""
+
+    def __init__(
+        self,
+        betas: Sequence[float] = (-20.0, 10.0, 50.0),
+        mounts: Sequence[Sequence[float]] | None = None,
+        k1: float = 1.0,
+        alpha: float = 0.5,
+        delta_m: float | None = None,
+        **kw: Any,
+    ):
+        super().__init__(**kw)
+        f = _features(betas, mounts)
+        self.contour = ContourFollowing((f[0], f[1]), self.y_d, self.k2, self.u0)
+        dm = float(delta_m) if delta_m is not None else f[2].reference(self.y_d)
+        self.obstacle = ObstacleAvoidance(f[2], dm, float(k1))
+        self.alpha = float(alpha)
+        self.front = f[2]
+        self.rear = f[0]
+
+    def step(self, t: float, inputs: dict[str, Any]) -> dict[str, Any]:
+        r = self._ranges(inputs)
+        if len(r) < 3 or r[0] is None or r[1] is None:
+            return self._hold()
+        front = r[2] if r[2] is not None else self.obstacle.delta_m * 10  # no echo: nothing ahead
+        contour = self.contour.value(r[:2])
+        obstacle = self.obstacle.value(front)
+        l1 = self.rear.interaction(r[0])
+        secondary = (r[0] - self.rear.reference(self.y_d), (l1[1], l1[2]))
+        task = cost_function_combination(contour, obstacle, secondary, self.alpha)
+        return self._output(task, inputs.get(self.nav_key), mode=1 if obstacle[0] else 0)
+
+
+class SwitchingBottomFollower(_Base):
+    """Contour following (rays 0, 1) with a front ray (index 2) watched by a CUSUM detector;
+    on a detected slope break, a smooth switch (time constant ``tau`` s) to the junction path
+    of radius R (eq. 41/51), and back once it is done (eq. 25, 45)."""
+
+    def __init__(
+        self,
+        betas: Sequence[float] = (0.0, 0.0, 60.0),
+        mounts: Sequence[Sequence[float]] | None = None,
+        tau: float = 4.0,
+        k: float = 0.3,
+        drift: float = 1.0,
+        threshold: float = 12.0,
+        min_break: float = 10.0,
+        front_max: float = 1000.0,
+        **kw: Any,
+    ):
+        super().__init__(**kw)
+        f = _features(betas, mounts)
+        self.contour = ContourFollowing((f[0], f[1]), self.y_d, self.k2, self.u0)
+        self.front = f[2]
+        self.below = f[:2]
+        self.tau = float(tau)
+        self.k = float(k)
+        self.min_break = float(min_break) * DEG
+        self.detector = CusumDetector(float(drift), float(threshold))
+        self.junction: JunctionPath | None = None
+        self.t0 = 0.0
+        self.front_max = float(front_max)
+        # per job: predicted front impact (world) and the lower rays' bottom direction
+        self.history: list[tuple[tuple[float, float], tuple[float, float]]] = []
+
+    def _predicted_front(self, r: Sequence[float]) -> float | None:
+        """Front range if the bottom continued as the line through the two lower impacts."""
+        pts = []
+        for feat, d in zip(self.below, r[:2]):
+            nx, nz = feat.direction
+            pts.append((feat.mount[0] + d * nx, feat.mount[1] + d * nz))
+        (x1, z1), (x2, z2) = pts
+        if abs(x2 - x1) < 1e-6:  # both rays alike: the bottom seen as normal to them
+            tx, tz = 1.0, 0.0
+        else:
+            n = math.hypot(x2 - x1, z2 - z1)
+            tx, tz = (x2 - x1) / n, (z2 - z1) / n
+        nx, nz = self.front.direction
+        mx, mz = self.front.mount
+        # mount + s n on the line (x1, z1) + v (tx, tz)
+        den = nx * tz - nz * tx
+        if abs(den) < 1e-9:
+            return None
+        s = ((x1 - mx) * tz - (z1 - mz) * tx) / den
+        return s if s > 0 else None
+
+    @staticmethod
+    def _world(nav: dict[str, float], bx: float, bz: float) -> tuple[float, float]:
+        th = nav["theta"]
+        c, s = math.cos(th), math.sin(th)
+        return nav["x"] + bx * c + bz * s, nav["z"] - bx * s + bz * c
+
+    def _impact(self, nav: dict[str, float], feat: AltimeterFeature, d: float) -> tuple[float, float]:
+        nx, nz = feat.direction
+        return self._world(nav, feat.mount[0] + d * nx, feat.mount[1] + d * nz)
+
+    def step(self, t: float, inputs: dict[str, Any]) -> dict[str, Any]:
+        r = self._ranges(inputs)
+        nav = inputs.get(self.nav_key)
+        if len(r) < 3 or r[0] is None or r[1] is None or not isinstance(nav, dict):
+            return self._hold()
+        contour = self.contour.value(r[:2])
+        if self.junction is None:
+            pred = self._predicted_front(r)
+            meas = r[2] if r[2] is not None else self.front_max
+            if pred is not None:
+                p_world = self._impact(nav, self.front, pred)
+                a, b = self._impact(nav, self.below[0], r[0]), self._impact(nav, self.below[1], r[1])
+                self.history.append((p_world, (b[0] - a[0], b[1] - a[1])))
+                del self.history[:-200]
+                alarm, back = self.detector.update(meas - pred)
+                if alarm:
+                    # the slope break: from the footprint where the residual started growing
+                    # (CUSUM change time) to where the front ray hits now, against the bottom
+                    # line seen by the lower rays then (elevation angles, positive rising)
+                    k = max(0, len(self.history) - 1 - back)
+                    (bx, bz), (lx, lz) = self.history[k]
+                    qx, qz = self._impact(nav, self.front, meas)
+                    d_alpha = math.atan2(-(qz - bz), qx - bx) - math.atan2(-lz, lx) if (lx or lz) else 0.0
+                    d_alpha = (d_alpha + math.pi) % (2 * math.pi) - math.pi
+                    if abs(d_alpha) >= self.min_break and abs(math.tan(d_alpha / 2)) > 1e-6:
+                        d_alpha = max(-100 * DEG, min(100 * DEG, d_alpha))
+                        R = JunctionPath.radius_for(self.y_d, self.front.beta, d_alpha)
+                        self.junction = JunctionPath(nav["z"], nav["theta"], R, d_alpha, self.u0, self.k)
+                        self.t0 = t
+                        self.history.clear()
+            return self._output(contour, nav, mode=0)
+        j = self.junction
+        u = t - self.t0
+        path = j.value(u, nav["z"], nav["theta"])
+        if u <= j.duration:
+            task = switching_combination(contour, path, u, self.tau)  # into the junction
+            mode = 1
+        else:
+            task = switching_combination(path, contour, u - j.duration, self.tau)  # back
+            mode = 2
+            if u - j.duration >= self.tau:
+                self.junction = None
+                self.detector.reset()
+        return self._output(task, nav, mode=mode)
