@@ -276,6 +276,19 @@ class TorpedoAUV3DOF(Hydrodynamics):
         """Signals recorded beside the state."""
         return {"altitude": self.altitude(s)}
 
+    def figures(
+        self,
+        ts: Mapping[str, np.ndarray],
+        control: Mapping[str, Any],
+        ideal: Mapping[str, np.ndarray] | None,
+        rays: Mapping[str, Any],
+        title: str,
+    ) -> dict[str, Any]:
+        """Figures of a run, by file name (``mission.png``)."""
+        from .auv_figures import mission_figure
+
+        return {"mission.png": mission_figure(self, ts, control, ideal, rays, title)}
+
     # ------------------------------------------------------------------ control metrics
 
     METRICS = {"y_d": "length", "tube": "length", "settle": "duration"}

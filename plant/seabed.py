@@ -172,7 +172,8 @@ class Seabed:
         when the segment crosses the profile."""
         px, pz = p
         qx, qz = q
-        lo, hi = min(px, qx) - 1e3, max(px, qx) + 1e3
+        reach = abs(qx - px) + abs(qz - pz) + 50.0
+        lo, hi = min(px, qx) - reach, max(px, qx) + reach
         cand = np.nonzero((self.xmax >= lo) & (self.xmin <= hi))[0]
         if cand.size == 0:
             return math.inf

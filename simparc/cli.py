@@ -138,9 +138,17 @@ def _simulate(m: Any, show_progress: bool) -> Any:
 @click.option("--seed", type=int, default=None, help="Run seed (overrides the file's).")
 @click.option("--no-plots", is_flag=True, help="Skip PNG plots.")
 @click.option("--window", default=None, metavar="START:END", help="Gantt window, e.g. 0:100ms.")
+@click.option("--ideal", is_flag=True, help="Also run the ideal loop (no computer in between) and compare.")
 @set_option
 def run(
-    file: str, out: str | None, as_json: bool, seed: int | None, no_plots: bool, window: str | None, overrides: tuple[str, ...]
+    file: str,
+    out: str | None,
+    as_json: bool,
+    seed: int | None,
+    no_plots: bool,
+    window: str | None,
+    ideal: bool,
+    overrides: tuple[str, ...],
 ) -> None:
     """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots."""
     win = _parse_window(window)
@@ -155,6 +163,18 @@ def run(
     except SimparcError as exc:
         _fail(exc)
     wall = time.perf_counter() - t0
+    if ideal:
+        if m.plant is None:
+            _fail(ValueError("--ideal needs a plant (the file has no 'plant' section)"))
+        from .ideal import simulate_ideal
+
+        try:
+            ir = simulate_ideal(m, seed)
+        except SimparcError as exc:
+            _fail(exc)
+        result.extra["ideal"] = ir.control
+        result.extra["ideal_timeseries"] = ir.timeseries
+        result.__dict__.pop("summary", None)
     folder = Path(out) if out else Path("out") / m.name
     write_run(result, folder, plots=not no_plots, window=win)
     if as_json:

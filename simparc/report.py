@@ -96,9 +96,45 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             la = v["latency"]
             t.add_row(name, str(v["samples"]), _t(la["min"]), _t(la["mean"]), _t(la["max"]), _t(la["p99"]))
         con.print(t)
+    if "control" in s:
+        c = s["control"]
+        ideal = s.get("ideal")
+        t = Table(title="control", title_justify="left")
+        t.add_column("metric")
+        t.add_column("run", justify="right")
+        if ideal:
+            t.add_column("ideal", justify="right")
+        for key, label in (
+            ("collided", "collided"),
+            ("min_altitude", "min altitude [m]"),
+            ("altitude_error.rms", "altitude error rms [m]"),
+            ("altitude_error_settled.max", "settled error max [m]"),
+            ("tube_violation_time", "outside the tube [s]"),
+            ("pitch_rate_variation", "pitch-rate variation [rad/s]"),
+            ("effort", "effort [N s]"),
+        ):
+            row = [label, _fmt(_get(c, key))]
+            if ideal:
+                row.append(_fmt(_get(ideal, key)))
+            t.add_row(*row)
+        con.print(t)
     for w in s["warnings"]:
         con.print(f"[yellow]warning:[/] {w}")
     con.print(f"outputs in {folder}/")
+
+
+def _get(d: dict[str, Any], dotted: str) -> Any:
+    for k in dotted.split("."):
+        d = d.get(k) if isinstance(d, dict) else None
+    return d
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "[red]yes[/]" if v else "no"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def print_analysis(rep: Any, m: Any) -> None:

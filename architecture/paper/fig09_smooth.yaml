@@ -54,7 +54,7 @@ plant:
         - {arc: 150 m, angle: -30 deg}
         - {line: 150 m}
         - {arc: 200 m, angle: 15 deg}
-        - {line: 400 m}
+        - {line: 700 m}
   sensors:
     rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: -10 deg, max_range: 500 m}
     front: {kind: altimeter, mount: [2.5 m, 0.5 m], beam: 10 deg, max_range: 500 m}

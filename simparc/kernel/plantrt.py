@@ -22,7 +22,10 @@ from simpy.events import Timeout
 
 from ..config import PlantSpec
 
-__all__ = ["PlantActuator", "PlantRT", "PlantSensor"]
+__all__ = ["CLOSING_SPEED", "PlantActuator", "PlantRT", "PlantSensor"]
+
+#: an upper bound on how fast the plant's clearance can shrink (m/s), for collision checks
+CLOSING_SPEED = 20.0
 
 
 class PlantRT:
@@ -104,10 +107,13 @@ class PlantRT:
         t0, t1 = self.t / 1e9, t_ns / 1e9
         y0 = self._state()
         y1 = self._integrate(y0, t0, t1)
-        if self.clearance is not None and self.collided_at is None and (t1 >= self._next_check or self.min_clearance < 50):
+        if self.clearance is not None and self.collided_at is None and t1 >= self._next_check:
             c = self.clearance(y1[: self.n])
             self.min_clearance = min(self.min_clearance, c)
-            self._next_check = t1 + 1.0
+            # the clearance cannot shrink faster than CLOSING_SPEED: no check is needed before
+            # it could reach zero; within the last metre every segment is checked, so that a
+            # crossing is always located inside the segment just integrated
+            self._next_check = t1 + max(0.0, (c - 1.0) / CLOSING_SPEED)
             if c <= 0:
                 self.collided_at = self._locate_collision(y0, t0, t1)
         self._set(y1)
@@ -145,6 +151,13 @@ class PlantRT:
 
     def _record(self, _ev: object) -> None:
         now = self.env.now
+        self.record_row(now)
+        nxt = now + self.spec.record
+        if nxt <= self.end:
+            Timeout(self.env, self.spec.record).callbacks.append(self._record)
+
+    def record_row(self, now: int) -> None:
+        """Bring the plant to ``now`` and append a timeseries row."""
         self.advance(now)
         row: dict[str, Any] = {"t": now}
         row.update(zip(self.model.STATE, self.s))
@@ -155,9 +168,6 @@ class PlantRT:
         for probe in self.probes:
             row.update(probe())
         self.rows.append(row)
-        nxt = now + self.spec.record
-        if nxt <= self.end:
-            Timeout(self.env, self.spec.record).callbacks.append(self._record)
 
 
 class PlantSensor:

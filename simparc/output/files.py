@@ -96,6 +96,16 @@ def write_messages_csv(r: Result, path: Path) -> None:
             )
 
 
+def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
+    """The plant's timeseries: t in exact seconds, then every recorded signal (SI units)."""
+    names = [n for n in ts if n != "t"]
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write(",".join(["t", *names]) + "\n")
+        cols = [ts[n].tolist() for n in names]
+        for i, t in enumerate(ts["t"].tolist()):
+            f.write(format_ns(t) + "," + ",".join("" if v != v else repr(v) for v in (c[i] for c in cols)) + "\n")
+
+
 def summary_json(r: Result) -> str:
     """The summary document as JSON text."""
     return json.dumps(r.summary, indent=2, allow_nan=False) + "\n"
@@ -114,10 +124,13 @@ def write_run(
         write_jobs_csv(r, tmp / "jobs.csv")
         write_messages_csv(r, tmp / "messages.csv")
         write_chrome_trace(r, tmp / "trace.json")
+        if r.timeseries is not None:
+            write_timeseries_csv(r.timeseries, tmp / "timeseries.csv")
         if plots:
-            from .plots import gantt
+            from .plots import gantt, plant_figures
 
             gantt(r, tmp / "gantt.png", window)
+            plant_figures(r, tmp)
         if extra is not None:
             extra(tmp)
         names = sorted(p.name for p in tmp.iterdir())

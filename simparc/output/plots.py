@@ -9,7 +9,30 @@ import numpy as np
 from ..kernel.record import JOB_MISSED
 from ..result import Result
 
-__all__ = ["default_window", "gantt"]
+__all__ = ["default_window", "gantt", "plant_figures"]
+
+
+def plant_figures(r: Result, folder: Path) -> list[Path]:
+    """The plant model's own figures of the run (``figures()``), with the ideal run overlaid."""
+    fn = getattr(r.plant, "figures", None)
+    if fn is None or r.timeseries is None:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..config import build_plant
+
+    _, sensors = build_plant(r.model.plant)
+    rays = {d.name: sensors[d.sensor].geometry for d in r.model.devices if d.sensor and hasattr(sensors[d.sensor], "geometry")}
+    ideal = r.extra.get("ideal_timeseries")
+    out = []
+    for name, fig in fn(r.timeseries, r.control or {}, ideal, rays, r.model.name).items():
+        fig.savefig(folder / name, dpi=100)
+        plt.close(fig)
+        out.append(folder / name)
+    return out
 
 
 def default_window(r: Result) -> tuple[int, int]:
