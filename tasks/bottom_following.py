@@ -50,7 +50,19 @@ def _features(betas_deg: Sequence[float], mounts: Sequence[Sequence[float]] | No
 
 
 class _Base:
-    def __init__(self, y_d: float, k_e: float = 0.3, k2: float = 1.0, u0: float = 3.0, ranges: str = "ranges", nav: str = "nav"):
+    def __init__(
+        self,
+        y_d: float,
+        k_e: float = 0.3,
+        k2: float = 1.0,
+        u0: float = 3.0,
+        ranges: str = "ranges",
+        nav: str = "nav",
+        w_max: float = 2.0,
+        q_max: float = 10.0,
+    ):
+        self.w_max = float(w_max)
+        self.q_max = float(q_max) * DEG
         self.y_d = float(y_d)
         self.k_e = float(k_e)
         self.k2 = float(k2)
@@ -60,12 +72,19 @@ class _Base:
         self.w_d: tuple[float, float] = (0.0, 0.0)
 
     def _output(self, task: TaskValue, nav: Any, mode: int = 0) -> dict[str, Any]:
-        w_d = control_law(task, self.k_e)
+        w, q = control_law(task, self.k_e)
+        # the desired velocities are bounded (|w_d| <= w_max, |q_d| <= q_max): a range jump over
+        # an edge must not ask the low level for tens of m/s
+        ws, qs = max(-self.w_max, min(self.w_max, w)), max(-self.q_max, min(self.q_max, q))
+        w_d = (ws, qs)
         self.w_d = w_d
         wd_dot = (0.0, 0.0)
         if isinstance(nav, dict):
             corr = _solve(task.J, task.dedt)
-            wd_dot = (-self.k_e * (nav["w"] + corr[0]), -self.k_e * (nav["q"] + corr[1]))
+            wd_dot = (
+                -self.k_e * (nav["w"] + corr[0]) if ws == w else 0.0,
+                -self.k_e * (nav["q"] + corr[1]) if qs == q else 0.0,
+            )
         return {"e": task.e, "w_d": w_d, "wd_dot": wd_dot, "mode": mode}
 
     def _hold(self) -> dict[str, Any]:
