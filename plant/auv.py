@@ -312,6 +312,8 @@ class TorpedoAUV3DOF(Hydrodynamics):
         """Bottom-following performance over a recorded run (altitudes of the hull bottom):
         altitude error (all and after ``settle``), time outside y_d ± tube, total variation of
         the pitch rate (chattering), effort ∫ Σ|thrust| dt, minimum altitude."""
+        if not spec:
+            spec = {"y_d": 0.0, "tube": 1e9}  # no target given: only the target-free metrics mean something
         m = self.check_metrics(spec, quantity)
         y_d = m["y_d"]
         tube = m.get("tube", 0.1 * y_d)

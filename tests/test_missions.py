@@ -1,0 +1,30 @@
+"""The shipped missions behave as documented (slow: run by CI's slow step)."""
+
+from __future__ import annotations
+
+import pytest
+
+import simparc
+from simparc.ideal import simulate_ideal
+
+pytestmark = pytest.mark.slow
+
+
+def test_vortex_degrades_against_ideal_but_stays_safe():
+    m = simparc.load("architecture/auv_vortex.yaml")
+    r = simparc.simulate(m)
+    ideal = simulate_ideal(m).control
+    c = r.summary["control"]
+    assert not c["collided"]
+    assert c["tube_violation_time"] > ideal["tube_violation_time"]
+    assert c["pitch_rate_variation"] > ideal["pitch_rate_variation"]
+    assert all(t["deadline_misses"] == 0 for t in r.summary["tasks"].values())
+
+
+def test_overloaded_vortex_misses_deadlines_and_loses_the_bottom():
+    r = simparc.simulate(simparc.load("architecture/auv_vortex_overloaded.yaml"))
+    s = r.summary
+    assert s["cpus"]["ctrl"]["utilization"] > 0.99
+    assert s["tasks"]["low_level"]["deadline_misses"] > 1000
+    good = simparc.simulate(simparc.load("architecture/auv_vortex.yaml")).summary["control"]
+    assert s["control"]["collided"] or s["control"]["tube_violation_time"] > 5 * good["tube_violation_time"]
