@@ -121,7 +121,7 @@ def test_interaction_matrix_against_finite_differences():
         s0 = model.initial_state()
         d0 = sensor(0, s0, None)[0]
         rates = []
-        for k, (u, w, q) in enumerate(((1, 0, 0), (0, 1, 0), (0, 0, 1))):
+        for u, w, q in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
             th = s0[2]
             s1 = list(s0)
             s1[0] += h * (u * math.cos(th) + w * math.sin(th))
