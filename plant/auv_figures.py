@@ -50,9 +50,9 @@ def mission_figure(
     ax = fig.add_subplot(gs[0])
     sb = model.seabed
     x0, x1 = float(np.nanmin(ts["x"])) - 20, float(np.nanmax(ts["x"])) + 60
-    pts = sb.points[(sb.points[:, 0] >= x0 - 50) & (sb.points[:, 0] <= x1 + 50)]
-    if len(pts) < 2:
-        pts = sb.points
+    inside = np.nonzero((sb.points[:, 0] >= x0) & (sb.points[:, 0] <= x1))[0]
+    lo, hi = (max(0, inside[0] - 1), min(len(sb.points), inside[-1] + 2)) if inside.size else (0, len(sb.points))
+    pts = sb.points[lo:hi]
     ax.fill_between(pts[:, 0], pts[:, 1], pts[:, 1].max() + 50, color="#c8b48a", step=None, zorder=1)
     ax.plot(pts[:, 0], pts[:, 1], color="#6b5a34", lw=1.2, zorder=2, label="sea bottom")
     for off, style in ((y_d + r_v, "-"), (y_d + r_v - tube, ":"), (y_d + r_v + tube, ":")):

@@ -172,11 +172,7 @@ class Seabed:
         when the segment crosses the profile."""
         px, pz = p
         qx, qz = q
-        reach = abs(qx - px) + abs(qz - pz) + 50.0
-        lo, hi = min(px, qx) - reach, max(px, qx) + reach
-        cand = np.nonzero((self.xmax >= lo) & (self.xmin <= hi))[0]
-        if cand.size == 0:
-            return math.inf
+        cand = np.arange(len(self.a))
         a = self.a[cand]
         b = self.b[cand]
         d = _seg_seg_distance(np.array([px, pz]), np.array([qx, qz]), a, b)

@@ -60,7 +60,12 @@ class _Base:
         nav: str = "nav",
         w_max: float = 2.0,
         q_max: float = 10.0,
+        feedforward: str = "difference",
     ):
+        if feedforward not in ("difference", "model", "none"):
+            raise ValueError("feedforward is 'difference' (of successive w_d), 'model' (-k_e (w + J^-1 de/dt)) or 'none'")
+        self.feedforward = feedforward
+        self._t_prev: float | None = None
         self.w_max = float(w_max)
         self.q_max = float(q_max) * DEG
         self.y_d = float(y_d)
@@ -71,20 +76,23 @@ class _Base:
         self.nav_key = nav
         self.w_d: tuple[float, float] = (0.0, 0.0)
 
-    def _output(self, task: TaskValue, nav: Any, mode: int = 0) -> dict[str, Any]:
+    def _output(self, task: TaskValue, nav: Any, mode: int = 0, t: float | None = None) -> dict[str, Any]:
         w, q = control_law(task, self.k_e)
         # the desired velocities are bounded (|w_d| <= w_max, |q_d| <= q_max): a range jump over
         # an edge must not ask the low level for tens of m/s
-        ws, qs = max(-self.w_max, min(self.w_max, w)), max(-self.q_max, min(self.q_max, q))
-        w_d = (ws, qs)
-        self.w_d = w_d
+        w_d = (max(-self.w_max, min(self.w_max, w)), max(-self.q_max, min(self.q_max, q)))
         wd_dot = (0.0, 0.0)
-        if isinstance(nav, dict):
+        if self.feedforward == "difference" and t is not None and self._t_prev is not None and t > self._t_prev:
+            dt = t - self._t_prev
+            wd_dot = ((w_d[0] - self.w_d[0]) / dt, (w_d[1] - self.w_d[1]) / dt)
+        elif self.feedforward == "model" and isinstance(nav, dict):
             corr = _solve(task.J, task.dedt)
             wd_dot = (
-                -self.k_e * (nav["w"] + corr[0]) if ws == w else 0.0,
-                -self.k_e * (nav["q"] + corr[1]) if qs == q else 0.0,
+                -self.k_e * (nav["w"] + corr[0]) if w_d[0] == w else 0.0,
+                -self.k_e * (nav["q"] + corr[1]) if w_d[1] == q else 0.0,
             )
+        self.w_d = w_d
+        self._t_prev = t
         return {"e": task.e, "w_d": w_d, "wd_dot": wd_dot, "mode": mode}
 
     def _hold(self) -> dict[str, Any]:
@@ -118,7 +126,7 @@ class ContourFollower(_Base):
         d = [r[i] if i < len(r) else None for i in self.use]
         if any(x is None for x in d):
             return self._hold()
-        return self._output(self.task.value(d), inputs.get(self.nav_key))
+        return self._output(self.task.value(d), inputs.get(self.nav_key), t=t)
 
 
 class CostFunctionBottomFollower(_Base):
@@ -153,7 +161,7 @@ class CostFunctionBottomFollower(_Base):
         l1 = self.rear.interaction(r[0])
         secondary = (r[0] - self.rear.reference(self.y_d), (l1[1], l1[2]))
         task = cost_function_combination(contour, obstacle, secondary, self.alpha)
-        return self._output(task, inputs.get(self.nav_key), mode=1 if obstacle[0] else 0)
+        return self._output(task, inputs.get(self.nav_key), mode=1 if obstacle[0] else 0, t=t)
 
 
 class SwitchingBottomFollower(_Base):
@@ -171,6 +179,8 @@ class SwitchingBottomFollower(_Base):
         threshold: float = 12.0,
         min_break: float = 10.0,
         front_max: float = 1000.0,
+        arm_after: float = 20.0,
+        abort: float = 0.5,
         **kw: Any,
     ):
         super().__init__(**kw)
@@ -185,39 +195,15 @@ class SwitchingBottomFollower(_Base):
         self.junction: JunctionPath | None = None
         self.t0 = 0.0
         self.front_max = float(front_max)
-        # per job: predicted front impact (world) and the lower rays' bottom direction
-        self.history: list[tuple[tuple[float, float], tuple[float, float]]] = []
+        self.arm_after = float(arm_after)  # no detection before the contour task has converged
+        self.abort = float(abort)  # back to contour following if a ray's error exceeds abort * y_d
 
     def _predicted_front(self, r: Sequence[float]) -> float | None:
-        """Front range if the bottom continued as the line through the two lower impacts."""
-        pts = []
-        for feat, d in zip(self.below, r[:2]):
-            nx, nz = feat.direction
-            pts.append((feat.mount[0] + d * nx, feat.mount[1] + d * nz))
-        (x1, z1), (x2, z2) = pts
-        if abs(x2 - x1) < 1e-6:  # both rays alike: the bottom seen as normal to them
-            tx, tz = 1.0, 0.0
-        else:
-            n = math.hypot(x2 - x1, z2 - z1)
-            tx, tz = (x2 - x1) / n, (z2 - z1) / n
-        nx, nz = self.front.direction
-        mx, mz = self.front.mount
-        # mount + s n on the line (x1, z1) + v (tx, tz)
-        den = nx * tz - nz * tx
-        if abs(den) < 1e-9:
-            return None
-        s = ((x1 - mx) * tz - (z1 - mz) * tx) / den
-        return s if s > 0 else None
-
-    @staticmethod
-    def _world(nav: dict[str, float], bx: float, bz: float) -> tuple[float, float]:
-        th = nav["theta"]
-        c, s = math.cos(th), math.sin(th)
-        return nav["x"] + bx * c + bz * s, nav["z"] - bx * s + bz * c
-
-    def _impact(self, nav: dict[str, float], feat: AltimeterFeature, d: float) -> tuple[float, float]:
-        nx, nz = feat.direction
-        return self._world(nav, feat.mount[0] + d * nx, feat.mount[1] + d * nz)
+        """Front range if the bottom ran parallel to the body at the distance the lower rays
+        see (their mean, projected on the body vertical): robust to noise on each ray."""
+        h = sum(f.mount[1] + d * f.direction[1] for f, d in zip(self.below, r[:2])) / 2
+        nz = self.front.direction[1]
+        return (h - self.front.mount[1]) / nz if nz > 1e-6 else None
 
     def step(self, t: float, inputs: dict[str, Any]) -> dict[str, Any]:
         r = self._ranges(inputs)
@@ -228,30 +214,28 @@ class SwitchingBottomFollower(_Base):
         if self.junction is None:
             pred = self._predicted_front(r)
             meas = r[2] if r[2] is not None else self.front_max
-            if pred is not None:
-                p_world = self._impact(nav, self.front, pred)
-                a, b = self._impact(nav, self.below[0], r[0]), self._impact(nav, self.below[1], r[1])
-                self.history.append((p_world, (b[0] - a[0], b[1] - a[1])))
-                del self.history[:-200]
-                alarm, back = self.detector.update(meas - pred)
+            if pred is not None and t >= self.arm_after:
+                alarm, _ = self.detector.update(meas - pred)
                 if alarm:
-                    # the slope break: from the footprint where the residual started growing
-                    # (CUSUM change time) to where the front ray hits now, against the bottom
-                    # line seen by the lower rays then (elevation angles, positive rising)
-                    k = max(0, len(self.history) - 1 - back)
-                    (bx, bz), (lx, lz) = self.history[k]
-                    qx, qz = self._impact(nav, self.front, meas)
-                    d_alpha = math.atan2(-(qz - bz), qx - bx) - math.atan2(-lz, lx) if (lx or lz) else 0.0
-                    d_alpha = (d_alpha + math.pi) % (2 * math.pi) - math.pi
+                    # the slope break, seen from the bottom point under the vehicle (the lower
+                    # rays' mean footprint, on the body vertical) towards the front impact:
+                    # the angle of that line to the body axis (positive: the bottom rises)
+                    h = pred * self.front.direction[1] + self.front.mount[1]
+                    nx, nz = self.front.direction
+                    qx = self.front.mount[0] + meas * nx
+                    qz = self.front.mount[1] + meas * nz
+                    d_alpha = math.atan2(h - qz, qx) if qx > 0 else 0.0
                     if abs(d_alpha) >= self.min_break and abs(math.tan(d_alpha / 2)) > 1e-6:
                         d_alpha = max(-100 * DEG, min(100 * DEG, d_alpha))
                         R = JunctionPath.radius_for(self.y_d, self.front.beta, d_alpha)
                         self.junction = JunctionPath(nav["z"], nav["theta"], R, d_alpha, self.u0, self.k)
                         self.t0 = t
-                        self.history.clear()
-            return self._output(contour, nav, mode=0)
+            return self._output(contour, nav, mode=0, t=t)
         j = self.junction
         u = t - self.t0
+        if u <= j.duration and max(abs(x) for x in self.contour.error(r[:2])) > self.abort * self.y_d:
+            self.t0 = t - j.duration  # the path no longer fits the bottom: switch back now
+            u = j.duration
         path = j.value(u, nav["z"], nav["theta"])
         if u <= j.duration:
             task = switching_combination(contour, path, u, self.tau)  # into the junction
@@ -262,4 +246,4 @@ class SwitchingBottomFollower(_Base):
             if u - j.duration >= self.tau:
                 self.junction = None
                 self.detector.reset()
-        return self._output(task, nav, mode=mode)
+        return self._output(task, nav, mode=mode, t=t)

@@ -104,7 +104,8 @@ class ObstacleAvoidance:
         row = _wq(self.feature.interaction(delta))
         if delta > self.delta_m:
             return 0.0, 0.0, row
-        d = max(delta, 1e-3)
+        # the repulsion is bounded at 20 δ_m / δ_m: a noisy echo near zero must not blow up e
+        d = max(delta, 0.05 * self.delta_m)
         return -self.k1 * (self.delta_m / d - 1.0), self.k1 * self.delta_m / (d * d), row
 
 

@@ -18,7 +18,7 @@ tasks:
     wcet: 10 us
     priority: 1
     code: tasks.acquisition:Altimeters
-    params: {sensors: [alt_rear, alt_front]}
+    params: {sensors: [alt_rear, alt_front], median: 1}
     reads: [alt_rear, alt_front]
   - name: task_function
     cpu: cpu

@@ -19,7 +19,7 @@ tasks:
     wcet: 10 us
     priority: 1
     code: tasks.acquisition:Altimeters
-    params: {sensors: [alt_rear, alt_front, alt_obstacle]}
+    params: {sensors: [alt_rear, alt_front, alt_obstacle], median: 1}
     reads: [alt_rear, alt_front, alt_obstacle]
   - name: task_function
     cpu: cpu
