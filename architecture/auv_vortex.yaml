@@ -19,7 +19,6 @@ devices:
   - {name: thrusters, kind: actuator, inputs: [axial, vert_fore, vert_aft], delay: 2 ms, lag: 50 ms}
 interrupts:
   - {name: alt_ready, cpu: io, handler: 30 us, priority: 0, activates: [acquisition]}
-  - {name: tick, cpu: ctrl, handler: 10 us, period: 1 ms}
 tasks:
   - name: acquisition
     cpu: io

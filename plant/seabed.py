@@ -37,7 +37,7 @@ def _plain(value: Any, dimension: str) -> float:
 class Seabed:
     """A polyline bottom profile with ray casting and vertical distance queries."""
 
-    def __init__(self, points: np.ndarray):
+    def __init__(self, points: np.ndarray, kinds: list[str] | None = None):
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
             raise ValueError(("segments",), "a profile needs at least one segment")
@@ -47,6 +47,8 @@ class Seabed:
         self.ab = self.b - self.a
         self.xmin = np.minimum(self.a[:, 0], self.b[:, 0])
         self.xmax = np.maximum(self.a[:, 0], self.b[:, 0])
+        #: per polyline segment: "line" or "arc" (what the profile's segment was)
+        self.kinds = list(kinds) if kinds is not None else ["line"] * len(self.a)
 
     # ------------------------------------------------------------------ construction
 
@@ -115,6 +117,7 @@ class Seabed:
     def from_segments(cls, x0: float, z0: float, slope: float, segs: Sequence[tuple[str, float, float | None]]) -> Seabed:
         """Build from (kind, value, extra) tuples (see the module docstring)."""
         pts = [(x0, z0)]
+        kinds: list[str] = []
         x, z, a = x0, z0, slope
         for kind, v, extra in segs:
             if kind == "line":
@@ -123,6 +126,7 @@ class Seabed:
                 x += v * math.cos(a)
                 z -= v * math.sin(a)
                 pts.append((x, z))
+                kinds.append("line")
             elif kind == "arc":
                 phi = float(extra or 0.0)
                 n = max(1, math.ceil(abs(math.degrees(phi))))
@@ -135,9 +139,19 @@ class Seabed:
                     z -= chord * math.sin(mid)
                     a += dphi
                     pts.append((x, z))
+                    kinds.append("arc")
             else:
                 a += v
-        return cls(np.asarray(pts))
+        return cls(np.asarray(pts), kinds)
+
+    def straight_at(self, x: float, margin: float = 0.0) -> bool:
+        """Whether x lies over a straight run of the profile, at least ``margin`` (m) from its
+        ends (an arc or a slope break)."""
+        for (ax, _), (bx, _), kind in zip(self.a, self.b, self.kinds):
+            lo, hi = min(ax, bx), max(ax, bx)
+            if lo <= x <= hi:
+                return kind == "line" and x - lo >= margin and hi - x >= margin
+        return False
 
     # ------------------------------------------------------------------ queries
 

@@ -1,4 +1,4 @@
-# Figure 13 of the paper: bottom following of an edge with y_d > r_min > 0 (a 45 deg drop rounded with a 150 m radius).
+# Figure 13 of the paper: bottom following of an edge with y_d > r_min > 0 (a 45 deg drop rounded with a 150 m radius, then the slope).
 # y_d = 400 m, u0 = 3 m/s, beta1 = beta2 = 0 deg, y(0) = 400 m, theta(0) = 0 deg, k2 = 1, k_a = 0.15, k_e = 0.3.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig13_edge_400m
@@ -50,9 +50,7 @@ plant:
       segments:
         - {line: 300 m}
         - {arc: 150 m, angle: -45 deg}
-        - {line: 250 m}
-        - {arc: 150 m, angle: 45 deg}
-        - {line: 600 m}
+        - {line: 1000 m}
   sensors:
     rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: 0 deg, max_range: 1000 m}
     front: {kind: altimeter, mount: [2.5 m, 0.5 m], beam: 0 deg, max_range: 1000 m}

@@ -1,4 +1,4 @@
-# Figure 18 of the paper: bottom following of a corner with y_d > r_min > 0 (a 45 deg rise rounded with a 150 m radius), cost function.
+# Figure 18 of the paper: bottom following of a corner with y_d > r_min > 0 (a 45 deg rise rounded with a 150 m radius, then the slope), cost function.
 # y_d = 400 m, u0 = 3 m/s, beta1 = -20 deg, beta2 = 10 deg, beta3 = 50 deg, y(0) = 400 m, theta(0) = 0 deg, k2 = 1, k_a = 0.15, k_e = 0.3.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig18_corner_400m
@@ -47,13 +47,11 @@ plant:
   initial: {altitude: 400 m, pitch: 0 deg, surge: 3 m/s}
   params:
     seabed:
-      start: [0 m, 1200 m]
+      start: [0 m, 1500 m]
       segments:
         - {line: 300 m}
         - {arc: 150 m, angle: 45 deg}
-        - {line: 250 m}
-        - {arc: 150 m, angle: -45 deg}
-        - {line: 600 m}
+        - {line: 1000 m}
   sensors:
     rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: -20 deg, max_range: 1000 m}
     front: {kind: altimeter, mount: [2.5 m, 0.5 m], beam: 10 deg, max_range: 1000 m}

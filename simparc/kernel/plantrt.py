@@ -43,6 +43,7 @@ class PlantRT:
         self.cmd = [0.0] * len(self.inputs_names)
         self.act = [0.0] * len(self.inputs_names)
         self.tau = [0.0] * len(self.inputs_names)  # lag time constants (s); 0: none
+        self._has_lag = False
         self.h = spec.integrator.step / 1e9
         self.method = spec.integrator.method
         self.end = end
@@ -57,22 +58,21 @@ class PlantRT:
     # ------------------------------------------------------------------ integration
 
     def _deriv(self, t: float, y: Sequence[float]) -> list[float]:
-        n = self.n
-        tau = self.tau
-        if any(tau):
+        if self._has_lag:
+            n = self.n
             u = list(y[n:])
             dy = self.f(t, list(y[:n]), u)
-            dy.extend((c - a) / T if T else 0.0 for c, a, T in zip(self.cmd, u, tau))
+            dy.extend([(c - a) / T if T else 0.0 for c, a, T in zip(self.cmd, u, self.tau)])
             return dy
-        return self.f(t, list(y), self.cmd)
+        return self.f(t, y, self.cmd)
 
     def _state(self) -> list[float]:
-        return self.s + self.act if any(self.tau) else list(self.s)
+        return self.s + self.act if self._has_lag else list(self.s)
 
     def _set(self, y: Sequence[float]) -> None:
         n = self.n
         self.s = list(y[:n])
-        if any(self.tau):
+        if self._has_lag:
             self.act = list(y[n:])
         else:
             self.act = list(self.cmd)
@@ -88,14 +88,23 @@ class PlantRT:
             return list(sol.y[:, -1])
         steps = max(1, math.ceil((t1 - t0) / self.h - 1e-9))
         dt = (t1 - t0) / steps
-        f = self._deriv
+        half = dt / 2
+        sixth = dt / 6
+        f = self._deriv if self._has_lag else self.f
+        cmd = self.cmd
         t = t0
         for _ in range(steps):
-            k1 = f(t, y)
-            k2 = f(t + dt / 2, [a + dt / 2 * b for a, b in zip(y, k1)])
-            k3 = f(t + dt / 2, [a + dt / 2 * b for a, b in zip(y, k2)])
-            k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)])
-            y = [a + dt / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
+            if f is self.f:
+                k1 = f(t, y, cmd)
+                k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], cmd)
+                k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], cmd)
+                k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)], cmd)
+            else:
+                k1 = f(t, y)
+                k2 = f(t + half, [a + half * b for a, b in zip(y, k1)])
+                k3 = f(t + half, [a + half * b for a, b in zip(y, k2)])
+                k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)])
+            y = [a + sixth * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
             t += dt
         self.integration_steps += steps
         return y
@@ -195,6 +204,7 @@ class PlantActuator:
         self.limit = limit
         for i in self.indices:
             plant.tau[i] = lag_s
+        plant._has_lag = any(plant.tau)
 
     def apply(self, t_ns: int, value: Any) -> None:
         if value is None:

@@ -1,0 +1,114 @@
+"""Run the paper's scenarios (architecture/paper/) and compare each with what the paper reports.
+
+Prints a Markdown table and, with ``--readme``, writes it into README.md between the markers
+``<!-- paper-table:start -->`` and ``<!-- paper-table:end -->``. Nothing in the table is typed by
+hand: every number comes from a run made by this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "architecture" / "paper"
+
+CLAIMS = {
+    "fig09_smooth": "converges from 50 m and 20 deg; settled error < 0.5 m on straight parts, <= 3 m in curves",
+    "fig11_edge45": "passes a 45 deg edge without collision",
+    "fig12_edge85": "passes an 85 deg edge without collision",
+    "fig13_edge_400m": "stays inside 400 +- 50 m",
+    "fig15_corner_costfn": "passes a 45 deg corner without collision",
+    "fig18_corner_400m": "stays inside 400 +- 50 m",
+    "fig19_corner_400m": "stays inside 400 +- 50 m",
+    "fig20_varying_costfn": "no collision over breaks up to +-100 deg, noisy rays",
+    "fig21_varying_switching": "no collision; less pitch-rate variation than Fig. 20",
+}
+
+
+def run(name: str) -> dict:
+    import simparc
+
+    m = simparc.load(PAPER / f"{name}.yaml")
+    r = simparc.simulate(m)
+    c = r.summary["control"]
+    ts = r.timeseries
+    out = {"name": name, "control": c}
+    if name == "fig09_smooth":
+        t = ts["t"] / 1e9
+        settled = t >= 100.0
+        err = np.abs(ts["altitude"] - c["y_d"])
+        straight = np.array([r.plant.seabed.straight_at(x, 30.0) for x in ts["x"]])
+        out["straight_max"] = float(err[settled & straight].max())
+        out["curve_max"] = float(err[settled & ~straight].max())
+        out["converged"] = bool(err[(t > 60) & (t < 100)].max() < 1.0)
+    return out
+
+
+def verdicts(results: dict[str, dict]) -> list[tuple[str, str, str, str]]:
+    rows = []
+    for name, claim in CLAIMS.items():
+        r = results[name]
+        c = r["control"]
+        coll = "collision" if c["collided"] else "no collision"
+        if name == "fig09_smooth":
+            got = (
+                f"converged: {'yes' if r['converged'] else 'no'}; straight max {r['straight_max']:.2f} m; curves max {r['curve_max']:.2f} m"
+            )
+            ok = r["converged"] and r["straight_max"] < 0.5 and r["curve_max"] <= 3.0
+        elif name in ("fig13_edge_400m", "fig18_corner_400m", "fig19_corner_400m"):
+            got = f"{coll}; altitude {c['min_altitude']:.0f} m at the lowest, {c['tube_violation_time']:.1f} s outside the tube, max error {c['altitude_error']['max']:.0f} m"
+            ok = c["tube_violation_time"] == 0.0
+        elif name == "fig21_varying_switching":
+            q20 = results["fig20_varying_costfn"]["control"]["pitch_rate_variation"]
+            got = f"{coll}; pitch-rate variation {c['pitch_rate_variation']:.1f} rad/s vs {q20:.1f} for Fig. 20"
+            ok = not c["collided"] and c["pitch_rate_variation"] < q20
+        else:
+            got = f"{coll}; min altitude {c['min_altitude']:.1f} m; settled rms error {c['altitude_error_settled']['rms']:.2f} m"
+            ok = not c["collided"]
+        rows.append((name, claim, got, "reproduced" if ok else "**differs**"))
+    return rows
+
+
+NOTES = """\
+Where the reproduction differs, the likely causes, in order: (1) the paper's simulator used its
+own vehicle model and unsaturated actuators; here the desired velocities are bounded
+(|w_d| <= 2 m/s, |q_d| <= 10 deg/s) so that range jumps over breaks do not command tens of m/s;
+(2) the paper's bottom profiles are only drawn, not given: ours are reconstructions of the same
+kinds (abrupt and rounded edges and corners, a profile with breaks up to +-100 deg); (3) the
+paper estimates the explicit time derivative of the task function (Santos & Chaumette 1992), we
+feed the low level the difference of successive w_d and leave the estimate at zero; (4) at
+400 m the two contour rays are 5 m apart, so the pitch information is weak and the low level's
+k_a = 0.15 s^-1 makes the vehicle slow to turn; (5) the switching controller's break detection
+(CUSUM) and slope-break estimate are our own reading of the paper's remark after eq. 46."""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--readme", action="store_true", help="write the table into README.md")
+    ap.add_argument("-j", type=int, default=2, help="parallel runs")
+    args = ap.parse_args()
+    with ProcessPoolExecutor(args.j) as pool:
+        results = {r["name"]: r for r in pool.map(run, CLAIMS)}
+    lines = ["| scenario | the paper shows | simparc | verdict |", "|---|---|---|---|"]
+    lines += [f"| `{n}` | {claim} | {got} | {v} |" for n, claim, got, v in verdicts(results)]
+    table = "\n".join(lines) + "\n\n" + NOTES + "\n"
+    print(table)
+    if args.readme:
+        readme = ROOT / "README.md"
+        text = readme.read_text(encoding="utf-8")
+        new = re.sub(
+            r"<!-- paper-table:start -->.*<!-- paper-table:end -->",
+            f"<!-- paper-table:start -->\n{table}<!-- paper-table:end -->",
+            text,
+            flags=re.S,
+        )
+        readme.write_text(new, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
