@@ -38,7 +38,7 @@ def plain_loop(m: simparc.config.Architecture) -> float:
     dur = m.duration / 1e9
     t0 = time.perf_counter()
     setpoint = None
-    for k in range(int(round(dur / h))):
+    for k in range(round(dur / h)):
         t = k * h
         if k % 10 == 0:  # 10 Hz: altimeters, acquisition, task function
             ranges = acq(t, {"alt_rear": rear(t, s[:6], rng)[0], "alt_front": front(t, s[:6], rng)[0]})
