@@ -1,8 +1,9 @@
-# auv_vortex.yaml on a control CPU 25 times too slow: the low level (1 ms -> 25 ms
-# of CPU per 20 ms period) overloads it, the task function starves. Compare with auv_vortex.yaml.
+# auv_vortex.yaml on a control CPU 5 times slower: the low level (5 ms -> 25 ms of CPU per
+# 20 ms period) overloads it and the task function starves. Compare with auv_vortex.yaml.
 # - an I/O CPU takes the altimeters' data-ready interrupts and runs the acquisition,
 # - a control CPU runs the task function (on new ranges) and the 50 Hz low level,
 # - a shared VME-like bus carries the ranges from one to the other.
+# Three altimeters (two for contour following, one looking 50 deg ahead) over corners and edges.
 # The altimeters ping at 10 Hz; each answer arrives after the sound's round trip (2 range / c).
 # Compare with the ideal loop: simparc run architecture/auv_vortex.yaml --ideal
 name: auv_vortex_overloaded
@@ -10,12 +11,13 @@ duration: 600 s
 seed: 1
 cpus:
   - {name: io, scheduler: fixed_priority, context_switch: 20 us}
-  - {name: ctrl, scheduler: fixed_priority, context_switch: 20 us, speed: 0.04}
+  - {name: ctrl, scheduler: fixed_priority, context_switch: 20 us, speed: 0.2}
 buses:
-  - {name: vme, kind: shared, bandwidth: 40 Mbit/s, overhead: 5 us, arbitration: priority}
+  - {name: vme, kind: shared, bandwidth: 1 Mbit/s, overhead: 50 us, arbitration: priority}
 devices:
   - {name: alt_rear, kind: sensor, sensor: rear, period: 100 ms, irq: alt_ready}
-  - {name: alt_front, kind: sensor, sensor: front, period: 100 ms, offset: 50 ms, irq: alt_ready}
+  - {name: alt_front, kind: sensor, sensor: front, period: 100 ms, offset: 33 ms, irq: alt_ready}
+  - {name: alt_obstacle, kind: sensor, sensor: obstacle, period: 100 ms, offset: 66 ms, irq: alt_ready}
   - {name: nav, kind: sensor, sensor: nav, period: 20 ms}
   - {name: thrusters, kind: actuator, inputs: [axial, vert_fore, vert_aft], delay: 2 ms, lag: 50 ms}
 interrupts:
@@ -28,15 +30,15 @@ tasks:
     wcet: 400 us
     execution_time: {distribution: uniform, min: 200 us, max: 400 us}
     code: tasks.acquisition:Altimeters
-    params: {sensors: [alt_rear, alt_front]}
-    reads: [alt_rear, alt_front]
+    params: {sensors: [alt_rear, alt_front, alt_obstacle]}
+    reads: [alt_rear, alt_front, alt_obstacle]
   - {name: housekeeping, cpu: io, period: 50 ms, wcet: 5 ms, priority: 2}
   - name: low_level
     cpu: ctrl
     period: 20 ms
     priority: 1
-    wcet: 1 ms
-    execution_time: {distribution: normal, mean: 700 us, std: 100 us, min: 500 us}
+    wcet: 5 ms
+    execution_time: {distribution: normal, mean: 3.5 ms, std: 0.5 ms, min: 2.5 ms}
     code: tasks.lowlevel:FeedbackLinearization
     params: {u0: 3, k_a: 0.15}
     reads: [nav]
@@ -44,12 +46,12 @@ tasks:
   - name: task_function
     cpu: ctrl
     trigger: ranges
-    deadline: 50 ms
+    deadline: 100 ms
     priority: 2
-    wcet: 2 ms
-    execution_time: {distribution: uniform, min: 1 ms, max: 2 ms}
-    code: tasks.bottom_following:ContourFollower
-    params: {y_d: 10, u0: 3, k2: 1, k_e: 0.3, betas: [-10, 10], mounts: [[-2.5, 0.5], [2.5, 0.5]]}
+    wcet: 20 ms
+    execution_time: {distribution: uniform, min: 10 ms, max: 20 ms}
+    code: tasks.bottom_following:CostFunctionBottomFollower
+    params: {y_d: 25, u0: 3, k2: 1, k_e: 0.3, betas: [0, 0, 50], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1, alpha: 0.5}
     reads: [nav]
 messages:
   - {name: ranges, from: acquisition, to: task_function, bus: vme, size: 24 B}
@@ -58,23 +60,27 @@ chains:
   - {name: sense_to_setpoint, tasks: [acquisition, task_function]}
 plant:
   model: plant.auv:TorpedoAUV3DOF
-  initial: {altitude: 30 m, pitch: 0 deg, surge: 3 m/s}
+  initial: {altitude: 25 m, pitch: 0 deg, surge: 3 m/s}
   params:
     seabed:
       start: [0 m, 120 m]
       segments:
-        - {line: 300 m}
-        - {arc: 250 m, angle: 15 deg}
+        - {line: 250 m}
+        - {break: 45 deg}
+        - {line: 120 m}
+        - {break: -45 deg}
         - {line: 200 m}
-        - {arc: 200 m, angle: -30 deg}
+        - {break: -45 deg}
+        - {line: 150 m}
+        - {break: 45 deg}
         - {line: 200 m}
-        - {arc: 250 m, angle: 15 deg}
-        - {line: 200 m}
-        - {arc: 300 m, angle: -10 deg}
-        - {arc: 300 m, angle: 10 deg}
-        - {line: 600 m}
+        - {arc: 150 m, angle: 20 deg}
+        - {line: 100 m}
+        - {arc: 150 m, angle: -20 deg}
+        - {line: 800 m}
   sensors:
-    rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: -10 deg, max_range: 500 m, noise: 0.2 m}
-    front: {kind: altimeter, mount: [2.5 m, 0.5 m], beam: 10 deg, max_range: 500 m, noise: 0.2 m}
+    rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: 0 deg, max_range: 500 m, noise: 0.2 m}
+    front: {kind: altimeter, mount: [2.5 m, 0.5 m], beam: 0 deg, max_range: 500 m, noise: 0.2 m}
+    obstacle: {kind: altimeter, mount: [3.0 m, 0.3 m], beam: 50 deg, max_range: 500 m, noise: 0.2 m}
     nav: {kind: state}
-  metrics: {y_d: 10 m, tube: 2 m, settle: 60 s}
+  metrics: {y_d: 25 m, tube: 5 m, settle: 60 s}

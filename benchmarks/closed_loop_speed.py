@@ -22,7 +22,9 @@ def plain_loop(m: simparc.config.Architecture) -> float:
     acq = instantiate(tasks["acquisition"].code, tasks["acquisition"].params)
     tf = instantiate(tasks["task_function"].code, tasks["task_function"].params)
     ll = instantiate(tasks["low_level"].code, tasks["low_level"].params)
-    rear, front, nav = sensors["rear"], sensors["front"], sensors["nav"]
+    dev_sensor = {d.name: d.sensor for d in m.devices if d.sensor}
+    altimeters = [(name, sensors[dev_sensor[name]]) for name in tasks["acquisition"].params["sensors"]]
+    nav = sensors["nav"]
     thr = next(d for d in m.devices if d.name == "thrusters")
     lag = thr.lag / 1e9  # the thrusters' first-order lag, integrated with the plant as here
     rng = np.random.default_rng(1)
@@ -41,7 +43,7 @@ def plain_loop(m: simparc.config.Architecture) -> float:
     for k in range(round(dur / h)):
         t = k * h
         if k % 10 == 0:  # 10 Hz: altimeters, acquisition, task function
-            ranges = acq(t, {"alt_rear": rear(t, s[:6], rng)[0], "alt_front": front(t, s[:6], rng)[0]})
+            ranges = acq(t, {name: fn(t, s[:6], rng)[0] for name, fn in altimeters})
             setpoint = tf(t, {"ranges": ranges, "nav": nav(t, s[:6], rng)[0]})
         if k % 2 == 0:  # 50 Hz low level
             f = list(ll(t, {"nav": nav(t, s[:6], rng)[0], "setpoint": setpoint})["thrusters"])

@@ -1,8 +1,8 @@
 """The ideal run of an architecture: the same task code and plant, with no computer in between.
 
 Every periodic task's code is called exactly at its release instants, in zero time; sensors
-answer at once (a read samples the plant then), messages arrive at once, actuators apply at
-once, and whatever a job triggers (a message, a completion) runs at the same instant. Sensor
+sample at their own period and answer at once (no sound round trip), messages arrive at once,
+actuators apply at once (no delay, no lag beyond the plant's), and whatever a job triggers (a message, a completion) runs at the same instant. Sensor
 ticks that raise interrupts run the tasks those interrupts activate. This is the baseline the
 summary compares the real architecture to (``simparc run --ideal``): the design's performance
 without latency, jitter or overload.
@@ -78,7 +78,9 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
                     inputs[x.name] = mailbox[x.name]
             for r in t.reads:
                 if r in dev:
-                    inputs[r] = sample(r, now)
+                    # a free-running sensor answers with its latest sample, taken at its own
+                    # period with no answer delay; an on-demand one is sampled now
+                    inputs[r] = latest.get(r) if dev[r].period else sample(r, now)
             if trigger is not None:
                 inputs[trigger[0]] = trigger[1]
             result = codes[name](now / 1e9, inputs)

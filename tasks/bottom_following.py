@@ -61,7 +61,10 @@ class _Base:
         w_max: float = 2.0,
         q_max: float = 10.0,
         feedforward: str = "difference",
+        ff_filter: float = 0.3,
     ):
+        self.ff_filter = float(ff_filter)
+        self._ff = (0.0, 0.0)
         if feedforward not in ("difference", "model", "none"):
             raise ValueError("feedforward is 'difference' (of successive w_d), 'model' (-k_e (w + J^-1 de/dt)) or 'none'")
         self.feedforward = feedforward
@@ -84,7 +87,12 @@ class _Base:
         wd_dot = (0.0, 0.0)
         if self.feedforward == "difference" and t is not None and self._t_prev is not None and t > self._t_prev:
             dt = t - self._t_prev
-            wd_dot = ((w_d[0] - self.w_d[0]) / dt, (w_d[1] - self.w_d[1]) / dt)
+            raw = ((w_d[0] - self.w_d[0]) / dt, (w_d[1] - self.w_d[1]) / dt)
+            # first-order low-pass (time constant ff_filter): a noisy range must not become a
+            # noisy acceleration demand
+            a = dt / (dt + self.ff_filter) if self.ff_filter > 0 else 1.0
+            wd_dot = (self._ff[0] + a * (raw[0] - self._ff[0]), self._ff[1] + a * (raw[1] - self._ff[1]))
+            self._ff = wd_dot
         elif self.feedforward == "model" and isinstance(nav, dict):
             corr = _solve(task.J, task.dedt)
             wd_dot = (

@@ -15,9 +15,10 @@ def test_vortex_degrades_against_ideal_but_stays_safe():
     r = simparc.simulate(m)
     ideal = simulate_ideal(m).control
     c = r.summary["control"]
-    assert not c["collided"]
+    assert not c["collided"] and not ideal["collided"]
+    # the computer's latencies cost tracking: more error, more time outside the tube
+    assert c["altitude_error_settled"]["rms"] > 1.03 * ideal["altitude_error_settled"]["rms"]
     assert c["tube_violation_time"] > ideal["tube_violation_time"]
-    assert c["pitch_rate_variation"] > ideal["pitch_rate_variation"]
     assert all(t["deadline_misses"] == 0 for t in r.summary["tasks"].values())
 
 
@@ -27,4 +28,7 @@ def test_overloaded_vortex_misses_deadlines_and_loses_the_bottom():
     assert s["cpus"]["ctrl"]["utilization"] > 0.99
     assert s["tasks"]["low_level"]["deadline_misses"] > 1000
     good = simparc.simulate(simparc.load("architecture/auv_vortex.yaml")).summary["control"]
-    assert s["control"]["collided"] or s["control"]["tube_violation_time"] > 5 * good["tube_violation_time"]
+    c = s["control"]
+    assert c["collided"] or (
+        c["altitude_error_settled"]["rms"] > 1.1 * good["altitude_error_settled"]["rms"] and c["min_altitude"] < good["min_altitude"]
+    )

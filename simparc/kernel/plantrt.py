@@ -4,8 +4,8 @@ The plant state is integrated lazily: only when a sensor samples, an actuator ch
 or a timeseries row is due, from the last such instant to the current one, with every input held
 (zero-order hold), so that each segment is a smooth ODE. Two integrators: fixed-step RK4 with
 sub-steps no longer than ``integrator.step`` (the default, fast) and scipy's adaptive RK45
-(``solve_ivp``, the accurate reference). Actuator lags are first-order states integrated with
-the plant. The collision event (the model's ``clearance`` crossing zero) is located inside the
+(``solve_ivp``, the accurate reference). Actuator lags are first-order filters of the
+commands, solved exactly inside each segment. The collision event (the model's ``clearance`` crossing zero) is located inside the
 segment by bisection.
 
 A plant model (see ``plant/auv.py``) provides ``STATE``, ``INPUTS``, ``initial_state()``,
@@ -57,82 +57,81 @@ class PlantRT:
 
     # ------------------------------------------------------------------ integration
 
-    def _deriv(self, t: float, y: Sequence[float]) -> list[float]:
-        if self._has_lag:
-            n = self.n
-            u = list(y[n:])
-            dy = self.f(t, list(y[:n]), u)
-            dy.extend([(c - a) / T if T else 0.0 for c, a, T in zip(self.cmd, u, self.tau)])
-            return dy
-        return self.f(t, y, self.cmd)
+    def _inputs_at(self, act0: Sequence[float], t0: float, t: float) -> list[float]:
+        """The inputs applied at time t of a segment started at t0 with inputs act0: the
+        commands, through their first-order lags (solved exactly: a + (u0 − a) e^(−Δt/T))."""
+        if not self._has_lag:
+            return self.cmd
+        return [c + (a - c) * math.exp(-(t - t0) / T) if T else c for c, a, T in zip(self.cmd, act0, self.tau)]
 
-    def _state(self) -> list[float]:
-        return self.s + self.act if self._has_lag else list(self.s)
-
-    def _set(self, y: Sequence[float]) -> None:
-        n = self.n
-        self.s = list(y[:n])
-        if self._has_lag:
-            self.act = list(y[n:])
-        else:
-            self.act = list(self.cmd)
-
-    def _integrate(self, y: list[float], t0: float, t1: float) -> list[float]:
+    def _integrate(self, y: list[float], t0: float, t1: float, act0: Sequence[float]) -> list[float]:
         if t1 <= t0:
             return y
+        f = self.f
         if self.method == "solve_ivp":
             from scipy.integrate import solve_ivp
 
-            sol = solve_ivp(self._deriv, (t0, t1), y, method="RK45", rtol=self.spec.integrator.rtol, atol=self.spec.integrator.atol)
+            sol = solve_ivp(
+                lambda t, yy: f(t, list(yy), self._inputs_at(act0, t0, t)),
+                (t0, t1),
+                y,
+                method="RK45",
+                rtol=self.spec.integrator.rtol,
+                atol=self.spec.integrator.atol,
+            )
             self.integration_steps += sol.nfev
             return list(sol.y[:, -1])
         steps = max(1, math.ceil((t1 - t0) / self.h - 1e-9))
         dt = (t1 - t0) / steps
         half = dt / 2
         sixth = dt / 6
-        f = self._deriv if self._has_lag else self.f
-        cmd = self.cmd
+        lag = self._has_lag
+        u0 = u1 = self.cmd
         t = t0
+        if lag:
+            u1 = self._inputs_at(act0, t0, t)
         for _ in range(steps):
-            if f is self.f:
-                k1 = f(t, y, cmd)
-                k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], cmd)
-                k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], cmd)
-                k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)], cmd)
+            if lag:
+                u0 = u1
+                um = self._inputs_at(act0, t0, t + half)
+                u1 = self._inputs_at(act0, t0, t + dt)
             else:
-                k1 = f(t, y)
-                k2 = f(t + half, [a + half * b for a, b in zip(y, k1)])
-                k3 = f(t + half, [a + half * b for a, b in zip(y, k2)])
-                k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)])
+                um = u0
+            k1 = f(t, y, u0)
+            k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], um)
+            k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], um)
+            k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)], u1)
             y = [a + sixth * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
             t += dt
         self.integration_steps += steps
         return y
 
     def advance(self, t_ns: int) -> None:
-        """Integrate the plant up to ``t_ns`` with the inputs held."""
+        """Integrate the plant up to ``t_ns`` with the commands held."""
         if t_ns <= self.t:
             return
         t0, t1 = self.t / 1e9, t_ns / 1e9
-        y0 = self._state()
-        y1 = self._integrate(y0, t0, t1)
+        y0 = self.s
+        act0 = list(self.act)
+        y1 = self._integrate(y0, t0, t1, act0)
         if self.clearance is not None and self.collided_at is None and t1 >= self._next_check:
-            c = self.clearance(y1[: self.n])
+            c = self.clearance(y1)
             self.min_clearance = min(self.min_clearance, c)
             # the clearance cannot shrink faster than CLOSING_SPEED: no check is needed before
             # it could reach zero; within the last metre every segment is checked, so that a
             # crossing is always located inside the segment just integrated
             self._next_check = t1 + max(0.0, (c - 1.0) / CLOSING_SPEED)
             if c <= 0:
-                self.collided_at = self._locate_collision(y0, t0, t1)
-        self._set(y1)
+                self.collided_at = self._locate_collision(y0, t0, t1, act0)
+        self.s = y1
+        self.act = self._inputs_at(act0, t0, t1) if self._has_lag else list(self.cmd)
         self.t = t_ns
 
-    def _locate_collision(self, y0: list[float], t0: float, t1: float) -> int:
+    def _locate_collision(self, y0: list[float], t0: float, t1: float, act0: Sequence[float]) -> int:
         lo, hi = t0, t1
         for _ in range(40):
             mid = (lo + hi) / 2
-            if self.clearance(self._integrate(y0, t0, mid)[: self.n]) <= 0:  # type: ignore[misc]
+            if self.clearance(self._integrate(y0, t0, mid, act0)) <= 0:  # type: ignore[misc]
                 hi = mid
             else:
                 lo = mid
