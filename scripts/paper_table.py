@@ -75,16 +75,13 @@ def verdicts(results: dict[str, dict]) -> list[tuple[str, str, str, str]]:
 
 
 NOTES = """\
-Where the reproduction differs, the likely causes, in order: (1) the paper's simulator used its
-own vehicle model and unsaturated actuators; here the desired velocities are bounded
-(|w_d| <= 2 m/s, |q_d| <= 10 deg/s) so that range jumps over breaks do not command tens of m/s;
-(2) the paper's bottom profiles are only drawn, not given: ours are reconstructions of the same
-kinds (abrupt and rounded edges and corners, a profile with breaks up to +-100 deg); (3) the
-paper estimates the explicit time derivative of the task function (Santos & Chaumette 1992), we
-feed the low level the difference of successive w_d and leave the estimate at zero; (4) at
-400 m the two contour rays are 5 m apart, so the pitch information is weak and the low level's
-k_a = 0.15 s^-1 makes the vehicle slow to turn; (5) the switching controller's break detection
-(CUSUM) and slope-break estimate are our own reading of the paper's remark after eq. 46."""
+Choices the paper leaves open, made here: the bottom profiles (only drawn in the paper: ours are
+reconstructions of the same kinds: abrupt and rounded edges and corners, a profile with breaks
+up to +-100 deg); the obstacle gain k1 = y_d / 8 m; bounded desired velocities
+(|w_d| <= 2 m/s, |q_d| <= 10 deg/s, where the paper assumes unsaturated actuators); the low
+level's feed-forward from the filtered difference of successive w_d, with dE/dt left at zero
+(the paper estimates it after Santos & Chaumette 1992); the switching follower's CUSUM break
+detector and slope-break estimate (our reading of the remark after eq. 46)."""
 
 
 def main() -> None:
@@ -97,6 +94,14 @@ def main() -> None:
     lines = ["| scenario | the paper shows | simparc | verdict |", "|---|---|---|---|"]
     lines += [f"| `{n}` | {claim} | {got} | {v} |" for n, claim, got, v in verdicts(results)]
     table = "\n".join(lines) + "\n\n" + NOTES + "\n"
+    for n, _, _, v in verdicts(results):
+        c = results[n]["control"]
+        if v != "reproduced" and c["collided"]:
+            table += (
+                f"\n`{n}` differs: the hull touches the bottom at t = {c['collision_time']:.1f} s, in the "
+                "100 deg V-shaped corner of our profile; the low level's k_a = 0.15 1/s turns the vehicle "
+                "more slowly than that corner requires at 10 m altitude and 3 m/s.\n"
+            )
     print(table)
     if args.readme:
         readme = ROOT / "README.md"

@@ -1,5 +1,6 @@
 # Figure 11 of the paper: passing an abrupt edge (r_min = 0) with a 45 deg slope break, contour following only.
 # y_d = 5 m, u0 = 3 m/s, beta1 = beta2 = 0 deg, k2 = 1, k_a = 0.15, k_e = 0.3. No switching task.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig11_edge45
 duration: 200 s

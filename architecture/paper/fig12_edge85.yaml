@@ -1,5 +1,6 @@
 # Figure 12 of the paper: passing an abrupt edge (r_min = 0) with an 85 deg slope break, contour following only.
 # y_d = 5 m, u0 = 3 m/s, beta1 = 0 deg, beta2 = 10 deg, k2 = 1, k_a = 0.15, k_e = 0.3. No switching task.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig12_edge85
 duration: 200 s

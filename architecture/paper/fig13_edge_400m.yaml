@@ -1,5 +1,6 @@
 # Figure 13 of the paper: bottom following of an edge with y_d > r_min > 0 (a 45 deg drop rounded with a 150 m radius, then the slope).
 # y_d = 400 m, u0 = 3 m/s, beta1 = beta2 = 0 deg, y(0) = 400 m, theta(0) = 0 deg, k2 = 1, k_a = 0.15, k_e = 0.3.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig13_edge_400m
 duration: 400 s

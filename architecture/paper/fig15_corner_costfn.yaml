@@ -1,5 +1,6 @@
 # Figure 15 of the paper: passing an abrupt corner (r_min = 0) with a 45 deg slope break, minimisation of a cost function.
 # y_d = 25 m, u0 = 3 m/s, beta1 = beta2 = 0 deg (contour following), beta3 = 50 deg (obstacle avoidance), k2 = 1, k_a = 0.15, k_e = 0.3.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig15_corner_costfn
 duration: 200 s
@@ -28,7 +29,7 @@ tasks:
     wcet: 10 us
     priority: 2
     code: tasks.bottom_following:CostFunctionBottomFollower
-    params: {y_d: 25, u0: 3, k2: 1, k_e: 0.3, betas: [0, 0, 50], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1, alpha: 0.5}
+    params: {y_d: 25, u0: 3, k2: 1, k_e: 0.3, betas: [0, 0, 50], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 3.125, alpha: 0.5}
     reads: [nav]
   - name: low_level
     cpu: cpu

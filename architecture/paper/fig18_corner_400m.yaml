@@ -1,5 +1,6 @@
 # Figure 18 of the paper: bottom following of a corner with y_d > r_min > 0 (a 45 deg rise rounded with a 150 m radius, then the slope), cost function.
 # y_d = 400 m, u0 = 3 m/s, beta1 = -20 deg, beta2 = 10 deg, beta3 = 50 deg, y(0) = 400 m, theta(0) = 0 deg, k2 = 1, k_a = 0.15, k_e = 0.3.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig18_corner_400m
 duration: 400 s
@@ -28,7 +29,7 @@ tasks:
     wcet: 10 us
     priority: 2
     code: tasks.bottom_following:CostFunctionBottomFollower
-    params: {y_d: 400, u0: 3, k2: 1, k_e: 0.3, betas: [-20, 10, 50], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1, alpha: 0.5}
+    params: {y_d: 400, u0: 3, k2: 1, k_e: 0.3, betas: [-20, 10, 50], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 50, alpha: 0.5}
     reads: [nav]
   - name: low_level
     cpu: cpu

@@ -1,5 +1,6 @@
 # Figure 20 of the paper: a profile-varying sea bottom (slope breaks up to +-100 deg), minimisation of a cost function.
 # 3 sensors (2 contour following, 1 obstacle avoidance), Gaussian noise sigma = 2 m, u0 = 3 m/s, y_d = 10 m, beta1 = -5, beta2 = 5, beta3 = 60 deg.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig20_varying_costfn
 duration: 280 s
@@ -28,7 +29,7 @@ tasks:
     wcet: 10 us
     priority: 2
     code: tasks.bottom_following:CostFunctionBottomFollower
-    params: {y_d: 10, u0: 3, k2: 1, k_e: 0.3, betas: [-5, 5, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1, alpha: 0.5}
+    params: {y_d: 10, u0: 3, k2: 1, k_e: 0.3, betas: [-5, 5, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1.25, alpha: 0.5}
     reads: [nav]
   - name: low_level
     cpu: cpu

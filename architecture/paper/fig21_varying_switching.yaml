@@ -1,5 +1,6 @@
 # Figure 21 of the paper: a profile-varying sea bottom (slope breaks up to +-100 deg), switching between tasks.
 # 3 sensors (2 contour following, 1 front for break detection), Gaussian noise sigma = 2 m, u0 = 3 m/s, y_d = 50 m, beta1 = beta2 = 0, beta3 = 60 deg.
+# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig21_varying_switching
 duration: 280 s
