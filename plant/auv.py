@@ -275,9 +275,8 @@ class TorpedoAUV3DOF(Hydrodynamics):
     def outputs(self, s: list[float]) -> dict[str, float]:
         """Signals recorded beside the state: ``altitude`` is the hull's clearance (the distance
         from the hull to the nearest point of the sea bottom: on a slope, the distance across
-        it, which is what the y_d ± Δy_d tube measures), ``vertical_altitude`` the vertical
-        distance below the vehicle's origin minus the hull radius."""
-        return {"altitude": self.clearance(s), "vertical_altitude": self.altitude(s)}
+        it, which is what the y_d ± Δy_d tube measures)."""
+        return {"altitude": self.clearance(s)}
 
     def figures(
         self,

@@ -86,17 +86,18 @@ class PlantRT:
         half = dt / 2
         sixth = dt / 6
         lag = self._has_lag
-        u0 = u1 = self.cmd
-        t = t0
+        cmd = self.cmd
+        u0 = um = u1 = cmd
         if lag:
-            u1 = self._inputs_at(act0, t0, t)
+            # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step
+            decay = [math.exp(-half / T) if T else 0.0 for T in self.tau]
+            u1 = list(act0)
+        t = t0
         for _ in range(steps):
             if lag:
                 u0 = u1
-                um = self._inputs_at(act0, t0, t + half)
-                u1 = self._inputs_at(act0, t0, t + dt)
-            else:
-                um = u0
+                um = [c + (a - c) * g for c, a, g in zip(cmd, u0, decay)]
+                u1 = [c + (a - c) * g for c, a, g in zip(cmd, um, decay)]
             k1 = f(t, y, u0)
             k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], um)
             k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], um)
