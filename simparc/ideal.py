@@ -44,6 +44,8 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
     mailbox: dict[str, Any] = {}
     rngs = {d.name: stream(seed, "sensor", d.name) for d in m.devices}
     dev = {d.name: d for d in m.devices}
+    task_by = {t.name: t for t in m.tasks}
+    irq_by = {q.name: q for q in m.interrupts}
     actuators = {}
     for d in m.devices:
         if d.inputs:
@@ -69,7 +71,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         return value
 
     def run_task(name: str, now: int, trigger: tuple[str, Any] | None = None) -> None:
-        t = next(x for x in m.tasks if x.name == name)
+        t = task_by[name]
         outputs: Any = None
         if name in codes:
             inputs: dict[str, Any] = {}
@@ -139,12 +141,12 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
             period = d.period
             base = d.offset
         elif kind == "timer":
-            q = next(x for x in m.interrupts if x.name == name)
+            q = irq_by[name]
             for a in activates.get(name, []):
                 run_task(a, now)
             period, base = q.period, q.offset
         elif kind == "task":
-            t = next(x for x in m.tasks if x.name == name)
+            t = task_by[name]
             run_task(name, now)
             period, base = t.period, t.offset
         else:
