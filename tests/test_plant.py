@@ -233,3 +233,13 @@ def test_ideal_run_matches_a_fast_computer(tmp_path):
     ideal = simulate_ideal(m).control
     assert not run["collided"] and not ideal["collided"]
     assert abs(run["altitude_error"]["rms"] - ideal["altitude_error"]["rms"]) < 0.02 * ideal["altitude_error"]["rms"]
+
+
+def test_random_profiles_are_seeded_and_bounded():
+    a = Seabed.from_config({"random": {"seed": 3, "length": 1500, "max_break": 1.2}})
+    b = Seabed.from_config({"random": {"seed": 3, "length": 1500, "max_break": 1.2}})
+    c = Seabed.from_config({"random": {"seed": 4, "length": 1500, "max_break": 1.2}})
+    assert np.array_equal(a.points, b.points) and not np.array_equal(a.points, c.points)
+    assert a.x_range[1] - a.x_range[0] > 1000
+    slopes = np.degrees(np.arctan2(-np.diff(a.points[:, 1]), np.diff(a.points[:, 0])))
+    assert np.all(np.abs(slopes) <= 60.0 + 1e-6)
