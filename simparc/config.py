@@ -606,9 +606,17 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             bad(p + (key,), f"{key}={getattr(t, key)!r} needs a deadline")
         if t.code is not None:
             try:
-                resolve_code(t.code)
+                obj = resolve_code(t.code)
             except Exception as exc:  # an import of user code can raise anything
                 bad(p + ("code",), f"cannot import {t.code!r}: {type(exc).__name__}: {exc}")
+            else:
+                if isinstance(obj, type):
+                    try:
+                        obj(**t.params)  # the parameters must suit the code (a trial instance)
+                    except Exception as exc:  # user code: anything
+                        bad(p + ("params",), f"{t.code} rejects its params: {type(exc).__name__}: {exc}")
+                elif not callable(obj):
+                    bad(p + ("code",), f"{t.code!r} is neither a class nor a function")
         for key, end, verb in (("reads", "to", "addressed to"), ("writes", "from_", "sent by")):
             for j, ref_name in enumerate(getattr(t, key)):
                 msg = next((x for x in m.messages if x.name == ref_name), None)
