@@ -131,17 +131,24 @@ class BusRT:
                 self._slots.setdefault(s.owner, []).append((at, at + s.length))
                 at += s.length
         self._ncpu = len(cpu_names)
+        self._durations: dict[int, tuple[int, ...]] = {}
         self._cpu_index = {c: i for i, c in enumerate(cpu_names)}
+
+    def durations(self, size_bits: int) -> tuple[int, ...]:
+        """Transmission time of each frame of a message of ``size_bits`` (computed once per size)."""
+        d = self._durations.get(size_bits)
+        if d is None:
+            d = self._durations[size_bits] = tuple(frame_time(self.model, b) for b in frame_bits(self.model, size_bits))
+        return d
 
     def submit(self, tx: Transmission) -> None:
         """Queue the frames of a message sent now."""
-        m = self.model
-        bits = frame_bits(m, tx.msg.size)
-        tx.frames_left = len(bits)
+        durations = self.durations(tx.msg.size)
+        tx.frames_left = len(durations)
         tx.hop = 0
         port = self._first_port(tx)
-        for i, b in enumerate(bits):
-            port.put(tx, i, frame_time(m, b))
+        for i, d in enumerate(durations):
+            port.put(tx, i, d)
 
     def _first_port(self, tx: Transmission) -> _Port:
         kind = self.model.kind
@@ -170,12 +177,12 @@ class BusRT:
             tx.hop = 1
             delay = m.propagation + m.switch_delay
             out = self.ports[self._ncpu + self._cpu_index[tx.msg.dst_cpu]]
-            bits = frame_bits(m, tx.msg.size)
+            durations = self.durations(tx.msg.size)
 
             def forward(_ev: object = None) -> None:
-                tx.frames_left = len(bits)
-                for i, b in enumerate(bits):
-                    out.put(tx, i, frame_time(m, b))
+                tx.frames_left = len(durations)
+                for i, d in enumerate(durations):
+                    out.put(tx, i, d)
                 self.sim.flush()
 
             if delay:
