@@ -15,8 +15,8 @@ buses:
   - {name: vme, kind: shared, bandwidth: 1 Mbit/s, overhead: 50 us, arbitration: priority}
 devices:
   - {name: alt_rear, kind: sensor, sensor: rear, period: 100 ms, irq: alt_ready}
-  - {name: alt_front, kind: sensor, sensor: front, period: 100 ms, offset: 33 ms, irq: alt_ready}
-  - {name: alt_obstacle, kind: sensor, sensor: obstacle, period: 100 ms, offset: 66 ms, irq: alt_ready}
+  - {name: alt_front, kind: sensor, sensor: front, period: 100 ms, offset: 40 ms, irq: alt_ready}
+  - {name: alt_obstacle, kind: sensor, sensor: obstacle, period: 100 ms, offset: 80 ms, irq: alt_ready}
   - {name: nav, kind: sensor, sensor: nav, period: 20 ms}
   - {name: thrusters, kind: actuator, inputs: [axial, vert_fore, vert_aft], delay: 2 ms, lag: 50 ms}
 interrupts:

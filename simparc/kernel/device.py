@@ -9,9 +9,10 @@ files use; a plant provides its own.
 
 from __future__ import annotations
 
+from heapq import heappush
 from typing import TYPE_CHECKING, Any, Protocol
 
-from simpy.events import Timeout
+from simpy.events import NORMAL, Timeout
 
 if TYPE_CHECKING:
     from .sim import IrqRT, Simulator
@@ -67,11 +68,14 @@ class SensorRT:
         if self.period is not None and self.offset < self.sim.end:
             Timeout(self.env, self.offset).callbacks.append(self._tick)
 
-    def _tick(self, _ev: object) -> None:
-        now = self.env.now
+    def _tick(self, ev: Timeout) -> None:
+        env = self.env
+        now = env._now
         nxt = now + self.period
         if nxt < self.sim.end:
-            Timeout(self.env, self.period).callbacks.append(self._tick)
+            # the processed event carries the next tick (SimPy is done with it)
+            ev.callbacks = [self._tick]
+            heappush(env._queue, (nxt, NORMAL, next(env._eid), ev))
         self.request(now)
         self.sim.flush()
 
