@@ -10,6 +10,7 @@ component with ``signal``), optional Gaussian noise.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -69,6 +70,18 @@ class _Linear:
             return dict(zip(names, vals)), 0.0
 
         return read
+
+    def control_metrics(self, ts: Mapping[str, np.ndarray], spec: Mapping[str, Any], quantity: Quantity, dt: float) -> dict[str, Any]:
+        """Stability of the loop from the first state's envelope: ``growth`` is the peak of
+        |x| over the last quarter of the run divided by its peak over the first quarter (< 1:
+        the loop converges), ``final`` the last |x|."""
+        if spec:
+            raise ValueError((next(iter(spec)),), "this plant's metrics take no settings")
+        x = np.abs(ts[self.STATE[0]])
+        n = max(1, len(x) // 4)
+        early = float(np.max(x[:n])) if len(x) else 0.0
+        late = float(np.max(x[-n:])) if len(x) else 0.0
+        return {"growth": late / early if early > 0 else math.inf, "final": float(x[-1]) if len(x) else None, "peak_late": late}
 
 
 class Integrator(_Linear):

@@ -219,5 +219,67 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
         sys.exit(1)
 
 
+@main.command()
+@click.argument("study_file", metavar="STUDY", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<study name>).")
+@click.option("-j", "--jobs", type=int, default=None, help="Worker processes (default: the core count).")
+@click.option("--dask", "dask_address", default=None, metavar="ADDRESS", help="Run on an existing Dask cluster, e.g. tcp://host:8786.")
+def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str | None) -> None:
+    """Run a study: every grid point and seed; resumes where an interrupted run stopped."""
+    import os
+
+    from .errors import SimparcError
+    from .study import load_study, run_study, write_results
+
+    try:
+        study = load_study(study_file)
+    except SimparcError as exc:
+        _fail(exc)
+    folder = Path(out) if out else Path("out") / Path(study_file).stem
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    bar = Progress(
+        TextColumn("runs"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[failed]} failed"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        transient=True,
+        disable=not sys.stderr.isatty(),
+    )
+    tid = bar.add_task("runs", total=len(study.runs), failed=0)
+
+    def progress(done: int, failed: int, total: int) -> None:
+        bar.update(tid, completed=done, failed=failed)
+
+    if dask_address:
+        try:
+            from distributed import Client
+        except ImportError:
+            _fail(ValueError("--dask needs the dask extra: pip install 'simparc[dask]'"))
+        client = Client(dask_address)
+        executor = client.get_executor()
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        client = None
+        executor = ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    try:
+        with bar:
+            records = run_study(study, folder, executor, progress)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: finished runs are kept in {folder}/runs; the same command resumes", err=True)
+        sys.exit(130)
+    finally:
+        executor.shutdown(wait=False, cancel_futures=True)
+        if client is not None:
+            client.close()
+    files = write_results(study, records, folder)
+    failed = sum(1 for r in records if r["error"])
+    click.echo(f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s: " + ", ".join(str(f) for f in files))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

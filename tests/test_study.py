@@ -1,0 +1,104 @@
+"""Studies: grids, validation, results, resume, failed runs, and a delay margin from theory."""
+
+from __future__ import annotations
+
+import csv
+import textwrap
+
+import pytest
+
+from simparc.errors import ConfigError
+from simparc.study import load_study
+
+from .conftest import ROOT, cli
+
+LOOP = ROOT / "architecture" / "timing" / "integrator_loop.yaml"
+
+
+def _study(tmp_path, body: str):
+    f = tmp_path / "study.yaml"
+    f.write_text(f"architecture: {LOOP}\n" + textwrap.dedent(body), encoding="utf-8")
+    return f
+
+
+def test_grid_product_zip_and_ranges(tmp_path):
+    s = load_study(
+        _study(
+            tmp_path,
+            "vary:\n  tasks.controller.wcet: {from: 10 ms, to: 1000 ms, num: 3, scale: log}\n  tasks.controller.priority: [1, 2]\nseeds: 2\nmetrics: [control.growth]\n",
+        )
+    )
+    assert len(s.runs) == 3 * 2 * 2
+    assert [dict(r.params)["tasks.controller.wcet"] for r in s.runs[::4]] == ["10000000 ns", "100000000 ns", "1000000000 ns"]
+    z = load_study(
+        _study(
+            tmp_path,
+            "vary:\n  tasks.controller.wcet: [10 ms, 20 ms]\n  tasks.controller.priority: [1, 2]\ncombine: zip\nmetrics: [control.growth]\n",
+        )
+    )
+    assert [r.params for r in z.runs] == [
+        (("tasks.controller.wcet", "10 ms"), ("tasks.controller.priority", 1)),
+        (("tasks.controller.wcet", "20 ms"), ("tasks.controller.priority", 2)),
+    ]
+
+
+def test_a_path_that_does_not_exist_is_located(tmp_path):
+    f = _study(tmp_path, "vary:\n  tasks.ctrl.wcet: [10 ms]\nmetrics: [control.growth]\n")
+    with pytest.raises(ConfigError) as e:
+        load_study(f)
+    assert str(e.value).startswith(f"{f}:3: vary.tasks.ctrl.wcet: tasks.ctrl.wcet: no item named 'ctrl' in tasks")
+    p = cli("sweep", str(f), "-o", str(tmp_path / "o"))
+    assert p.returncode == 2 and "no item named 'ctrl'" in p.stderr and not (tmp_path / "o").exists()
+
+
+def test_zip_needs_equal_lengths(tmp_path):
+    with pytest.raises(ConfigError, match="zip needs every list"):
+        load_study(
+            _study(
+                tmp_path,
+                "vary:\n  tasks.controller.wcet: [10 ms, 20 ms]\n  tasks.controller.priority: [1]\ncombine: zip\nmetrics: [control.growth]\n",
+            )
+        )
+
+
+def _rows(folder):
+    with open(folder / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_delay_margin_of_the_sampled_integrator_matches_theory(tmp_path):
+    # K = 15 1/s, h = 100 ms, delay = the controller's execution time: stable iff K tau < 1
+    p = cli("sweep", str(ROOT / "architecture" / "studies" / "reference_delay.yaml"), "-o", str(tmp_path / "o"), "-j", "2")
+    assert p.returncode == 0, p.stderr
+    rows = _rows(tmp_path / "o")
+    for r in rows:
+        tau = int(r["tasks.controller.wcet"].split()[0]) / 1e9
+        stable = float(r["control.growth"]) < 1
+        assert stable == (15 * tau < 1), r
+
+
+def test_resume_skips_what_is_done_and_gives_the_same_table(tmp_path):
+    study = str(ROOT / "architecture" / "studies" / "reference_delay.yaml")
+    full = tmp_path / "full"
+    assert cli("sweep", study, "-o", str(full), "-j", "2").returncode == 0
+    part = tmp_path / "part"
+    assert cli("sweep", study, "-o", str(part), "-j", "2").returncode == 0
+    runs = sorted((part / "runs").glob("*.json"))
+    for f in runs[::2]:  # as if the study had been killed with half its runs not written
+        f.unlink()
+    (part / "results.csv").unlink()
+    before = {f.name: f.stat().st_mtime_ns for f in (part / "runs").glob("*.json")}
+    assert cli("sweep", study, "-o", str(part), "-j", "2").returncode == 0
+    after = {f.name: f.stat().st_mtime_ns for f in (part / "runs").glob("*.json")}
+    assert all(after[k] == v for k, v in before.items())  # done runs were not redone
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    assert strip(_rows(part)) == strip(_rows(full))
+
+
+def test_a_failed_run_is_recorded_and_the_study_goes_on(tmp_path):
+    f = _study(tmp_path, "vary:\n  tasks.controller.params.gain: [2.0, broken]\nmetrics: [control.growth]\n")
+    p = cli("sweep", str(f), "-o", str(tmp_path / "o"), "-j", "1")
+    assert p.returncode == 0, p.stderr
+    rows = _rows(tmp_path / "o")
+    assert rows[0]["error"] == "" and float(rows[0]["control.growth"]) < 1
+    assert "TypeError" in rows[1]["error"] and rows[1]["control.growth"] == ""
