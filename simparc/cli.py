@@ -281,5 +281,49 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
     click.echo(f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s: " + ", ".join(str(f) for f in files))
 
 
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--vary", "path", required=True, metavar="PATH", help="The parameter searched, e.g. buses.link.propagation.")
+@click.option("--metric", required=True, metavar="KEY", help="The summary metric of the criterion, e.g. control.growth.")
+@click.option("--until", default=">= 1", show_default=True, metavar="'OP VALUE'", help="The run fails when METRIC OP VALUE holds.")
+@click.option("--lo", required=True, help="A value that passes (with its unit).")
+@click.option("--hi", required=True, help="A value that fails.")
+@click.option("--tolerance", default=0.005, show_default=True, help="Relative width of the final bracket.")
+@click.option("--seeds", default=1, show_default=True, help="Runs per value (it fails if any seed fails).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@set_option
+def margin(
+    file: str, path: str, metric: str, until: str, lo: str, hi: str, tolerance: float, seeds: int, as_json: bool, overrides: tuple[str, ...]
+) -> None:
+    """The largest value of PATH before the loop fails the criterion (bisection)."""
+    _load(file, overrides)
+    from .errors import SimparcError
+    from .margin import find_margin, parse_criterion
+
+    try:
+        crit = parse_criterion(metric, until)
+        result = find_margin(
+            file,
+            path,
+            crit,
+            lo,
+            hi,
+            tolerance,
+            seeds,
+            overrides,
+            progress=None if as_json else lambda v, bad: click.echo(f"  {path} = {v}: {'fails' if bad else 'passes'}", err=True),
+        )
+    except (SimparcError, ValueError) as exc:
+        _fail(exc)
+    if as_json:
+        click.echo(
+            json.dumps(
+                {"path": path, "criterion": str(crit), "passing": result.passing, "failing": result.failing, "runs": len(result.runs)}
+            )
+        )
+    else:
+        click.echo(f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} runs")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -102,3 +102,48 @@ def test_a_failed_run_is_recorded_and_the_study_goes_on(tmp_path):
     rows = _rows(tmp_path / "o")
     assert rows[0]["error"] == "" and float(rows[0]["control.growth"]) < 1
     assert "TypeError" in rows[1]["error"] and rows[1]["control.growth"] == ""
+
+
+def test_margin_finds_the_sampled_delay_limit():
+    # x[k+1] = (1 - K (h - tau)) x[k] - K tau x[k-1]: stable iff K tau < 1 -> tau* = 1/15 s
+    import json
+
+    p = cli(
+        "margin",
+        str(LOOP),
+        "--vary",
+        "tasks.controller.wcet",
+        "--metric",
+        "control.growth",
+        "--until",
+        ">= 1",
+        "--lo",
+        "10 ms",
+        "--hi",
+        "95 ms",
+        "--json",
+    )
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
+    assert lo < 1 / 15 < hi and abs(lo - 1 / 15) < 0.02 / 15
+
+
+def test_margin_finds_the_continuous_delay_limit_through_a_bus():
+    # u = -K x(t - tau), the delay being a link's propagation: stable iff K tau < pi / 2
+    import json
+    import math
+
+    p = cli(
+        "margin", str(ROOT / "architecture" / "timing" / "integrator_delay_bus.yaml"), "--vary", "buses.link.propagation",
+        "--metric", "control.growth", "--lo", "1 s", "--hi", "2 s", "--json",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    found = int(r["passing"].split()[0]) / 1e9
+    assert abs(found - math.pi / 2) < 0.02 * math.pi / 2
+
+
+def test_margin_bad_bracket_is_a_clear_error():
+    p = cli("margin", str(LOOP), "--vary", "tasks.controller.wcet", "--metric", "control.growth", "--lo", "80 ms", "--hi", "95 ms")
+    assert p.returncode == 2 and "already fails" in p.stderr and "Traceback" not in p.stderr
