@@ -273,9 +273,11 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         click.echo(f"interrupted: finished runs are kept in {folder}/runs; the same command resumes", err=True)
         sys.exit(130)
     finally:
-        executor.shutdown(wait=False, cancel_futures=True)
         if client is not None:
+            executor.shutdown(wait=False)
             client.close()
+        else:
+            executor.shutdown(wait=False, cancel_futures=True)
     files = write_results(study, records, folder)
     failed = sum(1 for r in records if r["error"])
     click.echo(f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s: " + ", ".join(str(f) for f in files))

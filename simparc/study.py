@@ -284,7 +284,15 @@ def write_results(study: Study, records: list[dict[str, Any]], folder: Path) -> 
         import pyarrow.parquet as pq
     except ImportError:
         return out
-    table = pa.table({c: [r[i] if not isinstance(r[i], (dict, list)) else json.dumps(r[i]) for r in rows] for i, c in enumerate(cols)})
+
+    def column(i: int) -> list[Any]:
+        vals = [r[i] if not isinstance(r[i], (dict, list)) else json.dumps(r[i]) for r in rows]
+        kinds = {type(v) for v in vals if v is not None}
+        if len(kinds) > 1 and not kinds <= {int, float}:
+            vals = [None if v is None else str(v) for v in vals]  # a column of mixed types: text
+        return vals
+
+    table = pa.table({c: column(i) for i, c in enumerate(cols)})
     pq.write_table(table, folder / "results.parquet")
     out.append(folder / "results.parquet")
     return out

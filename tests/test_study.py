@@ -147,3 +147,27 @@ def test_margin_finds_the_continuous_delay_limit_through_a_bus():
 def test_margin_bad_bracket_is_a_clear_error():
     p = cli("margin", str(LOOP), "--vary", "tasks.controller.wcet", "--metric", "control.growth", "--lo", "80 ms", "--hi", "95 ms")
     assert p.returncode == 2 and "already fails" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_parquet_holds_the_same_table(tmp_path):
+    import pyarrow.parquet as pq
+
+    study = str(ROOT / "architecture" / "studies" / "reference_delay.yaml")
+    assert cli("sweep", study, "-o", str(tmp_path / "o"), "-j", "1").returncode == 0
+    table = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
+    rows = _rows(tmp_path / "o")
+    assert [r["tasks.controller.wcet"] for r in table] == [r["tasks.controller.wcet"] for r in rows]
+    assert [r["control.growth"] for r in table] == [float(r["control.growth"]) for r in rows]
+
+
+def test_dask_engine_gives_the_same_results_as_local_processes(tmp_path):
+    # a local dask.distributed cluster on loopback, as `dask scheduler` / `dask worker` would be
+    from distributed import LocalCluster
+
+    study = str(ROOT / "architecture" / "studies" / "reference_delay.yaml")
+    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, processes=True) as cluster:
+        p = cli("sweep", study, "-o", str(tmp_path / "dask"), "--dask", cluster.scheduler_address)
+    assert p.returncode == 0, p.stderr
+    assert cli("sweep", study, "-o", str(tmp_path / "local"), "-j", "2").returncode == 0
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    assert strip(_rows(tmp_path / "dask")) == strip(_rows(tmp_path / "local"))
