@@ -279,6 +279,9 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         else:
             executor.shutdown(wait=False, cancel_futures=True)
     files = write_results(study, records, folder)
+    from .output.study_plots import study_report
+
+    files += study_report(study, records, folder)
     failed = sum(1 for r in records if r["error"])
     click.echo(f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s: " + ", ".join(str(f) for f in files))
 

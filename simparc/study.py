@@ -60,6 +60,7 @@ class StudySpec(_Model):
     combine: Literal["product", "zip"] = "product"
     seeds: Annotated[int, Field(ge=1)] = 1
     metrics: Annotated[tuple[str, ...], Field(min_length=1)]
+    set: dict[str, Any] = Field(default_factory=dict, description="fixed overrides for every run (e.g. duration: 200 s)")
 
 
 @dataclass(frozen=True)
@@ -70,10 +71,12 @@ class Run:
     point: int
     params: tuple[tuple[str, Any], ...]
     seed: int
+    fixed: tuple[tuple[str, Any], ...] = ()
 
     @property
     def overrides(self) -> list[str]:
-        return [f"{p}={json.dumps(v) if not isinstance(v, str) else v}" for p, v in self.params] + [f"seed={self.seed}"]
+        pairs = [*self.fixed, *self.params]
+        return [f"{p}={json.dumps(v) if not isinstance(v, str) else v}" for p, v in pairs] + [f"seed={self.seed}"]
 
 
 @dataclass
@@ -154,7 +157,8 @@ def load_study(path: str | Path) -> Study:
     for probe in {0, len(points) - 1}:
         import copy
 
-        overrides = [f"{n}={v if isinstance(v, str) else json.dumps(v)}" for n, v in zip(names, points[probe])]
+        pairs = [*spec.set.items(), *zip(names, points[probe])]
+        overrides = [f"{n}={v if isinstance(v, str) else json.dumps(v)}" for n, v in pairs]
         try:
             load_data(copy.deepcopy(arch_data), arch_lines, overrides)
         except ConfigError as exc:
@@ -171,8 +175,8 @@ def load_study(path: str | Path) -> Study:
         params = tuple(zip(names, point))
         for s in range(spec.seeds):
             seed = base_seed + s
-            digest = hashlib.sha1(json.dumps([params, seed], default=str).encode()).hexdigest()[:10]
-            runs.append(Run(f"{i:05d}-{s:03d}-{digest}", i, params, seed))
+            digest = hashlib.sha1(json.dumps([params, seed, sorted(spec.set.items())], default=str).encode()).hexdigest()[:10]
+            runs.append(Run(f"{i:05d}-{s:03d}-{digest}", i, params, seed, tuple(spec.set.items())))
     return Study(path, spec, arch, runs)
 
 
