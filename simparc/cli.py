@@ -283,7 +283,9 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
 
     files += study_report(study, records, folder)
     failed = sum(1 for r in records if r["error"])
-    click.echo(f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s: " + ", ".join(str(f) for f in files))
+    click.echo(
+        f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s; results.csv, results.parquet, {len(files) - 3} plots and report.md in {folder}/"
+    )
 
 
 @main.command()

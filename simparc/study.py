@@ -6,6 +6,7 @@ their values, how to combine them, how many seeds per point and which summary me
     architecture: ../auv_vortex.yaml
     vary:
       buses.vme.bandwidth: [1 Mbit/s, 4 Mbit/s, 16 Mbit/s]
+      devices.alt_a.period, devices.alt_b.period: [100 ms, 200 ms]   # several paths, one value
       tasks.low_level.period: {from: 10 ms, to: 200 ms, num: 12, scale: log}
     combine: product          # or zip
     seeds: 20
@@ -75,8 +76,16 @@ class Run:
 
     @property
     def overrides(self) -> list[str]:
-        pairs = [*self.fixed, *self.params]
-        return [f"{p}={json.dumps(v) if not isinstance(v, str) else v}" for p, v in pairs] + [f"seed={self.seed}"]
+        return _overrides([*self.fixed, *self.params]) + [f"seed={self.seed}"]
+
+
+def _overrides(pairs: Sequence[tuple[str, Any]]) -> list[str]:
+    """``--set`` strings; a key naming several paths (``a.b, c.d``) sets them all to the value."""
+    out = []
+    for key, v in pairs:
+        text = v if isinstance(v, str) else json.dumps(v)
+        out.extend(f"{p.strip()}={text}" for p in key.split(","))
+    return out
 
 
 @dataclass
@@ -157,15 +166,17 @@ def load_study(path: str | Path) -> Study:
     for probe in {0, len(points) - 1}:
         import copy
 
-        pairs = [*spec.set.items(), *zip(names, points[probe])]
-        overrides = [f"{n}={v if isinstance(v, str) else json.dumps(v)}" for n, v in pairs]
+        overrides = _overrides([*spec.set.items(), *zip(names, points[probe])])
         try:
             load_data(copy.deepcopy(arch_data), arch_lines, overrides)
         except ConfigError as exc:
             issues = []
             for issue in exc.issues:
                 if issue.file == "--set":
-                    name = next((n for n in names if issue.path.startswith(n.split(".")[0])), names[0])
+                    name = next(
+                        (n for n in names if any(issue.path == q.strip() or issue.path.startswith(q.strip()) for q in n.split(","))),
+                        names[0],
+                    )
                     issues.append(locate(lines, data, ("vary", name), f"{issue.path}: {issue.message}"))
                 else:
                     issues.append(issue)

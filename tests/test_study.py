@@ -171,3 +171,36 @@ def test_dask_engine_gives_the_same_results_as_local_processes(tmp_path):
     assert cli("sweep", study, "-o", str(tmp_path / "local"), "-j", "2").returncode == 0
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
     assert strip(_rows(tmp_path / "dask")) == strip(_rows(tmp_path / "local"))
+
+
+def test_a_killed_sweep_resumes_to_the_same_table(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    f = _study(
+        tmp_path, "set:\n  duration: 300 s\nvary:\n  tasks.controller.wcet: {from: 5 ms, to: 95 ms, num: 16}\nmetrics: [control.growth]\n"
+    )
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simparc.cli", "sweep", str(f), "-o", str(out), "-j", "1"], cwd=ROOT, start_new_session=True
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list((out / "runs").glob("*.json")) if (out / "runs").exists() else []) < 4:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole sweep, workers included
+    proc.wait()
+    done = len(list((out / "runs").glob("*.json")))
+    assert 4 <= done < 16 and not (out / "results.csv").exists()
+    assert cli("sweep", str(f), "-o", str(out), "-j", "2").returncode == 0
+    full = tmp_path / "full"
+    assert cli("sweep", str(f), "-o", str(full), "-j", "2").returncode == 0
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+    assert strip(_rows(out)) == strip(_rows(full))
+
+
+def test_one_value_for_several_paths(tmp_path):
+    s = load_study(_study(tmp_path, "vary:\n  tasks.controller.wcet, tasks.controller.deadline: [30 ms]\nmetrics: [control.growth]\n"))
+    assert s.runs[0].overrides == ["tasks.controller.wcet=30 ms", "tasks.controller.deadline=30 ms", "seed=0"]

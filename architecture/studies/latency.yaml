@@ -4,7 +4,7 @@ architecture: ../auv_vortex.yaml
 set:
   duration: 200 s
 vary:
-  devices.alt_rear.period: [100 ms, 300 ms, 600 ms]
+  devices.alt_rear.period, devices.alt_front.period, devices.alt_obstacle.period: [100 ms, 300 ms, 600 ms]
   buses.vme.bandwidth: [50 kbit/s, 200 kbit/s, 1 Mbit/s]
   tasks.low_level.period: {from: 20 ms, to: 160 ms, num: 3, scale: log}
 combine: product
