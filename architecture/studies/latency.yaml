@@ -4,9 +4,9 @@ architecture: ../auv_vortex.yaml
 set:
   duration: 200 s
 vary:
-  devices.alt_rear.period, devices.alt_front.period, devices.alt_obstacle.period: [100 ms, 300 ms, 600 ms]
-  buses.vme.bandwidth: [50 kbit/s, 200 kbit/s, 1 Mbit/s]
-  tasks.low_level.period: {from: 20 ms, to: 160 ms, num: 3, scale: log}
+  devices.alt_rear.period, devices.alt_front.period, devices.alt_obstacle.period: [100 ms, 500 ms, 2 s]
+  buses.vme.bandwidth: [2 kbit/s, 20 kbit/s, 1 Mbit/s]
+  tasks.low_level.period: {from: 20 ms, to: 500 ms, num: 3, scale: log}
 combine: product
 seeds: 3
 metrics: [control.altitude_error_settled.rms, control.tube_violation_time, control.collided, control.min_altitude, messages.ranges.latency.max, tasks.low_level.deadline_misses]

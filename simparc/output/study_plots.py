@@ -55,7 +55,11 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
             if r["metrics"].get(m) is not None:
                 points[key][m].append(r["metrics"][m])
     written: list[Path] = []
-    logs = {p: isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log" for p in params}
+    def spans_decades(i: int) -> bool:
+        xs = [k[i] for k in points]
+        return bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= 100
+
+    logs = {p: (isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log") or spans_decades(i) for i, p in enumerate(params)}
 
     def first(p: str) -> Any:
         v = study.spec.vary[p]
@@ -64,7 +68,9 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
     unit = {p: _dimension_of(first(p)) for p in params}
 
     def label(p: str) -> str:
-        return p + {"duration": " [s]", "rate": " [bit/s]", "size": " [B]", "length": " [m]"}.get(unit[p] or "", "")
+        paths = [q.strip() for q in p.split(",")]
+        name = paths[0] + (f" (+{len(paths) - 1} more)" if len(paths) > 1 else "")
+        return name + {"duration": " [s]", "rate": " [bit/s]", "size": " [B]", "length": " [m]"}.get(unit[p] or "", "")
 
     numeric = [
         m for m in metrics if any(isinstance(v, (int, float)) and not isinstance(v, bool) for pt in points.values() for v in pt.get(m, []))
@@ -84,7 +90,7 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
                 mean = [float(v.mean()) if v.size else math.nan for v in vals]
                 lo = [float(v.min()) if v.size else math.nan for v in vals]
                 hi = [float(v.max()) if v.size else math.nan for v in vals]
-                name = ", ".join(f"{params[j]}={g[n]:g}" for n, j in enumerate(others)) or "mean over seeds"
+                name = ", ".join(f"{params[j].split(',')[0].split('.')[-2]}={g[n]:g}" for n, j in enumerate(others)) or "mean over seeds"
                 (line,) = ax.plot(xs, mean, marker="o", lw=1.2, label=name)
                 ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.15)
             if logs[p]:
@@ -97,7 +103,7 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
             ax.set_ylabel(m)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-            ax.set_title(f"{m} against {p}")
+            ax.set_title(f"{m} against {label(p)}")
             fig.tight_layout()
             path = folder / f"{_slug(m)}__vs__{_slug(p)}.png"
             fig.savefig(path, dpi=100)
