@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 STUDY_200 = """
 architecture: {arch}
 set:
-  duration: 120 s
+  duration: 300 s
 vary:
   tasks.controller.wcet: {{from: 5 ms, to: 95 ms, num: 10}}
 seeds: 20

@@ -265,12 +265,19 @@ def run_study(
         finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
         for fut in finished:
             run = pending.pop(fut)
+            lost = False
             try:
                 res = fut.result()
-            except Exception as exc:  # a lost worker: recorded, the study goes on
-                res = {"metrics": dict.fromkeys(study.spec.metrics), "error": f"{type(exc).__name__}: {exc}", "wall_time": math.nan}
+            except Exception as exc:  # the worker itself was lost (execute never raises)
+                res = {
+                    "metrics": dict.fromkeys(study.spec.metrics),
+                    "error": f"lost worker: {type(exc).__name__}: {exc}",
+                    "wall_time": math.nan,
+                }
+                lost = True
             rec = {"key": run.key, "point": run.point, "params": dict(run.params), "seed": run.seed, **res}
-            _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
+            if not lost:  # a lost run is not written: the next start of the study redoes it
+                _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
             records[run.key] = rec
             failed += 1 if rec["error"] else 0
             if progress:

@@ -55,11 +55,14 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
             if r["metrics"].get(m) is not None:
                 points[key][m].append(r["metrics"][m])
     written: list[Path] = []
+
     def spans_decades(i: int) -> bool:
         xs = [k[i] for k in points]
         return bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= 100
 
-    logs = {p: (isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log") or spans_decades(i) for i, p in enumerate(params)}
+    logs = {
+        p: (isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log") or spans_decades(i) for i, p in enumerate(params)
+    }
 
     def first(p: str) -> Any:
         v = study.spec.vary[p]
