@@ -161,12 +161,22 @@ def test_parquet_holds_the_same_table(tmp_path):
 
 
 def test_dask_engine_gives_the_same_results_as_local_processes(tmp_path):
-    # a local dask.distributed cluster on loopback, as `dask scheduler` / `dask worker` would be
-    from distributed import LocalCluster
+    # CI starts `dask scheduler` and `dask worker` on loopback (SIMPARC_DASK_ADDRESS); elsewhere
+    # the test starts a local cluster on 127.0.0.1 itself
+    import contextlib
+    import os
 
     study = str(ROOT / "architecture" / "studies" / "reference_delay.yaml")
-    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, processes=True) as cluster:
-        p = cli("sweep", study, "-o", str(tmp_path / "dask"), "--dask", cluster.scheduler_address)
+    address = os.environ.get("SIMPARC_DASK_ADDRESS")
+    with contextlib.ExitStack() as stack:
+        if not address:
+            from distributed import LocalCluster
+
+            cluster = stack.enter_context(
+                LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, processes=True)
+            )
+            address = cluster.scheduler_address
+        p = cli("sweep", study, "-o", str(tmp_path / "dask"), "--dask", address)
     assert p.returncode == 0, p.stderr
     assert cli("sweep", study, "-o", str(tmp_path / "local"), "-j", "2").returncode == 0
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
