@@ -1,6 +1,6 @@
 """Kernel speed: simulated jobs per second against the raw SimPy event rate, same process.
 
-The model is the brief's minimal file extended with a third task (period 20 ms, wcet 5 ms), run
+The model is the README's minimal file extended with a third task (period 20 ms, wcet 5 ms), run
 for a long duration with every job recorded. The raw rates are a SimPy process yielding
 ``env.timeout(1)`` and a chain of bare callback timeouts: the ceiling any SimPy model sits under.
 """

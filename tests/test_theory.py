@@ -44,7 +44,7 @@ def test_buttazzo_task_set():
     assert [r.worst_response(f"t{i}") for i in range(3)] == [1 * MS, 3 * MS, 10 * MS]
 
 
-def test_minimal_file_from_the_brief():
+def test_minimal_file_of_the_readme():
     r = simulate(
         """
         duration: 4200 ms
