@@ -258,11 +258,6 @@ class TorpedoAUV3DOF(Hydrodynamics):
 
     # ------------------------------------------------------------------ environment queries
 
-    def altitude(self, s: list[float]) -> float:
-        """Hull bottom to sea bottom, vertically below the vehicle's origin (m)."""
-        d = self.seabed.depth_below(s[0], s[1])
-        return (d if d is not None else math.inf) - self.p["radius"]
-
     def clearance(self, s: list[float]) -> float:
         """Smallest distance from the hull (a capsule) to the sea bottom; negative: collision."""
         x, z, th = s[0], s[1], s[2]

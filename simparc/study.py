@@ -20,6 +20,7 @@ the same command skips what is done.
 
 from __future__ import annotations
 
+import copy
 import csv
 import hashlib
 import itertools
@@ -164,8 +165,6 @@ def load_study(path: str | Path) -> Study:
     arch_data, arch_lines = read_yaml(arch)
     base_seed = int(arch_data.get("seed", 0)) if isinstance(arch_data, dict) else 0
     for probe in {0, len(points) - 1}:
-        import copy
-
         overrides = _overrides([*spec.set.items(), *zip(names, points[probe])])
         try:
             load_data(copy.deepcopy(arch_data), arch_lines, overrides)

@@ -154,9 +154,9 @@ class CpuRT:
                     self.q_left -= elapsed
                 self._seg_write(self._seg_pack(self.index, 0, run.task.index, run.index, self.since, now))
 
-    def arm(self) -> None:
+    def arm(self, ahead: bool = False) -> None:
         """Arm the wake-up at the earliest of the running item's end and the next calendar
-        entry (a new event only if that time changed)."""
+        entry (a new event only if that time changed). With ``ahead``, see ``dispatch``."""
         t = self.done_at
         cal = self.calendar
         if cal and (t < 0 or cal[0][0] < t):
@@ -168,10 +168,18 @@ class CpuRT:
         if t < 0:
             return
         env = self.env
-        ev = _new_wake(Wake)
+        queue = env._queue
+        if ahead and queue and t < queue[0][0]:
+            self.ahead = t
+            return
+        ev = self._spare
+        if ev is None:
+            ev = _new_wake(Wake)
+        else:
+            self._spare = None
         ev.callbacks = [self._wake_cb]
         ev._value = token
-        heappush(env._queue, (t, NORMAL, next(env._eid), ev))
+        heappush(queue, (t, NORMAL, next(env._eid), ev))
 
     def dispatch(self, ahead: bool = False) -> None:
         """Decide what runs now, then re-arm the wake-up.
@@ -233,28 +241,7 @@ class CpuRT:
                     if self.rr and self.q_left < delay:
                         delay = self.q_left
                     self.done_at = now + delay
-        # arm the wake-up at the earliest of the running item's end and the next calendar entry
-        t = self.done_at
-        cal = self.calendar
-        if cal and (t < 0 or cal[0][0] < t):
-            t = cal[0][0]
-        if t != self.wake_at:
-            self.token = token = self.token + 1
-            self.wake_at = t
-            if t >= 0:
-                env = self.env
-                queue = env._queue
-                if ahead and queue and t < queue[0][0]:
-                    self.ahead = t
-                    return
-                ev = self._spare
-                if ev is None:
-                    ev = _new_wake(Wake)
-                else:
-                    self._spare = None
-                ev.callbacks = [self._wake_cb]
-                ev._value = token
-                heappush(env._queue, (t, NORMAL, next(env._eid), ev))
+        self.arm(ahead)
 
     def _choose_rr(self) -> Job | None:
         cur = self.current

@@ -441,7 +441,6 @@ class Simulator:
         self.samples = Table("device", "sampled", "ready")
         self.actuations = Table("device", "commanded", "applied")
         self.chain_log = Table("chain", "job", "origin", "end")
-        self.rec_segments = self.segments.add
         self.rec_bus = self.bus_frames.add
         self.rec_samples = self.samples.add
         self.rec_actuations = self.actuations.add
@@ -588,11 +587,6 @@ class Simulator:
             c = dirty.pop(0)
             if c.dirty:
                 c.dispatch()
-
-    def job_done(self, job: Job, now: int) -> None:
-        t = job.task
-        self.rec_jobs(t.index, job.index, job.release, job.start, now, JOB_SPLIT if job.split else 0)
-        t.done(job, now)
 
     def record_job(self, job: Job, finish: int, flags: int) -> None:
         t = job.task
