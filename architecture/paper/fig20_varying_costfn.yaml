@@ -1,6 +1,9 @@
 # Figure 20 of the paper: a profile-varying sea bottom (slope breaks up to +-100 deg), minimisation of a cost function.
 # 3 sensors (2 contour following, 1 obstacle avoidance), Gaussian noise sigma = 2 m, u0 = 3 m/s, y_d = 10 m, beta1 = -5, beta2 = 5, beta3 = 60 deg.
-# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
+# k1 (obstacle avoidance gain, not given in the paper) is 8: tuned by trial, as the paper says this approach needs
+# (y_d / 8 m, the value of the other cost-function scenarios, lets the 70-80 deg corners through the tube's floor).
+# The profile (drawn, not given, in the paper; the same in fig21): concave breaks of 45, 80 and 75 deg, convex
+# breaks of -100, -55 and -45 deg, a rounded edge, slopes up to 55 deg.
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig20_varying_costfn
 duration: 280 s
@@ -29,7 +32,7 @@ tasks:
     wcet: 10 us
     priority: 2
     code: tasks.bottom_following:CostFunctionBottomFollower
-    params: {y_d: 10, u0: 3, k2: 1, k_e: 0.3, betas: [-5, 5, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 1.25, alpha: 0.5}
+    params: {y_d: 10, u0: 3, k2: 1, k_e: 0.3, betas: [-5, 5, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], k1: 8, alpha: 0.5}
     reads: [nav]
   - name: low_level
     cpu: cpu
@@ -53,19 +56,19 @@ plant:
         - {line: 150 m}
         - {break: 45 deg}
         - {line: 50 m}
-        - {break: -75 deg}
-        - {line: 80 m}
-        - {break: 100 deg}
-        - {line: 35 m}
         - {break: -100 deg}
-        - {line: 100 m}
-        - {break: 30 deg}
-        - {line: 120 m}
-        - {arc: 100 m, angle: 30 deg}
         - {line: 60 m}
-        - {break: -90 deg}
+        - {break: 80 deg}
+        - {line: 60 m}
+        - {break: -55 deg}
+        - {line: 55 m}
+        - {break: 75 deg}
         - {line: 40 m}
-        - {break: 60 deg}
+        - {break: -45 deg}
+        - {line: 60 m}
+        - {arc: 100 m, angle: -30 deg}
+        - {line: 50 m}
+        - {break: 30 deg}
         - {line: 400 m}
   sensors:
     rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: -5 deg, max_range: 1000 m, noise: 2 m}

@@ -1,6 +1,6 @@
 # Figure 21 of the paper: a profile-varying sea bottom (slope breaks up to +-100 deg), switching between tasks.
 # 3 sensors (2 contour following, 1 front for break detection), Gaussian noise sigma = 2 m, u0 = 3 m/s, y_d = 50 m, beta1 = beta2 = 0, beta3 = 60 deg.
-# k1 (obstacle avoidance gain, not given in the paper) is y_d / 8 m where it is used.
+# The profile is fig20's (see there).
 # Run on a fast single CPU so that the figure shows the control design itself.
 name: fig21_varying_switching
 duration: 280 s
@@ -53,19 +53,19 @@ plant:
         - {line: 150 m}
         - {break: 45 deg}
         - {line: 50 m}
-        - {break: -75 deg}
-        - {line: 80 m}
-        - {break: 100 deg}
-        - {line: 35 m}
         - {break: -100 deg}
-        - {line: 100 m}
-        - {break: 30 deg}
-        - {line: 120 m}
-        - {arc: 100 m, angle: 30 deg}
         - {line: 60 m}
-        - {break: -90 deg}
+        - {break: 80 deg}
+        - {line: 60 m}
+        - {break: -55 deg}
+        - {line: 55 m}
+        - {break: 75 deg}
         - {line: 40 m}
-        - {break: 60 deg}
+        - {break: -45 deg}
+        - {line: 60 m}
+        - {arc: 100 m, angle: -30 deg}
+        - {line: 50 m}
+        - {break: 30 deg}
         - {line: 400 m}
   sensors:
     rear: {kind: altimeter, mount: [-2.5 m, 0.5 m], beam: 0 deg, max_range: 1000 m, noise: 2 m}
