@@ -20,6 +20,7 @@ from .errors import ConfigError
 
 if TYPE_CHECKING:
     from .config import Architecture
+    from .cosim.protocol import CosimOptions
     from .result import Result
 
 
@@ -37,9 +38,22 @@ def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> A
     return _loads(text, name, overrides)
 
 
-def simulate(model: Architecture, seed: int | None = None, progress: Callable[[float], None] | None = None) -> Result:
-    """Run ``model`` for its duration and return the ``Result`` (``seed`` overrides the file's)."""
+def simulate(
+    model: Architecture, seed: int | None = None, progress: Callable[[float], None] | None = None, cosim: CosimOptions | None = None
+) -> Result:
+    """Run ``model`` for its duration and return the ``Result`` (``seed`` overrides the file's).
+
+    With ``cosim``, the plant and the ``zenoh://`` tasks run on co-simulation nodes
+    (``simparc.cosim``); a peer lost mid-run ends it early, ``summary["incomplete"]`` says why.
+    """
     from .config import warnings_for
+
+    if cosim is not None:
+        from .cosim.run import simulate_cosim
+
+        result = simulate_cosim(model, cosim, seed=seed, progress=progress)
+        result.warnings = warnings_for(model)
+        return result
     from .kernel.sim import Simulator
 
     result = Simulator(model, seed=seed).run(progress=progress)

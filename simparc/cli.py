@@ -12,6 +12,7 @@ from typing import Any, NoReturn
 import click
 
 EXIT_USER = 2
+EXIT_PEER = 3
 
 
 def _fail(exc: Exception) -> NoReturn:
@@ -97,11 +98,11 @@ def schema() -> None:
     click.echo(json.dumps(doc, indent=2))
 
 
-def _simulate(m: Any, show_progress: bool) -> Any:
+def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
     import simparc
 
     if not show_progress:
-        return simparc.simulate(m)
+        return simparc.simulate(m, cosim=cosim)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     started = time.monotonic()
@@ -125,10 +126,23 @@ def _simulate(m: Any, show_progress: bool) -> Any:
         state["bar"].update(state["id"], completed=frac)
 
     try:
-        return simparc.simulate(m, progress=progress)
+        return simparc.simulate(m, progress=progress, cosim=cosim)
     finally:
         if "bar" in state:
             state["bar"].stop()
+
+
+def cosim_options(f: Any) -> Any:
+    """The zenoh options shared by ``run --cosim`` and the ``cosim`` nodes."""
+    f = click.option(
+        "--zenoh-config", default=None, type=click.Path(dir_okay=False, exists=True), help="A zenoh configuration file (JSON5)."
+    )(f)
+    f = click.option("--run-id", default="default", show_default=True, help="Names this co-simulation in every key expression.")(f)
+    f = click.option("--listen", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable).")(f)
+    f = click.option(
+        "--connect", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)."
+    )(f)
+    return f
 
 
 @main.command()
@@ -139,6 +153,11 @@ def _simulate(m: Any, show_progress: bool) -> Any:
 @click.option("--no-plots", is_flag=True, help="Skip PNG plots.")
 @click.option("--window", default=None, metavar="START:END", help="Gantt window, e.g. 0:100ms.")
 @click.option("--ideal", is_flag=True, help="Also run the ideal loop (no computer in between) and compare.")
+@click.option("--cosim", type=click.Choice(["zenoh"]), default=None, help="Co-simulate: the plant and 'zenoh://' tasks run on other nodes.")
+@click.option("--local-plant", is_flag=True, help="With --cosim: keep the plant in this process (only 'zenoh://' tasks are remote).")
+@click.option("--timeout", default=10.0, show_default=True, metavar="SECONDS", help="With --cosim: how long a peer may take to answer.")
+@click.option("--no-telemetry", is_flag=True, help="With --cosim: do not publish live telemetry.")
+@cosim_options
 @set_option
 def run(
     file: str,
@@ -148,18 +167,43 @@ def run(
     no_plots: bool,
     window: str | None,
     ideal: bool,
+    cosim: str | None,
+    local_plant: bool,
+    timeout: float,
+    no_telemetry: bool,
+    connect: tuple[str, ...],
+    listen: tuple[str, ...],
+    run_id: str,
+    zenoh_config: str | None,
     overrides: tuple[str, ...],
 ) -> None:
-    """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots."""
+    """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots.
+
+    Exit status 2 for a mistake in the input, 3 when a co-simulation peer fails (what was
+    simulated until then is written, marked incomplete in summary.json).
+    """
     win = _parse_window(window)
     m = _load(file, overrides, seed)
-    from .errors import SimparcError
+    from .errors import PeerError, SimparcError
     from .output.files import summary_json, write_run
 
+    options = None
+    if cosim is not None:
+        from .cosim.protocol import CosimOptions
+
+        try:
+            options = CosimOptions(connect, listen, run_id, timeout, local_plant, zenoh_config, not no_telemetry)
+        except ValueError as exc:
+            _fail(exc)
+    elif any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks):
+        _fail(ValueError(f"{file}: task code 'zenoh://...' is served by another node: run with --cosim zenoh"))
     stderr_tty = sys.stderr.isatty()
     t0 = time.perf_counter()
     try:
-        result = _simulate(m, show_progress=stderr_tty)
+        result = _simulate(m, show_progress=stderr_tty, cosim=options)
+    except PeerError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_PEER)
     except SimparcError as exc:
         _fail(exc)
     wall = time.perf_counter() - t0
@@ -177,12 +221,18 @@ def run(
         result.__dict__.pop("summary", None)
     folder = Path(out) if out else Path("out") / m.name
     write_run(result, folder, plots=not no_plots, window=win)
+    incomplete = result.extra.get("incomplete")
     if as_json:
         click.echo(summary_json(result), nl=False)
-        return
-    from .report import print_summary
+    else:
+        from .report import print_summary
 
-    print_summary(result, folder, wall)
+        print_summary(result, folder, wall)
+    if incomplete:
+        click.echo(
+            f"error: {incomplete['reason']} (run stopped at t = {incomplete['at']:.6f} s; outputs in {folder}/ are incomplete)", err=True
+        )
+        sys.exit(EXIT_PEER)
 
 
 @main.command()
@@ -331,6 +381,10 @@ def margin(
     else:
         click.echo(f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} runs")
 
+
+from .cosim.cli import cosim as _cosim_group  # noqa: E402  (the group needs cosim_options above)
+
+main.add_command(_cosim_group)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -99,6 +99,15 @@ Rate = Annotated[Fraction, BeforeValidator(_rate), _schema("rate", "'1 Mbit/s'")
 _NAME = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
 Name = Annotated[str, Field(pattern=_NAME, description="an identifier: letters, digits, '_' and '-'")]
 CodeRef = Annotated[str, Field(pattern=r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$", description="a Python object as 'module:Name'")]
+#: a task's code served by a co-simulation node: ``zenoh://<key>`` (see docs/cosim-protocol.md)
+REMOTE_CODE = "zenoh://"
+TaskCodeRef = Annotated[
+    str,
+    Field(
+        pattern=r"^([A-Za-z_][\w.]*:[A-Za-z_]\w*|zenoh://[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*)$",
+        description="a Python object as 'module:Name', or remote code as 'zenoh://<key>'",
+    ),
+]
 
 
 class _Model(BaseModel):
@@ -222,7 +231,7 @@ class Task(_Model):
     io: Literal["implicit", "let"] = Field(
         "implicit", description="implicit: read at start, write at completion; let: read at release, write at deadline"
     )
-    code: CodeRef | None = None
+    code: TaskCodeRef | None = None
     params: dict[str, Any] = Field(default_factory=dict)
     reads: tuple[str, ...] = ()
     writes: tuple[str, ...] = ()
@@ -337,7 +346,9 @@ def _pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issu
         elif err["type"] == "union_tag_invalid":
             msg = f"unknown distribution {err.get('input')!r}; " + msg.split("expected tags: ")[-1].join(["expected one of ", ""])
         elif err["type"] == "string_pattern_mismatch":
-            msg = f"{_short(err.get('input'))} is not a valid " + ("'module:Name' reference" if loc and loc[-1] == "code" else "name")
+            msg = f"{_short(err.get('input'))} is not a valid " + (
+                "'module:Name' reference (or 'zenoh://<key>' for remote task code)" if loc and loc[-1] == "code" else "name"
+            )
         issues.append(locate(lines, data, loc, msg))
     return issues
 
@@ -604,7 +615,7 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
         if t.relative_deadline is None and (t.io == "let" or t.miss_policy != "continue"):
             key = "io" if t.io == "let" else "miss_policy"
             bad(p + (key,), f"{key}={getattr(t, key)!r} needs a deadline")
-        if t.code is not None:
+        if t.code is not None and not t.code.startswith(REMOTE_CODE):
             try:
                 obj = resolve_code(t.code)
             except Exception as exc:  # an import of user code can raise anything

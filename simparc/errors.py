@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["ConfigError", "Issue", "SimparcError"]
+__all__ = ["ConfigError", "Issue", "PeerError", "SimparcError"]
 
 
 class SimparcError(Exception):
@@ -31,3 +31,7 @@ class ConfigError(SimparcError):
     def __init__(self, issues: list[Issue]):
         self.issues = sorted(issues, key=lambda i: (i.line is None, i.line or 0, i.path))
         super().__init__("\n".join(str(i) for i in self.issues))
+
+
+class PeerError(SimparcError):
+    """A co-simulation peer is missing, stopped answering or answered nonsense (exit status 3)."""

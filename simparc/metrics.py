@@ -42,6 +42,8 @@ def summarize(r: Result) -> dict[str, Any]:
         "seed": r.seed,
         "duration": end / 1e9,
         "complete": r.extra.get("complete", True),
+        **({"incomplete": r.extra["incomplete"]} if "incomplete" in r.extra else {}),
+        **({"cosim": r.extra["cosim"]} if "cosim" in r.extra else {}),
         "tasks": {},
         "cpus": {},
         "interrupts": {},

@@ -203,6 +203,9 @@ class Result:
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],
             bus_ports=[[(p.name, p.busy_ns, p.frames) for p in b.ports] for b in sim.buses],
             irq_counts=[q.count for q in sim.irqs],
+            extra={}
+            if sim.incomplete is None
+            else {"complete": False, "incomplete": {"reason": sim.incomplete[0], "at": sim.incomplete[1] / 1e9}},
         )
 
     @cached_property

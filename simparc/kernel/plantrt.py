@@ -10,6 +10,11 @@ segment by bisection.
 
 A plant model (see ``plant/auv.py``) provides ``STATE``, ``INPUTS``, ``initial_state()``,
 ``derivatives(t, state, inputs)`` and optionally ``clearance(state)`` and ``outputs(state)``.
+
+The kernel reaches the plant through a *plant host*: ``sample(device, t)``, ``apply(device, t,
+value)``, ``start_recording()`` and, at the end, ``advance(end)``. ``PlantRT`` is the in-process
+host; ``simparc.cosim.plant.RemotePlant`` is a host whose plant runs in another process and
+performs the very same calls there, in the same order.
 """
 
 from __future__ import annotations
@@ -20,9 +25,9 @@ from typing import Any
 
 from simpy.events import Timeout
 
-from ..config import PlantSpec
+from ..config import Architecture, PlantSpec
 
-__all__ = ["CLOSING_SPEED", "PlantActuator", "PlantRT", "PlantSensor"]
+__all__ = ["CLOSING_SPEED", "DeviceActuator", "DeviceSensor", "PlantActuator", "PlantRT", "build_plant_rt"]
 
 #: an upper bound on how fast the plant's clearance can shrink (m/s), for collision checks
 CLOSING_SPEED = 20.0
@@ -53,7 +58,11 @@ class PlantRT:
         self._next_check = 0.0
         self.rows: list[dict[str, Any]] = []
         self.probes: list[Callable[[], dict[str, Any]]] = []
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self.integration_steps = 0
+        #: device name -> (sensor function, its random stream) / actuator
+        self.sensors: dict[str, tuple[Callable[..., tuple[Any, float]], Any]] = {}
+        self.actuators: dict[str, PlantActuator] = {}
 
     # ------------------------------------------------------------------ integration
 
@@ -153,6 +162,19 @@ class PlantRT:
             if not self.tau[i]:
                 self.act[i] = v
 
+    # ------------------------------------------------------------------ devices
+
+    def sample(self, device: str, t_ns: int) -> tuple[Any, int]:
+        """Device ``device`` measures the plant at ``t_ns``: (value, answer latency in ns)."""
+        fn, rng = self.sensors[device]
+        self.advance(t_ns)
+        value, latency = fn(t_ns / 1e9, self.s, rng)
+        return value, max(0, round(latency * 1e9))
+
+    def apply(self, device: str, t_ns: int, value: Any) -> None:
+        """Actuator ``device`` takes the command ``value`` at ``t_ns``."""
+        self.actuators[device].apply(t_ns, value)
+
     # ------------------------------------------------------------------ recording
 
     def start_recording(self) -> None:
@@ -165,8 +187,8 @@ class PlantRT:
         if nxt <= self.end:
             Timeout(self.env, self.spec.record).callbacks.append(self._record)
 
-    def record_row(self, now: int) -> None:
-        """Bring the plant to ``now`` and append a timeseries row."""
+    def row(self, now: int) -> dict[str, Any]:
+        """Bring the plant to ``now``; its state, outputs and applied inputs."""
         self.advance(now)
         row: dict[str, Any] = {"t": now}
         row.update(zip(self.model.STATE, self.s))
@@ -174,28 +196,47 @@ class PlantRT:
         if outputs is not None:
             row.update(outputs(self.s))
         row.update(zip(self.inputs_names, self.act))
+        return row
+
+    def record_row(self, now: int) -> None:
+        """Append a timeseries row: the plant's ``row(now)`` and the probes' signals."""
+        row = self.row(now)
         for probe in self.probes:
             row.update(probe())
         self.rows.append(row)
+        for listener in self.listeners:
+            listener(row)
 
 
-class PlantSensor:
-    """A kernel ``SensorModel`` that measures the plant: value and answer latency."""
+class DeviceSensor:
+    """A kernel ``SensorModel`` for a device that measures the plant through its host."""
 
-    def __init__(self, plant: PlantRT, fn: Callable[..., tuple[Any, float]], rng: Any):
-        self.plant = plant
-        self.fn = fn
-        self.rng = rng
+    __slots__ = ("host", "name")
+
+    def __init__(self, host: Any, name: str):
+        self.host = host
+        self.name = name
 
     def sample(self, t_ns: int) -> tuple[Any, int]:
-        p = self.plant
-        p.advance(t_ns)
-        value, latency = self.fn(t_ns / 1e9, p.s, self.rng)
-        return value, max(0, round(latency * 1e9))
+        return self.host.sample(self.name, t_ns)
+
+
+class DeviceActuator:
+    """A kernel ``ActuatorModel`` for a device that drives plant inputs through its host."""
+
+    __slots__ = ("host", "name")
+
+    def __init__(self, host: Any, name: str):
+        self.host = host
+        self.name = name
+
+    def apply(self, t_ns: int, value: Any) -> None:
+        if value is not None:
+            self.host.apply(self.name, t_ns, value)
 
 
 class PlantActuator:
-    """A kernel ``ActuatorModel`` that drives plant inputs (saturation, lag)."""
+    """Plant inputs driven by one actuator device (saturation, lag)."""
 
     def __init__(self, plant: PlantRT, inputs: Sequence[str], limit: float | None, lag_s: float):
         self.plant = plant
@@ -217,3 +258,20 @@ class PlantActuator:
             vals = [value] if isinstance(value, (int, float)) else list(value)
             idx = self.indices[: len(vals)]
         self.plant.command(t_ns, idx, vals, self.limit)
+
+
+def build_plant_rt(env: Any, model: Architecture, seed: int, end: int) -> PlantRT:
+    """The plant of ``model`` with its sensor and actuator devices, on ``env``'s clock (``env``
+    may be None when nothing records on its own, as in a co-simulation plant node)."""
+    from ..config import build_plant
+    from .streams import stream
+
+    assert model.plant is not None
+    plant_model, fns = build_plant(model.plant)
+    p = PlantRT(env, model.plant, plant_model, end)
+    for d in model.devices:
+        if d.sensor is not None:
+            p.sensors[d.name] = (fns[d.sensor], stream(seed, "sensor", d.name))
+        if d.inputs:
+            p.actuators[d.name] = PlantActuator(p, d.inputs, d.saturation, d.lag / 1e9)
+    return p

@@ -18,7 +18,7 @@ import simpy
 from simpy.events import Event, Timeout
 
 from ..config import Architecture, Task, resolve_code
-from ..errors import SimparcError
+from ..errors import PeerError, SimparcError
 from .bus import BusRT
 from .cpu import CpuRT
 from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
@@ -426,8 +426,16 @@ class Simulator:
         sensors: Mapping[str, SensorModel] | None = None,
         actuators: Mapping[str, ActuatorModel] | None = None,
         end: int | None = None,
+        plant: Callable[[Any, Architecture, int, int], Any] | None = None,
+        codes: Mapping[str, Callable[..., Any]] | None = None,
     ):
+        """``plant`` builds the plant host (default: in-process, ``build_plant_rt``) from
+        (env, model, seed, end); ``codes`` replaces tasks' code by name (remote code)."""
         self.model = model
+        self._plant_factory = plant
+        self._codes = dict(codes or {})
+        #: (reason, virtual time) when a co-simulation peer failed and the run stopped early
+        self.incomplete: tuple[str, int] | None = None
         self.seed = model.seed if seed is None else seed
         self.env = simpy.Environment()
         self.end = model.duration if end is None else end
@@ -470,20 +478,18 @@ class Simulator:
         self.buses = [BusRT(self, i, b, cpu_names) for i, b in enumerate(m.buses)]
         bus_by = {b.name: b for b in self.buses}
         self.plant: PlantRT | None = None
-        plant_sensors: dict[str, Any] = {}
         if m.plant is not None:
-            from ..config import build_plant
-            from .plantrt import PlantActuator, PlantRT, PlantSensor
+            from .plantrt import DeviceActuator, DeviceSensor, build_plant_rt
 
-            plant_model, plant_sensors = build_plant(m.plant)
-            self.plant = PlantRT(self.env, m.plant, plant_model, self.end)
+            factory = self._plant_factory or build_plant_rt
+            self.plant = factory(self.env, m, self.seed, self.end)
             sensors = dict(sensors)
             actuators = dict(actuators)
             for d in m.devices:
                 if d.sensor is not None and d.name not in sensors:
-                    sensors[d.name] = PlantSensor(self.plant, plant_sensors[d.sensor], stream(self.seed, "sensor", d.name))
+                    sensors[d.name] = DeviceSensor(self.plant, d.name)
                 if d.inputs and d.name not in actuators:
-                    actuators[d.name] = PlantActuator(self.plant, d.inputs, d.saturation, d.lag / 1e9)
+                    actuators[d.name] = DeviceActuator(self.plant, d.name)
         self.devices: list[SensorRT | ActuatorRT] = []
         for i, d in enumerate(m.devices):
             if d.kind == "sensor":
@@ -516,7 +522,11 @@ class Simulator:
         for q, qm in zip(self.irqs, m.interrupts):
             q.activates.extend(task_by[t] for t in qm.activates)
         for t, tm in zip(self.tasks, m.tasks):
-            if tm.code is not None:
+            if tm.name in self._codes:
+                t.code = self._codes[tm.name]
+            elif tm.code is not None:
+                if tm.code.startswith("zenoh://"):
+                    raise SimulationError(f"task {tm.name!r}: its code is remote ({tm.code}): run with --cosim zenoh")
                 t.code = instantiate(tm.code, tm.params)
             if tm.trigger is not None:
                 if tm.trigger in irq_by:
@@ -654,15 +664,20 @@ class Simulator:
             self.plant.start_recording()
         env = self.env
         stop = self.end + 1  # completions at exactly `end` are processed
-        if progress is None:
-            env.run(until=stop)
-        else:
-            step = max(1, stop // chunks)
-            at = 0
-            while at < stop:
-                at = min(stop, at + step)
-                env.run(until=at)
-                progress(at / stop)
+        try:
+            if progress is None:
+                env.run(until=stop)
+            else:
+                step = max(1, stop // chunks)
+                at = 0
+                while at < stop:
+                    at = min(stop, at + step)
+                    env.run(until=at)
+                    progress(at / stop)
+        except PeerError as exc:
+            # what was simulated up to the failure is kept, and marked incomplete
+            self.incomplete = (str(exc), env.now)
+            self.end = env.now
         unfinished: list[Job] = []
         for c in self.cpus:
             unfinished.extend(c.close(self.end))

@@ -1,0 +1,156 @@
+"""A zenoh session for co-simulation, the master's lockstep request, a node's serving loop."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ..errors import PeerError
+from .protocol import PROTOCOL_VERSION, decode, encode
+
+__all__ = ["Link", "Node", "open_session", "serve"]
+
+
+def _zenoh() -> Any:
+    try:
+        import zenoh
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise PeerError("co-simulation needs eclipse-zenoh: pip install 'simparc[cosim]'") from None
+    return zenoh
+
+
+def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (), config: str | None = None) -> Any:
+    """A zenoh peer session: on ``listen`` endpoints, connecting to ``connect`` ones, multicast
+    scouting off (peers are found by their endpoints; a router is one more endpoint)."""
+    zenoh = _zenoh()
+    try:
+        conf = zenoh.Config.from_file(config) if config else zenoh.Config()
+        if not config:
+            conf.insert_json5("mode", '"peer"')
+            conf.insert_json5("scouting/multicast/enabled", "false")
+        if listen:
+            conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh raises its own ZError for bad endpoints or busy ports
+        where = ", ".join([*(f"listen {e}" for e in listen), *(f"connect {e}" for e in connect)]) or "defaults"
+        raise PeerError(f"cannot open a zenoh session ({where}): {exc}") from None
+
+
+class Link:
+    """The master's side: sequenced requests to one peer's queryable, retried until ``timeout``.
+
+    A retried request carries the same sequence number, so a node that already answered it
+    sends the same reply again instead of stepping twice.
+    """
+
+    def __init__(self, session: Any, key: str, who: str, timeout: float):
+        self.session = session
+        self.key = key
+        self.who = who
+        self.timeout = timeout
+        self.seq = 0
+        self.exchanges = 0
+
+    def request(self, doc: dict[str, Any], waiting: str = "stopped answering") -> dict[str, Any]:
+        """Send ``doc`` (its ``seq`` is set here) and return the peer's reply, checked."""
+        doc["seq"] = self.seq
+        doc["v"] = PROTOCOL_VERSION
+        try:
+            payload = encode(doc)
+        except (TypeError, ValueError) as exc:
+            raise PeerError(f"cannot send to {self.who}: {exc}") from None
+        deadline = time.monotonic() + self.timeout
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise PeerError(f"{self.who} {waiting}: no reply on {self.key} within {self.timeout:g} s")
+            replies = list(self.session.get(self.key, payload=payload, timeout=remaining))
+            if not replies:
+                time.sleep(min(0.02, max(0.0, deadline - time.monotonic())))
+                continue
+            if len(replies) > 1:
+                raise PeerError(f"{len(replies)} nodes answer on {self.key}: give each co-simulation its own --run-id")
+            rep = replies[0]
+            if rep.ok is None:
+                raise PeerError(f"{self.who} failed: {rep.err.payload.to_bytes().decode(errors='replace')[:200]}")
+            out = decode(rep.ok.payload.to_bytes(), self.who)
+            if "error" in out:
+                raise PeerError(f"{self.who}: {out['error']}")
+            if out.get("seq") != self.seq:
+                raise PeerError(f"{self.who} answered request {out.get('seq')!r} instead of {self.seq}")
+            self.seq += 1
+            self.exchanges += 1
+            return out
+
+
+def serve(session: Any, key: str, handle: Callable[[bytes], bytes]) -> Any:
+    """Answer queries on ``key`` with ``handle(payload) -> reply payload``, one at a time;
+    returns the queryable (undeclared when the session closes)."""
+    lock = threading.Lock()
+
+    def on_query(query: Any) -> None:
+        data = query.payload.to_bytes() if query.payload is not None else b""
+        with lock:
+            reply = handle(data)
+        query.reply(query.key_expr, reply)
+
+    return session.declare_queryable(key, on_query)
+
+
+class Node:
+    """A node's side of the protocol: hello, sequence numbers, the last reply kept for a retry.
+
+    ``start(hello) -> dict`` opens a run (the reply's fields), ``step(request) -> dict`` answers
+    one step; either raises ``PeerError`` (or ``ValueError``) to reply an error. ``done`` is set
+    when a run says bye.
+    """
+
+    def __init__(self, start: Callable[[dict[str, Any]], dict[str, Any]], step: Callable[[dict[str, Any]], dict[str, Any]]):
+        self.start = start
+        self.step = step
+        self.running = False
+        self.expect = 0
+        self.last: tuple[int, bytes] | None = None
+        self.done = threading.Event()
+        self.runs = 0
+
+    def handle(self, data: bytes) -> bytes:
+        seq: Any = None
+        try:
+            doc = decode(data, "the simulator")
+            seq = doc.get("seq")
+            op = doc.get("op")
+            if not isinstance(seq, int):
+                raise PeerError("request without an integer 'seq'")
+            if op == "hello":
+                body = self.start(doc)
+                self.running = True
+                self.runs += 1
+                self.done.clear()
+                self.expect = 1
+            else:
+                if not self.running:
+                    raise PeerError(f"'{op}' before 'hello'")
+                if self.last is not None and seq == self.last[0]:
+                    return self.last[1]  # a retried request: the same answer, no second step
+                if seq != self.expect:
+                    raise PeerError(f"request {seq} out of order (expected {self.expect})")
+                if op == "step":
+                    body = self.step(doc)
+                elif op == "bye":
+                    body = {}
+                    self.running = False
+                    self.done.set()
+                else:
+                    raise PeerError(f"unknown op {op!r}")
+                self.expect += 1
+            out = encode({"v": PROTOCOL_VERSION, "seq": seq, **body})
+        except (PeerError, ValueError, KeyError, TypeError, IndexError) as exc:
+            return encode({"v": PROTOCOL_VERSION, "seq": seq, "error": str(exc) or type(exc).__name__})
+        self.last = (seq, out)
+        return out

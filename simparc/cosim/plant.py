@@ -1,0 +1,209 @@
+"""The plant in another process: ``RemotePlant`` on the simulator's side, ``PlantNode`` on the
+plant node's (``simparc cosim plant FILE``).
+
+The kernel calls its plant host (``sample``, ``apply``, the recording, the final ``advance``)
+exactly as it calls the in-process ``PlantRT``; ``RemotePlant`` queues those calls as ops and
+ships them in one step request whenever the kernel needs an answer (a sensor sample) or the run
+ends. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
+integration at the same instants and the results are bit-identical to a monolithic run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from typing import Any
+
+from simpy.events import Timeout
+
+from ..config import Architecture, build_plant
+from ..errors import PeerError
+from ..kernel.plantrt import PlantRT, build_plant_rt
+from .link import Link
+
+__all__ = ["PlantNode", "RemotePlant", "plant_digest"]
+
+
+def plant_digest(model: Architecture) -> str:
+    """A fingerprint of what a plant node must agree on: the plant section and the devices."""
+    doc = {
+        "plant": model.plant.model_dump(mode="json") if model.plant is not None else None,
+        "devices": [d.model_dump(mode="json") for d in model.devices],
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+class RemotePlant:
+    """The kernel's plant host, served by a plant node over ``link``."""
+
+    def __init__(self, env: Any, model: Architecture, seed: int, end: int, link: Link, run_id: str):
+        assert model.plant is not None
+        self.env = env
+        self.spec = model.plant
+        self.model, _ = build_plant(model.plant)  # for the metrics and the plots only
+        self.end = end
+        self.link = link
+        self.rows: list[dict[str, Any]] = []
+        self.probes: list[Any] = []
+        self.listeners: list[Any] = []
+        self.collided_at: int | None = None
+        self.min_clearance = math.inf
+        self.integration_steps = 0
+        self.t = 0
+        self._ops: list[list[Any]] = []
+        self._probed: list[dict[str, Any]] = []  # the probes of the rows in flight, in order
+        self.broken = False
+        self.closed = False
+        link.request(
+            {"op": "hello", "run": run_id, "seed": seed, "end": end, "digest": plant_digest(model)},
+            waiting="is not there",
+        )
+
+    # ---------------------------------------------------------------- the kernel's calls
+
+    def sample(self, device: str, t_ns: int) -> tuple[Any, int]:
+        self._ops.append(["sample", t_ns, device])
+        res = self._flush()
+        try:
+            value, latency = res[-1]
+            return value, int(latency)
+        except (TypeError, ValueError, IndexError):
+            raise self._broke(f"the plant node's answer to sample {device!r} is not [value, latency]") from None
+
+    def apply(self, device: str, t_ns: int, value: Any) -> None:
+        self._ops.append(["apply", t_ns, device, value])
+
+    def start_recording(self) -> None:
+        Timeout(self.env, 0).callbacks.append(self._record)
+
+    def _record(self, _ev: object) -> None:
+        now = self.env.now
+        probed: dict[str, Any] = {}
+        for probe in self.probes:
+            probed.update(probe())
+        self._ops.append(["row", now])
+        self._probed.append(probed)
+        nxt = now + self.spec.record
+        if nxt <= self.end:
+            Timeout(self.env, self.spec.record).callbacks.append(self._record)
+
+    def advance(self, t_ns: int) -> None:
+        """The end of the run: the last ops, then bye (nothing if the node is gone)."""
+        if self.broken or self.closed:
+            return
+        self._ops.append(["advance", t_ns])
+        self._flush()
+        self.close()
+
+    def close(self) -> None:
+        """Say bye (best effort: the run is over either way)."""
+        if self.closed or self.broken:
+            return
+        self.closed = True
+        try:
+            self.link.request({"op": "bye"})
+        except PeerError:
+            pass
+
+    # ---------------------------------------------------------------- exchange
+
+    def _broke(self, reason: str) -> PeerError:
+        self.broken = True
+        return PeerError(reason)
+
+    def _flush(self) -> list[Any]:
+        ops, self._ops = self._ops, []
+        want = ops[-1][1]
+        try:
+            rep = self.link.request({"op": "step", "ops": ops})
+        except PeerError:
+            self.broken = True
+            raise
+        t = rep.get("t")
+        if not isinstance(t, int):
+            raise self._broke("the plant node's reply has no integer 't'")
+        if t < self.t:
+            raise self._broke(f"the plant node's time went backwards: t = {t} ns after {self.t} ns")
+        if t != want:
+            raise self._broke(f"the plant node answered for t = {t} ns instead of {want} ns")
+        self.t = t
+        results = rep.get("results")
+        expected = sum(1 for op in ops if op[0] in ("sample", "row"))
+        if not isinstance(results, list) or len(results) != expected:
+            raise self._broke(f"the plant node returned {len(results) if isinstance(results, list) else 'no'} results for {expected} ops")
+        c = rep.get("collided_at")
+        self.collided_at = c if isinstance(c, int) else None
+        m = rep.get("min_clearance")
+        self.min_clearance = float(m) if isinstance(m, (int, float)) else math.inf
+        self.integration_steps = int(rep.get("steps", 0))
+        samples = []
+        for op, res in zip((op for op in ops if op[0] in ("sample", "row")), results):
+            if op[0] == "row":
+                if not isinstance(res, dict):
+                    raise self._broke("the plant node's row is not an object")
+                res.update(self._probed.pop(0))
+                self.rows.append(res)
+                for listener in self.listeners:
+                    listener(res)
+            else:
+                samples.append(res)
+        return samples
+
+
+class PlantNode:
+    """A plant node's runs: each hello builds a fresh plant from the node's file."""
+
+    def __init__(self, model: Architecture):
+        if model.plant is None:
+            raise ValueError(f"{model.name}: the file has no 'plant' section to serve")
+        self.model = model
+        self.digest = plant_digest(model)
+        self.plant: PlantRT | None = None
+        self.t = 0
+
+    def start(self, hello: dict[str, Any]) -> dict[str, Any]:
+        if hello.get("digest") != self.digest:
+            raise PeerError("the simulator's plant or devices differ from this node's (same file and --set on both sides?)")
+        seed, end = hello.get("seed"), hello.get("end")
+        if not isinstance(seed, int) or not isinstance(end, int):
+            raise PeerError("hello needs integer 'seed' and 'end'")
+        self.plant = build_plant_rt(None, self.model, seed, end)
+        self.t = 0
+        return {"node": "plant", "state": list(self.plant.model.STATE), "inputs": list(self.plant.inputs_names)}
+
+    def step(self, req: dict[str, Any]) -> dict[str, Any]:
+        p = self.plant
+        assert p is not None
+        ops = req.get("ops")
+        if not isinstance(ops, list) or not ops:
+            raise PeerError("step without ops")
+        results: list[Any] = []
+        for op in ops:
+            kind, t = op[0], op[1]
+            if not isinstance(t, int):
+                raise PeerError(f"op {kind!r}: time must be an integer count of ns")
+            if t < self.t:
+                raise PeerError(f"op {kind!r} at t = {t} ns after t = {self.t} ns: time went backwards")
+            self.t = t
+            if kind == "sample":
+                if op[2] not in p.sensors:
+                    raise PeerError(f"no sensor device {op[2]!r} on this plant")
+                results.append(list(p.sample(op[2], t)))
+            elif kind == "apply":
+                if op[2] not in p.actuators:
+                    raise PeerError(f"no actuator device {op[2]!r} on this plant")
+                p.apply(op[2], t, op[3])
+            elif kind == "row":
+                results.append(p.row(t))
+            elif kind == "advance":
+                p.advance(t)
+            else:
+                raise PeerError(f"unknown plant op {kind!r}")
+        return {
+            "t": p.t,
+            "results": results,
+            "collided_at": p.collided_at,
+            "min_clearance": p.min_clearance if math.isfinite(p.min_clearance) else None,
+            "steps": p.integration_steps,
+        }
