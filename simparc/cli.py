@@ -7,62 +7,12 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import click
 
-EXIT_USER = 2
-EXIT_PEER = 3
-
-
-def _fail(exc: Exception) -> NoReturn:
-    from .errors import ConfigError
-
-    if isinstance(exc, ConfigError):
-        for issue in exc.issues:
-            click.echo(str(issue), err=True)
-    else:
-        click.echo(f"error: {exc}", err=True)
-    sys.exit(EXIT_USER)
-
-
-def _load(file: str, overrides: tuple[str, ...], seed: int | None = None) -> Any:
-    from .config import load
-
-    sets = list(overrides)
-    if seed is not None:
-        sets.append(f"seed={seed}")
-    try:
-        return load(file, sets)
-    except Exception as exc:
-        from .errors import SimparcError
-
-        if isinstance(exc, SimparcError):
-            _fail(exc)
-        raise
-
-
-def _parse_window(text: str | None) -> tuple[int, int] | None:
-    if text is None:
-        return None
-    from .units import duration_ns
-
-    a, sep, b = text.partition(":")
-    try:
-        if not sep:
-            raise ValueError("expected START:END, e.g. 0:100ms")
-        lo = duration_ns(a.strip() or 0)
-        hi = duration_ns(b.strip())
-    except ValueError as exc:
-        _fail(ValueError(f"--window {text!r}: {exc}"))
-    if hi <= lo:
-        _fail(ValueError(f"--window {text!r}: the end must come after the start"))
-    return lo, hi
-
-
-set_option = click.option(
-    "--set", "overrides", multiple=True, metavar="PATH=VALUE", help="Override a field, e.g. tasks.t1.period=5ms (repeatable)."
-)
+from .clikit import EXIT_PEER, cosim_options, fail, load_model, parse_window, set_option
+from .cosim.cli import cosim as cosim_group
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -78,7 +28,7 @@ def validate(file: str, overrides: tuple[str, ...]) -> None:
     """Check an architecture file; print what it contains and any warnings."""
     from .config import warnings_for
 
-    m = _load(file, overrides)
+    m = load_model(file, overrides)
     click.echo(
         f"{file}: ok — {len(m.cpus)} cpu(s), {len(m.tasks)} task(s), {len(m.interrupts)} interrupt(s), "
         f"{len(m.buses)} bus(es), {len(m.messages)} message(s), duration {m.duration / 1e9:g} s"
@@ -132,19 +82,6 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
             state["bar"].stop()
 
 
-def cosim_options(f: Any) -> Any:
-    """The zenoh options shared by ``run --cosim`` and the ``cosim`` nodes."""
-    f = click.option(
-        "--zenoh-config", default=None, type=click.Path(dir_okay=False, exists=True), help="A zenoh configuration file (JSON5)."
-    )(f)
-    f = click.option("--run-id", default="default", show_default=True, help="Names this co-simulation in every key expression.")(f)
-    f = click.option("--listen", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable).")(f)
-    f = click.option(
-        "--connect", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)."
-    )(f)
-    return f
-
-
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<name>).")
@@ -182,8 +119,8 @@ def run(
     Exit status 2 for a mistake in the input, 3 when a co-simulation peer fails (what was
     simulated until then is written, marked incomplete in summary.json).
     """
-    win = _parse_window(window)
-    m = _load(file, overrides, seed)
+    win = parse_window(window)
+    m = load_model(file, overrides, seed)
     from .errors import PeerError, SimparcError
     from .output.files import summary_json, write_run
 
@@ -194,9 +131,9 @@ def run(
         try:
             options = CosimOptions(connect, listen, run_id, timeout, local_plant, zenoh_config, not no_telemetry)
         except ValueError as exc:
-            _fail(exc)
+            fail(exc)
     elif any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks):
-        _fail(ValueError(f"{file}: task code 'zenoh://...' is served by another node: run with --cosim zenoh"))
+        fail(ValueError(f"{file}: task code 'zenoh://...' is served by another node: run with --cosim zenoh"))
     stderr_tty = sys.stderr.isatty()
     t0 = time.perf_counter()
     try:
@@ -205,17 +142,17 @@ def run(
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_PEER)
     except SimparcError as exc:
-        _fail(exc)
+        fail(exc)
     wall = time.perf_counter() - t0
     if ideal:
         if m.plant is None:
-            _fail(ValueError("--ideal needs a plant (the file has no 'plant' section)"))
+            fail(ValueError("--ideal needs a plant (the file has no 'plant' section)"))
         from .ideal import simulate_ideal
 
         try:
             ir = simulate_ideal(m, seed)
         except SimparcError as exc:
-            _fail(exc)
+            fail(exc)
         result.extra["ideal"] = ir.control
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
@@ -246,7 +183,7 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
 
     Exit status 1 when a simulated value exceeds its bound (a bug in one of the two).
     """
-    m = _load(file, overrides, seed)
+    m = load_model(file, overrides, seed)
     import simparc
 
     from .analysis import analyze as do_analyze
@@ -258,7 +195,7 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
         try:
             compare(rep, simparc.simulate(m))
         except SimparcError as exc:
-            _fail(exc)
+            fail(exc)
     if as_json:
         click.echo(json.dumps(rep.as_dict(), indent=2))
     else:
@@ -284,7 +221,7 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
     try:
         study = load_study(study_file)
     except SimparcError as exc:
-        _fail(exc)
+        fail(exc)
     folder = Path(out) if out else Path("out") / Path(study_file).stem
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -307,7 +244,7 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         try:
             from distributed import Client
         except ImportError:
-            _fail(ValueError("--dask needs the dask extra: pip install 'simparc[dask]'"))
+            fail(ValueError("--dask needs the dask extra: pip install 'simparc[dask]'"))
         client = Client(dask_address)
         executor = client.get_executor()
     else:
@@ -353,7 +290,7 @@ def margin(
     file: str, path: str, metric: str, until: str, lo: str, hi: str, tolerance: float, seeds: int, as_json: bool, overrides: tuple[str, ...]
 ) -> None:
     """The largest value of PATH before the loop fails the criterion (bisection)."""
-    _load(file, overrides)
+    load_model(file, overrides)
     from .errors import SimparcError
     from .margin import find_margin, parse_criterion
 
@@ -371,7 +308,7 @@ def margin(
             progress=None if as_json else lambda v, bad: click.echo(f"  {path} = {v}: {'fails' if bad else 'passes'}", err=True),
         )
     except (SimparcError, ValueError) as exc:
-        _fail(exc)
+        fail(exc)
     if as_json:
         click.echo(
             json.dumps(
@@ -382,9 +319,7 @@ def margin(
         click.echo(f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} runs")
 
 
-from .cosim.cli import cosim as _cosim_group  # noqa: E402  (the group needs cosim_options above)
-
-main.add_command(_cosim_group)
+main.add_command(cosim_group)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

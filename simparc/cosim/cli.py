@@ -10,7 +10,7 @@ from typing import Any
 
 import click
 
-from ..cli import EXIT_PEER, _fail, _load, cosim_options, set_option
+from ..clikit import EXIT_PEER, cosim_options, fail, load_model, set_option
 
 __all__ = ["cosim"]
 
@@ -71,12 +71,12 @@ def plant(
     from .plant import PlantNode
     from .protocol import DEFAULT_PLANT_ENDPOINT, check_run_id, plant_key
 
-    m = _load(file, overrides)
+    m = load_model(file, overrides)
     try:
         check_run_id(run_id)
         node = PlantNode(m)
     except ValueError as exc:
-        _fail(exc)
+        fail(exc)
     session = _session(listen, connect, zenoh_config, DEFAULT_PLANT_ENDPOINT)
     from .link import Node
 
@@ -105,12 +105,12 @@ def task(
     from .protocol import DEFAULT_TASK_ENDPOINT, check_run_id, task_key
     from .task import TaskNode
 
-    m = _load(file, overrides)
+    m = load_model(file, overrides)
     try:
         check_run_id(run_id)
         node = TaskNode(m, task)
     except ValueError as exc:
-        _fail(exc)
+        fail(exc)
     session = _session(listen, connect, zenoh_config, DEFAULT_TASK_ENDPOINT)
     from .link import Node
 
@@ -129,7 +129,7 @@ def watch(topic: tuple[str, ...], connect: tuple[str, ...], listen: tuple[str, .
     try:
         check_run_id(run_id)
     except ValueError as exc:
-        _fail(exc)
+        fail(exc)
     if not listen and not connect and not zenoh_config:
         connect = (DEFAULT_WATCH_ENDPOINT,)
     try:

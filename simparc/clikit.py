@@ -1,0 +1,74 @@
+"""Helpers shared by the command-line modules: failing cleanly, loading files, common options."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, NoReturn
+
+import click
+
+EXIT_USER = 2
+EXIT_PEER = 3
+
+
+def fail(exc: Exception) -> NoReturn:
+    from .errors import ConfigError
+
+    if isinstance(exc, ConfigError):
+        for issue in exc.issues:
+            click.echo(str(issue), err=True)
+    else:
+        click.echo(f"error: {exc}", err=True)
+    sys.exit(EXIT_USER)
+
+
+def load_model(file: str, overrides: tuple[str, ...], seed: int | None = None) -> Any:
+    from .config import load
+
+    sets = list(overrides)
+    if seed is not None:
+        sets.append(f"seed={seed}")
+    try:
+        return load(file, sets)
+    except Exception as exc:
+        from .errors import SimparcError
+
+        if isinstance(exc, SimparcError):
+            fail(exc)
+        raise
+
+
+def parse_window(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    from .units import duration_ns
+
+    a, sep, b = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError("expected START:END, e.g. 0:100ms")
+        lo = duration_ns(a.strip() or 0)
+        hi = duration_ns(b.strip())
+    except ValueError as exc:
+        fail(ValueError(f"--window {text!r}: {exc}"))
+    if hi <= lo:
+        fail(ValueError(f"--window {text!r}: the end must come after the start"))
+    return lo, hi
+
+
+set_option = click.option(
+    "--set", "overrides", multiple=True, metavar="PATH=VALUE", help="Override a field, e.g. tasks.t1.period=5ms (repeatable)."
+)
+
+
+def cosim_options(f: Any) -> Any:
+    """The zenoh options shared by ``run --cosim`` and the ``cosim`` nodes."""
+    f = click.option(
+        "--zenoh-config", default=None, type=click.Path(dir_okay=False, exists=True), help="A zenoh configuration file (JSON5)."
+    )(f)
+    f = click.option("--run-id", default="default", show_default=True, help="Names this co-simulation in every key expression.")(f)
+    f = click.option("--listen", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable).")(f)
+    f = click.option(
+        "--connect", multiple=True, metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)."
+    )(f)
+    return f
