@@ -77,7 +77,10 @@ class Link:
                 raise PeerError(f"{len(replies)} nodes answer on {self.key}: give each co-simulation its own --run-id")
             rep = replies[0]
             if rep.ok is None:
-                raise PeerError(f"{self.who} failed: {rep.err.payload.to_bytes().decode(errors='replace')[:200]}")
+                why = rep.err.payload.to_bytes().decode(errors="replace")[:200]
+                if why.lower().startswith("timeout"):
+                    continue  # zenoh's own timeout: the deadline decides
+                raise PeerError(f"{self.who} failed: {why}")
             out = decode(rep.ok.payload.to_bytes(), self.who)
             if "error" in out:
                 raise PeerError(f"{self.who}: {out['error']}")

@@ -1,0 +1,45 @@
+"""A misbehaving plant node for the co-simulation tests: ``python cosim_fake_node.py MODE
+ENDPOINT RUN_ID``. MODE: ``version`` (answers with another protocol version), ``malformed``
+(answers bytes that are not JSON), ``backwards`` (correct for a few steps, then its time goes
+backwards), ``silent`` (declares the key, never answers)."""
+
+import json
+import sys
+import threading
+
+import zenoh
+
+mode, endpoint, run_id = sys.argv[1:4]
+conf = zenoh.Config()
+conf.insert_json5("mode", '"peer"')
+conf.insert_json5("scouting/multicast/enabled", "false")
+conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
+session = zenoh.open(conf)
+steps = [0]
+
+
+def on_query(query):
+    req = json.loads(query.payload.to_bytes())
+    seq = req["seq"]
+    if mode == "silent":
+        return
+    if mode == "malformed":
+        query.reply(query.key_expr, b"{this is not json")
+        return
+    if mode == "version":
+        query.reply(query.key_expr, json.dumps({"v": 99, "seq": seq}).encode())
+        return
+    if req["op"] != "step":
+        query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "node": "plant"}).encode())
+        return
+    steps[0] += 1
+    t = req["ops"][-1][1]
+    results = [[0.5, 0] if op[0] == "sample" else {"t": op[1], "x": 0.5, "u": 0.0} for op in req["ops"] if op[0] in ("sample", "row")]
+    if steps[0] > 5:
+        t = 1  # time goes backwards
+    query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "t": t, "results": results}).encode())
+
+
+session.declare_queryable(f"simparc/{run_id}/plant", on_query)
+print("ready", flush=True)
+threading.Event().wait(60)

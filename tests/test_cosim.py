@@ -1,0 +1,249 @@
+"""Co-simulation over zenoh: real sessions on loopback, nodes in separate processes."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from simparc.cosim.link import Node
+from simparc.cosim.plant import PlantNode, plant_digest
+from simparc.cosim.protocol import PROTOCOL_VERSION, decode, encode, telemetry_key
+
+from .conftest import ROOT, cli
+
+zenoh = pytest.importorskip("zenoh")
+
+INTEGRATOR = "architecture/timing/integrator_loop.yaml"
+VORTEX = "architecture/auv_vortex.yaml"
+FAKE = str(Path(__file__).with_name("cosim_fake_node.py"))
+
+
+def port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def ep(p: int) -> str:
+    return f"tcp/127.0.0.1:{p}"
+
+
+def node(*args: str) -> subprocess.Popen:
+    """A node process (``simparc cosim ...`` or a script), its output discarded."""
+    return subprocess.Popen(list(args), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def simparc_node(*args: str) -> subprocess.Popen:
+    return node(sys.executable, "-m", "simparc.cli", "cosim", *args)
+
+
+def stop(*procs: subprocess.Popen) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+        p.wait(10)
+
+
+def cosim_run(tmp: Path, file: str, run_id: str, connect: list[int], *extra: str) -> subprocess.CompletedProcess:
+    args = ["run", file, "--cosim", "zenoh", "--run-id", run_id, "--listen", ep(port()), "-o", str(tmp), "--no-plots"]
+    for p in connect:
+        args += ["--connect", ep(p)]
+    return cli(*args, *extra)
+
+
+def same_outputs(a: Path, b: Path) -> None:
+    for f in ("jobs.csv", "timeseries.csv", "messages.csv"):
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+
+
+# ---------------------------------------------------------------------------- equivalence
+
+
+def test_remote_plant_gives_the_monolithic_run_byte_for_byte(tmp_path):
+    mono = tmp_path / "mono"
+    assert cli("run", VORTEX, "--set", "duration=20s", "-o", str(mono), "--no-plots").returncode == 0
+    p = port()
+    plant = simparc_node("plant", VORTEX, "--once", "--listen", ep(p), "--run-id", "eq1", "--set", "duration=20s")
+    try:
+        r = cosim_run(tmp_path / "co", VORTEX, "eq1", [p], "--set", "duration=20s")
+        assert r.returncode == 0, r.stderr
+    finally:
+        stop(plant)
+    same_outputs(mono, tmp_path / "co")
+    s = json.loads((tmp_path / "co" / "summary.json").read_text())
+    assert s["complete"] and s["cosim"]["exchanges"]["plant node"] > 1000
+
+
+@pytest.mark.parametrize("how", ["task", "example", "both"])
+def test_remote_task_and_both_give_the_monolithic_run(tmp_path, how):
+    mono = tmp_path / "mono"
+    assert cli("run", INTEGRATOR, "-o", str(mono), "--no-plots").returncode == 0
+    run_id = f"eq-{how}"
+    tp, pp = port(), port()
+    if how == "example":
+        procs = [node(sys.executable, "examples/zenoh_task_node.py", "--once", "--listen", ep(tp), "--run-id", run_id)]
+    else:
+        procs = [simparc_node("task", INTEGRATOR, "controller", "--once", "--listen", ep(tp), "--run-id", run_id)]
+    extra = ["--set", "tasks.controller.code=zenoh://controller"]
+    connect = [tp]
+    if how == "both":
+        procs.append(simparc_node("plant", INTEGRATOR, "--once", "--listen", ep(pp), "--run-id", run_id))
+        connect.append(pp)
+    else:
+        extra.append("--local-plant")
+    try:
+        r = cosim_run(tmp_path / "co", INTEGRATOR, run_id, connect, *extra)
+        assert r.returncode == 0, r.stderr
+    finally:
+        stop(*procs)
+    same_outputs(mono, tmp_path / "co")
+
+
+# ---------------------------------------------------------------------------- reliability
+
+
+def test_a_missing_peer_is_a_one_line_error_exit_3_and_no_output(tmp_path):
+    t0 = time.monotonic()
+    r = cosim_run(tmp_path / "out", INTEGRATOR, "nobody", [port()], "--timeout", "1")
+    assert r.returncode == 3
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()]
+    assert "plant node is not there" in r.stderr and "simparc/nobody/plant" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert time.monotonic() - t0 < 15
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("how", ["killed", "stopped"])
+def test_a_peer_lost_mid_run_stops_it_with_an_incomplete_summary(tmp_path, how):
+    p = port()
+    plant = simparc_node("plant", VORTEX, "--listen", ep(p), "--run-id", f"lost-{how}")
+    out = tmp_path / "out"
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "simparc.cli", "run", VORTEX, "--cosim", "zenoh", "--run-id", f"lost-{how}", "--connect", ep(p)]
+            + ["--listen", ep(port()), "--timeout", "2", "-o", str(out), "--no-plots", "--json"],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(4)  # the node is found and the run is under way (600 s of mission: ~20 s of wall time)
+        assert proc.poll() is None
+        plant.send_signal(signal.SIGKILL if how == "killed" else signal.SIGSTOP)
+        t0 = time.monotonic()
+        _out, stderr = proc.communicate(timeout=30)
+        waited = time.monotonic() - t0
+    finally:
+        if how == "stopped":
+            plant.send_signal(signal.SIGCONT)
+        stop(plant)
+    assert proc.returncode == 3, stderr
+    assert "Traceback" not in stderr
+    assert "plant node stopped answering" in stderr and "incomplete" in stderr
+    assert waited < 2 + 10
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] is False and "stopped answering" in s["incomplete"]["reason"]
+    assert 0 < s["incomplete"]["at"] < 600
+    assert s["duration"] == pytest.approx(s["incomplete"]["at"])
+    assert (out / "jobs.csv").exists() and (out / "timeseries.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("mode", "message"),
+    [
+        ("version", "speaks protocol version 99"),
+        ("malformed", "sent a malformed payload"),
+        ("backwards", "time went backwards"),
+        ("silent", "is not there"),
+    ],
+)
+def test_a_peer_answering_garbage_is_a_clear_error(tmp_path, mode, message):
+    p = port()
+    fake = node(sys.executable, FAKE, mode, ep(p), f"fake-{mode}")
+    try:
+        r = cosim_run(tmp_path / "out", INTEGRATOR, f"fake-{mode}", [p], "--timeout", "2")
+    finally:
+        stop(fake)
+    assert r.returncode == 3, r.stderr
+    assert message in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_bad_cosim_options_are_user_errors():
+    r = cli("run", INTEGRATOR, "--cosim", "zenoh", "--run-id", "a/b")
+    assert r.returncode == 2 and "run id 'a/b'" in r.stderr
+    r = cli("run", INTEGRATOR, "--set", "tasks.controller.code=zenoh://controller")
+    assert r.returncode == 2 and "--cosim zenoh" in r.stderr
+    r = cli("cosim", "task", INTEGRATOR, "nosuch")
+    assert r.returncode == 2 and "no task 'nosuch'" in r.stderr
+
+
+# ---------------------------------------------------------------------------- the node's protocol
+
+
+def _plant_node():
+    import simparc
+
+    m = simparc.load(ROOT / INTEGRATOR)
+    return m, PlantNode(m)
+
+
+def test_node_checks_version_order_and_answers_a_retry_without_stepping_twice():
+    m, plant = _plant_node()
+    n = Node(plant.start, plant.step)
+    hello = {"v": PROTOCOL_VERSION, "op": "hello", "seq": 0, "seed": 1, "end": m.duration, "digest": plant_digest(m)}
+    assert "error" not in decode(n.handle(encode(hello)), "node")
+    step = {"v": PROTOCOL_VERSION, "op": "step", "seq": 1, "ops": [["apply", 0, "drive", -15.0], ["sample", 100_000_000, "sensor"]]}
+    first = n.handle(encode(step))
+    x1 = decode(first, "node")["results"][0][0]
+    assert x1 == pytest.approx(1.0 - 15.0 * 0.1)
+    again = n.handle(encode(step))  # the same seq: the same bytes, the plant not stepped again
+    assert again == first and plant.plant.t == 100_000_000
+    late = decode(n.handle(encode({**step, "seq": 5})), "node")
+    assert "out of order" in late["error"]
+    back = decode(n.handle(encode({**step, "seq": 2, "ops": [["sample", 50, "sensor"]]})), "node")
+    assert "time went backwards" in back["error"]
+    old = decode(n.handle(encode({**hello, "v": 0})), "node")
+    assert "protocol version 0" in old["error"]
+    other = decode(n.handle(encode({**hello, "digest": "something else"})), "node")
+    assert "differ" in other["error"]
+
+
+# ---------------------------------------------------------------------------- telemetry
+
+
+def test_telemetry_is_published_while_the_run_goes_on(tmp_path):
+    p, w = port(), port()
+    plant = simparc_node("plant", VORTEX, "--once", "--listen", ep(p), "--run-id", "tel", "--set", "duration=10s")
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps([ep(w)]))
+    got: dict[str, list] = {"status": [], "samples": [], "jobs": [], "metrics": []}
+    lock = threading.Lock()
+
+    def on_sample(s):
+        with lock:
+            got[str(s.key_expr).rsplit("/", 1)[-1]].append(json.loads(s.payload.to_bytes()))
+
+    session = zenoh.open(conf)
+    try:
+        session.declare_subscriber(telemetry_key("tel", "*"), on_sample)
+        r = cli("run", VORTEX, "--set", "duration=10s", "--cosim", "zenoh", "--run-id", "tel", "--connect", ep(p), "--listen", ep(w))
+        assert r.returncode == 0, r.stderr
+        time.sleep(0.5)
+    finally:
+        session.close()
+        stop(plant)
+    assert [s["state"] for s in got["status"]][-1] == "finished"
+    assert len(got["samples"]) > 50 and "altitude" in got["samples"][-1]
+    assert got["metrics"][-1]["fraction"] == pytest.approx(1.0)
+    assert sum(len(b) for b in got["jobs"]) > 100
