@@ -107,6 +107,32 @@ def test_remote_task_and_both_give_the_monolithic_run(tmp_path, how):
     same_outputs(mono, tmp_path / "co")
 
 
+SELF_TIMED = """\
+duration: 200 ms
+cpus: [{name: c, scheduler: fixed_priority}]
+tasks:
+  - {name: timed, cpu: c, period: 5 ms, wcet: 3 ms, priority: 1, code: "tasks.examples:SelfTimed",
+     params: {base: 0.0012, per_item: 0.0005}, execution_time: {distribution: code}}
+  - {name: background, cpu: c, period: 7 ms, wcet: 2 ms, priority: 2}
+"""
+
+
+def test_a_remote_task_returns_its_execution_time_and_the_cpu_accounts_for_it(tmp_path):
+    f = tmp_path / "timed.yaml"
+    f.write_text(SELF_TIMED)
+    assert cli("run", str(f), "-o", str(tmp_path / "mono"), "--no-plots").returncode == 0
+    p = port()
+    task = simparc_node("task", str(f), "timed", "--key", "selftimed", "--once", "--listen", ep(p), "--run-id", "timed")
+    try:
+        r = cosim_run(tmp_path / "co", str(f), "timed", [p], "--set", "tasks.timed.code=zenoh://selftimed")
+        assert r.returncode == 0, r.stderr
+    finally:
+        stop(task)
+    assert (tmp_path / "mono" / "jobs.csv").read_bytes() == (tmp_path / "co" / "jobs.csv").read_bytes()
+    s = json.loads((tmp_path / "co" / "summary.json").read_text())
+    assert s["tasks"]["timed"]["response_time"]["min"] == pytest.approx(0.0012)  # base, no inputs
+
+
 # ---------------------------------------------------------------------------- reliability
 
 
