@@ -132,12 +132,22 @@ def run(
             options = CosimOptions(connect, listen, run_id, timeout, local_plant, zenoh_config, not no_telemetry)
         except ValueError as exc:
             fail(exc)
+        remote = any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks)
+        if not remote and (m.plant is None or local_plant):
+            fail(
+                ValueError(
+                    f"{file}: nothing to co-simulate: no plant{' kept remote' if m.plant is not None else ''} and no 'zenoh://' task code"
+                )
+            )
     elif any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks):
         fail(ValueError(f"{file}: task code 'zenoh://...' is served by another node: run with --cosim zenoh"))
     stderr_tty = sys.stderr.isatty()
     t0 = time.perf_counter()
     try:
         result = _simulate(m, show_progress=stderr_tty, cosim=options)
+    except KeyboardInterrupt:
+        click.echo("interrupted: nothing written", err=True)
+        sys.exit(130)
     except PeerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_PEER)

@@ -208,6 +208,8 @@ def test_bad_cosim_options_are_user_errors():
     assert r.returncode == 2 and "run id 'a/b'" in r.stderr
     r = cli("run", INTEGRATOR, "--set", "tasks.controller.code=zenoh://controller")
     assert r.returncode == 2 and "--cosim zenoh" in r.stderr
+    r = cli("run", INTEGRATOR, "--cosim", "zenoh", "--local-plant")
+    assert r.returncode == 2 and "nothing to co-simulate" in r.stderr
     r = cli("cosim", "task", INTEGRATOR, "nosuch")
     assert r.returncode == 2 and "no task 'nosuch'" in r.stderr
 
@@ -252,7 +254,7 @@ def test_telemetry_is_published_while_the_run_goes_on(tmp_path):
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/endpoints", json.dumps([ep(w)]))
+    conf.insert_json5("listen/endpoints", json.dumps([ep(w)]))  # the watcher is there first: the simulator connects
     got: dict[str, list] = {"status": [], "samples": [], "jobs": [], "metrics": []}
     lock = threading.Lock()
 
@@ -263,7 +265,22 @@ def test_telemetry_is_published_while_the_run_goes_on(tmp_path):
     session = zenoh.open(conf)
     try:
         session.declare_subscriber(telemetry_key("tel", "*"), on_sample)
-        r = cli("run", VORTEX, "--set", "duration=10s", "--cosim", "zenoh", "--run-id", "tel", "--connect", ep(p), "--listen", ep(w))
+        r = cli(
+            "run",
+            VORTEX,
+            "--set",
+            "duration=10s",
+            "--cosim",
+            "zenoh",
+            "--run-id",
+            "tel",
+            "--connect",
+            ep(p),
+            "--connect",
+            ep(w),
+            "--listen",
+            ep(port()),
+        )
         assert r.returncode == 0, r.stderr
         time.sleep(0.5)
     finally:

@@ -31,11 +31,16 @@ class Telemetry:
         self._row = struct.Struct(f"={len(sim.jobs.columns)}q")
         self.started = time.monotonic()
 
-    def put(self, topic: str, doc: Any) -> None:
-        self.session.put(self.keys[topic], encode(doc) if not isinstance(doc, bytes) else doc)
+    def put(self, topic: str, doc: Any, block: bool = False) -> None:
+        kw = {}
+        if block:  # a status must not be dropped under congestion
+            import zenoh
+
+            kw["congestion_control"] = zenoh.CongestionControl.BLOCK
+        self.session.put(self.keys[topic], encode(doc), **kw)
 
     def status(self, state: str, **extra: Any) -> None:
-        self.put("status", {"state": state, "name": self.sim.model.name, "seed": self.sim.seed, "end": self.sim.end, **extra})
+        self.put("status", {"state": state, "name": self.sim.model.name, "seed": self.sim.seed, "end": self.sim.end, **extra}, block=True)
 
     def sample(self, row: dict[str, Any]) -> None:
         self.put("samples", row)
