@@ -127,20 +127,13 @@ def run(
     options = None
     if cosim is not None:
         from .cosim.protocol import CosimOptions
+        from .cosim.run import check_cosim
 
         try:
             options = CosimOptions(connect, listen, run_id, timeout, local_plant, zenoh_config, not no_telemetry)
+            check_cosim(m, options)
         except ValueError as exc:
             fail(exc)
-        remote = any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks)
-        if not remote and (m.plant is None or local_plant):
-            fail(
-                ValueError(
-                    f"{file}: nothing to co-simulate: no plant{' kept remote' if m.plant is not None else ''} and no 'zenoh://' task code"
-                )
-            )
-    elif any(t.code is not None and t.code.startswith("zenoh://") for t in m.tasks):
-        fail(ValueError(f"{file}: task code 'zenoh://...' is served by another node: run with --cosim zenoh"))
     stderr_tty = sys.stderr.isatty()
     t0 = time.perf_counter()
     try:

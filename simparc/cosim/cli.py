@@ -6,6 +6,7 @@ import json
 import signal
 import sys
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import click
@@ -40,17 +41,45 @@ def _serve(session: Any, key: str, node: Any, once: bool, what: str) -> None:
         session.close()
 
 
-def _session(listen: tuple[str, ...], connect: tuple[str, ...], zenoh_config: str | None, default_listen: str) -> Any:
+def _session(listen: tuple[str, ...], connect: tuple[str, ...], zenoh_config: str | None, default: dict[str, str]) -> Any:
+    """A zenoh session; without endpoints or a config, ``default`` (``{"listen": EP}`` or
+    ``{"connect": EP}``). A session that cannot open is exit status 3."""
     from ..errors import PeerError
     from .link import open_session
 
     if not listen and not connect and not zenoh_config:
-        listen = (default_listen,)
+        listen = (default["listen"],) if "listen" in default else ()
+        connect = (default["connect"],) if "connect" in default else ()
     try:
         return open_session(listen, connect, zenoh_config)
     except PeerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_PEER)
+
+
+def _node(
+    file: str,
+    overrides: tuple[str, ...],
+    run_id: str,
+    make: Callable[[Any], Any],
+    key: Callable[[str], str],
+    endpoint: str,
+    endpoints: tuple[tuple[str, ...], tuple[str, ...], str | None],
+    once: bool,
+    what: str,
+) -> None:
+    """Load FILE, build its node (``make(model)``), serve it on ``key(run_id)`` until stopped."""
+    from .link import Node
+    from .protocol import check_run_id
+
+    m = load_model(file, overrides)
+    try:
+        check_run_id(run_id)
+        node = make(m)
+    except ValueError as exc:
+        fail(exc)
+    session = _session(*endpoints, {"listen": endpoint})
+    _serve(session, key(run_id), Node(node.start, node.step), once, f"{what} of {m.name}")
 
 
 @cosim.command()
@@ -69,18 +98,9 @@ def plant(
 ) -> None:
     """Serve the plant of FILE (dynamics, sensors, actuators); listens on tcp/127.0.0.1:7447 by default."""
     from .plant import PlantNode
-    from .protocol import DEFAULT_PLANT_ENDPOINT, check_run_id, plant_key
+    from .protocol import DEFAULT_PLANT_ENDPOINT, plant_key
 
-    m = load_model(file, overrides)
-    try:
-        check_run_id(run_id)
-        node = PlantNode(m)
-    except ValueError as exc:
-        fail(exc)
-    session = _session(listen, connect, zenoh_config, DEFAULT_PLANT_ENDPOINT)
-    from .link import Node
-
-    _serve(session, plant_key(run_id), Node(node.start, node.step), once, f"plant of {m.name}")
+    _node(file, overrides, run_id, PlantNode, plant_key, DEFAULT_PLANT_ENDPOINT, (listen, connect, zenoh_config), once, "plant")
 
 
 @cosim.command()
@@ -102,19 +122,20 @@ def task(
     overrides: tuple[str, ...],
 ) -> None:
     """Serve the code of TASK in FILE as a remote task; listens on tcp/127.0.0.1:7448 by default."""
-    from .protocol import DEFAULT_TASK_ENDPOINT, check_run_id, task_key
+    from .protocol import DEFAULT_TASK_ENDPOINT, task_key
     from .task import TaskNode
 
-    m = load_model(file, overrides)
-    try:
-        check_run_id(run_id)
-        node = TaskNode(m, task)
-    except ValueError as exc:
-        fail(exc)
-    session = _session(listen, connect, zenoh_config, DEFAULT_TASK_ENDPOINT)
-    from .link import Node
-
-    _serve(session, task_key(run_id, key or task), Node(node.start, node.step), once, f"task {task} of {m.name}")
+    _node(
+        file,
+        overrides,
+        run_id,
+        lambda m: TaskNode(m, task),
+        lambda rid: task_key(rid, key or task),
+        DEFAULT_TASK_ENDPOINT,
+        (listen, connect, zenoh_config),
+        once,
+        f"task {task}",
+    )
 
 
 @cosim.command()
@@ -122,21 +143,13 @@ def task(
 @cosim_options
 def watch(topic: tuple[str, ...], connect: tuple[str, ...], listen: tuple[str, ...], run_id: str, zenoh_config: str | None) -> None:
     """Print a running simulation's telemetry (one JSON line per publication); Ctrl-C to stop."""
-    from ..errors import PeerError
-    from .link import open_session
     from .protocol import DEFAULT_WATCH_ENDPOINT, check_run_id, telemetry_key
 
     try:
         check_run_id(run_id)
     except ValueError as exc:
         fail(exc)
-    if not listen and not connect and not zenoh_config:
-        connect = (DEFAULT_WATCH_ENDPOINT,)
-    try:
-        session = open_session(listen, connect, zenoh_config)
-    except PeerError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(EXIT_PEER)
+    session = _session(listen, connect, zenoh_config, {"connect": DEFAULT_WATCH_ENDPOINT})
     topics = topic or ("status", "samples", "jobs", "metrics")
 
     def show(sample: Any) -> None:

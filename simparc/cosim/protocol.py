@@ -88,8 +88,6 @@ def _default(obj: Any) -> Any:
     tolist = getattr(obj, "tolist", None)  # numpy scalars and arrays
     if tolist is not None:
         return tolist()
-    if isinstance(obj, (set, frozenset)):
-        return sorted(obj)
     raise TypeError(f"{type(obj).__name__} is not JSON")
 
 

@@ -6,7 +6,6 @@ from collections.abc import Callable
 from typing import Any
 
 from ..config import REMOTE_CODE, Architecture, ExecCode
-from ..errors import PeerError
 from ..kernel.sim import Simulator
 from .link import Link, open_session
 from .plant import RemotePlant
@@ -14,12 +13,19 @@ from .protocol import DEFAULT_PLANT_ENDPOINT, DEFAULT_TASK_ENDPOINT, DEFAULT_WAT
 from .task import RemoteCode
 from .telemetry import Telemetry
 
-__all__ = ["remote_tasks", "simulate_cosim"]
+__all__ = ["check_cosim", "remote_tasks", "simulate_cosim"]
 
 
 def remote_tasks(model: Architecture) -> dict[str, str]:
     """Task name -> key of every task whose code is ``zenoh://<key>``."""
     return {t.name: t.code[len(REMOTE_CODE) :] for t in model.tasks if t.code is not None and t.code.startswith(REMOTE_CODE)}
+
+
+def check_cosim(model: Architecture, options: CosimOptions) -> None:
+    """``ValueError`` when nothing of ``model`` would run remotely under ``options``."""
+    if not remote_tasks(model) and (model.plant is None or options.local_plant):
+        kept = " kept remote" if model.plant is not None else ""
+        raise ValueError(f"{model.name}: nothing to co-simulate: no plant{kept} and no 'zenoh://' task code")
 
 
 def simulate_cosim(
@@ -29,10 +35,9 @@ def simulate_cosim(
     ``zenoh://`` tasks on task nodes. Raises ``PeerError`` when a peer is missing at the start;
     a peer lost later ends the run early, the result marked incomplete (``summary["incomplete"]``).
     The zenoh session is always closed."""
+    check_cosim(model, options)
     remote = remote_tasks(model)
     plant_remote = model.plant is not None and not options.local_plant
-    if not plant_remote and not remote:
-        raise PeerError("nothing to co-simulate: the file has no plant (or --local-plant) and no 'zenoh://' task code")
     connect = options.connect
     if not connect and not options.config:
         connect = ((DEFAULT_PLANT_ENDPOINT,) if plant_remote else ()) + ((DEFAULT_TASK_ENDPOINT,) if remote else ())

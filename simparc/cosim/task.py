@@ -24,7 +24,6 @@ class RemoteCode:
         self.link = link
         self.task = task
         self.timed = timed
-        self.t = -1
         self.closed = False
         link.request({"op": "hello", "run": run_id, "task": task}, waiting="is not there")
 
@@ -34,9 +33,6 @@ class RemoteCode:
         rt = rep.get("t")
         if not isinstance(rt, int) or rt != t_ns:
             raise PeerError(f"{self.link.who} answered for t = {rt!r} ns instead of {t_ns} ns")
-        if rt < self.t:
-            raise PeerError(f"{self.link.who}'s time went backwards")
-        self.t = rt
         if "outputs" not in rep:
             raise PeerError(f"{self.link.who}'s reply has no 'outputs'")
         if self.timed:
