@@ -1,14 +1,17 @@
 """Stability-margin search: the largest value of one parameter before a loop fails a criterion.
 
-``find_margin`` brackets the boundary between ``lo`` (the criterion holds) and ``hi`` (it
-fails) and bisects until the bracket is narrower than the tolerance. The parameter is any dotted
+``find_margin`` brackets the boundary between ``lo`` (the criterion does not hold: the run
+passes) and ``hi`` (it fails), in either numeric order, and bisects until the bracket is
+narrower than the tolerance (relative to the larger bound). The parameter is any dotted
 path ``--set`` accepts (a latency, a period, an execution time, a gain); the criterion is a
 summary metric compared to a threshold (``control.growth >= 1``: the loop diverges), checked
-over ``seeds`` runs (it fails if it fails for any seed).
+over ``seeds`` runs (it fails if it fails for any seed). The metric's name is checked against
+the first run's summary; the bracket is checked before bisecting.
 """
 
 from __future__ import annotations
 
+import math
 import operator
 import re
 from collections.abc import Callable
@@ -17,7 +20,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .study import _dig, _dimension_of
+from .study import _dig, _dimension_of, metric_problems
 from .units import parse_quantity
 
 __all__ = ["Criterion", "Margin", "find_margin", "parse_criterion"]
@@ -63,13 +66,15 @@ def parse_criterion(metric: str, until: str) -> Criterion:
 
 @dataclass
 class Margin:
-    """The result: the largest passing value found, the smallest failing one, and every run."""
+    """The result: the passing value found nearest the boundary, the failing one nearest it,
+    every value tried (``runs``: value, fails) and the number of simulations (seeds included)."""
 
     path: str
     criterion: Criterion
     passing: Any
     failing: Any
     runs: list[tuple[Any, bool]] = field(default_factory=list)
+    simulations: int = 0
 
 
 def _as_number(value: Any) -> tuple[Fraction, str | None]:
@@ -94,16 +99,29 @@ def find_margin(
     overrides: tuple[str, ...] = (),
     progress: Callable[[Any, bool], None] | None = None,
 ) -> Margin:
-    """Bisect the value of ``path`` in [lo, hi] (lo must pass, hi fail) to a relative bracket
-    width of ``tolerance``."""
+    """Bisect the value of ``path`` between ``lo`` (must pass) and ``hi`` (must fail), in either
+    order, to a bracket narrower than ``tolerance`` times the larger bound's magnitude.
+
+    ``ValueError`` (a one-line message) for a bad tolerance, seed count or bracket, and for a
+    metric the runs' summary does not have (with the closest name)."""
     import simparc
 
-    a, dim = _as_number(lo)
-    b, dim_b = _as_number(hi)
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"--tolerance must be a number > 0, not {tolerance!r}")
+    if seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, not {seeds}")
+    try:
+        a, dim = _as_number(lo)
+        b, dim_b = _as_number(hi)
+    except ValueError as exc:
+        raise ValueError(f"--lo/--hi: {exc}") from None
     if dim != dim_b:
-        raise ValueError("lo and hi must have the same kind of unit")
+        raise ValueError(f"--lo {lo!r} and --hi {hi!r} must have the same kind of unit")
+    if a == b:
+        raise ValueError(f"--lo and --hi are the same value ({lo!r}): nothing to bisect")
     base = simparc.load(file, overrides)
     runs: list[tuple[Any, bool]] = []
+    count = [0]
 
     def fails(x: Fraction) -> bool:
         value = _format(x, dim)
@@ -111,6 +129,11 @@ def find_margin(
         for s in range(seeds):
             sets = [*overrides, f"{path}={value}", f"seed={base.seed + s}"]
             summary = simparc.simulate(simparc.load(file, sets)).summary
+            count[0] += 1
+            if count[0] == 1:
+                problem = metric_problems(summary, [criterion.metric]).get(criterion.metric)
+                if problem:
+                    raise ValueError(f"--metric {problem}")
             if criterion.fails(summary):
                 bad = True
                 break
@@ -120,10 +143,11 @@ def find_margin(
         return bad
 
     if fails(a):
-        raise ValueError(f"{path} = {_format(a, dim)} already fails ({criterion}): lower --lo")
+        raise ValueError(f"{path} = {_format(a, dim)} already fails ({criterion}): --lo must be a value that passes")
     if not fails(b):
-        raise ValueError(f"{path} = {_format(b, dim)} still passes ({criterion}): raise --hi")
-    while (b - a) > Fraction(tolerance) * abs(b):
+        raise ValueError(f"{path} = {_format(b, dim)} still passes ({criterion}): --hi must be a value that fails")
+    width = Fraction(tolerance) * max(abs(a), abs(b))
+    while abs(b - a) > width:
         mid = (a + b) / 2
         if dim == "duration":
             mid = Fraction(round(mid))
@@ -133,4 +157,4 @@ def find_margin(
             b = mid
         else:
             a = mid
-    return Margin(path, criterion, _format(a, dim), _format(b, dim), runs)
+    return Margin(path, criterion, _format(a, dim), _format(b, dim), runs, count[0])

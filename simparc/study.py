@@ -12,23 +12,31 @@ their values, how to combine them, how many seeds per point and which summary me
     seeds: 20
     metrics: [control.altitude_error.rms, control.collided, tasks.low_level.response_time.max]
 
+``seed`` may be varied (each value is a run's seed; ``seeds`` must then be 1) or set (the first
+seed of every point; the architecture's own ``seed`` otherwise).
+
 ``run_study`` executes the runs on any ``concurrent.futures.Executor`` (local processes by
 default, a Dask cluster's executor for studies that outgrow one machine). Every finished run is
-written to ``DIR/runs/<key>.json`` the moment it finishes, so an interrupted study restarted with
-the same command skips what is done.
+written to ``DIR/runs/<key>.json`` the moment it finishes, with the run's whole summary and the
+digest of its inputs (``simparc.digest``: the validated model, the code it loads, simparc
+itself). The key names the grid point and seed only, so a restart finds the file and keeps it
+only if the digest is unchanged; a failed run is always retried. ``RestartReport`` says what
+was kept, redone (and why), retried and new.
 """
 
 from __future__ import annotations
 
 import copy
 import csv
+import difflib
 import hashlib
 import itertools
 import json
 import math
 import os
+import signal
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -38,11 +46,23 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, ValidationError
 
 from .config import _Model, _pydantic_issues, load_data
+from .digest import PARTS, Digester, RunDigest
 from .errors import ConfigError, Issue
 from .units import DIMENSIONS, parse_quantity
-from .yamlio import locate, read_yaml
+from .yamlio import Lines, locate, read_yaml
 
-__all__ = ["Run", "Study", "load_study", "run_study", "write_results"]
+__all__ = [
+    "RestartReport",
+    "Run",
+    "Study",
+    "StudyRun",
+    "execute",
+    "load_study",
+    "metric_problems",
+    "run_study",
+    "worker_init",
+    "write_results",
+]
 
 
 class Range(_Model):
@@ -67,7 +87,11 @@ class StudySpec(_Model):
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a study: the overrides of its grid point and its seed."""
+    """One run of a study: the overrides of its grid point and its seed.
+
+    ``key`` names the run file; it depends on the point's values and the seed only, so the same
+    run keeps its file when anything else changes (the file's digest then tells it is stale).
+    """
 
     key: str
     point: int
@@ -77,7 +101,9 @@ class Run:
 
     @property
     def overrides(self) -> list[str]:
-        return _overrides([*self.fixed, *self.params]) + [f"seed={self.seed}"]
+        """The ``--set`` strings of this run (the fixed ones, the point's, then the seed)."""
+        pairs = [(k, v) for k, v in (*self.fixed, *self.params) if k != "seed"]
+        return _overrides(pairs) + [f"seed={self.seed}"]
 
 
 def _overrides(pairs: Sequence[tuple[str, Any]]) -> list[str]:
@@ -97,18 +123,35 @@ class Study:
     spec: StudySpec
     architecture: Path
     runs: list[Run] = field(default_factory=list)
+    data: Any = field(default=None, repr=False)
+    lines: Lines | None = field(default=None, repr=False)
 
     @property
     def parameters(self) -> list[str]:
+        """The varied keys, in the file's order."""
         return list(self.spec.vary)
+
+    def metric_issue(self, name: str, message: str) -> Issue:
+        """An ``Issue`` located at the metric ``name`` in the study file."""
+        i = self.spec.metrics.index(name)
+        if self.lines is None:
+            return Issue(str(self.file), None, f"metrics[{i}]", message)
+        return locate(self.lines, self.data, ("metrics", i), message)
 
 
 def _dimension_of(value: Any) -> str | None:
-    """The dimension a quantity string belongs to (None for a plain number)."""
+    """The dimension a quantity string belongs to (None for a plain number, e.g. ``"15"``)."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return None
     text = str(value).strip()
     unit = text.lstrip("0123456789.+-eE ").strip()
+    if not unit and text:
+        try:
+            float(text)
+        except ValueError:
+            pass
+        else:
+            return None
     for dim, units in DIMENSIONS.items():
         if unit in units:
             return dim
@@ -130,6 +173,18 @@ def _expand(r: Range) -> list[Any]:
     if dim == "duration":  # the base unit is ns: exact integers, written with their unit
         return [f"{round(v)} ns" for v in vals]
     return vals
+
+
+def _as_seed(value: Any) -> int:
+    """A seed value: an integer (a float with an integral value from a range counts)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ValueError(f"a seed must be an integer, not {value!r}")
+    return int(value)
+
+
+def _run_key(params: tuple[tuple[str, Any], ...], seed: int) -> str:
+    text = json.dumps([[list(p) for p in params], seed], default=str, separators=(",", ":"))
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
 def load_study(path: str | Path) -> Study:
@@ -154,6 +209,20 @@ def load_study(path: str | Path) -> Study:
             raise ConfigError([locate(lines, data, ("vary", name), str(exc))]) from None
         if not values[name]:
             raise ConfigError([locate(lines, data, ("vary", name), "needs at least one value")])
+    for name in values:
+        paths = [q.strip() for q in name.split(",")]
+        if "seed" not in paths:
+            continue
+        if len(paths) > 1:
+            raise ConfigError([locate(lines, data, ("vary", name), "'seed' must be varied alone, not with other paths")])
+        if spec.seeds != 1:
+            raise ConfigError([locate(lines, data, ("seeds",), "with 'seed' in vary, each value is a run's seed: leave seeds at 1")])
+        if "seed" in spec.set:
+            raise ConfigError([locate(lines, data, ("set", "seed"), "'seed' is both set and varied")])
+        try:
+            values[name] = [_as_seed(x) for x in values[name]]
+        except ValueError as exc:
+            raise ConfigError([locate(lines, data, ("vary", name), str(exc))]) from None
     names = list(values)
     if spec.combine == "zip":
         lengths = {len(v) for v in values.values()}
@@ -163,9 +232,17 @@ def load_study(path: str | Path) -> Study:
     else:
         points = list(itertools.product(*(values[n] for n in names)))
     arch_data, arch_lines = read_yaml(arch)
-    base_seed = int(arch_data.get("seed", 0)) if isinstance(arch_data, dict) else 0
+    if "seed" in spec.set:
+        try:
+            base_seed = _as_seed(spec.set["seed"])
+        except ValueError as exc:
+            raise ConfigError([locate(lines, data, ("set", "seed"), str(exc))]) from None
+    else:
+        base_seed = arch_data.get("seed", 0) if isinstance(arch_data, dict) else 0
+        base_seed = base_seed if isinstance(base_seed, int) and not isinstance(base_seed, bool) else 0
+    fixed = tuple((k, v) for k, v in spec.set.items() if k != "seed")
     for probe in {0, len(points) - 1}:
-        overrides = _overrides([*spec.set.items(), *zip(names, points[probe])])
+        overrides = _overrides([*fixed, *zip(names, points[probe])])
         try:
             load_data(copy.deepcopy(arch_data), arch_lines, overrides)
         except ConfigError as exc:
@@ -174,20 +251,25 @@ def load_study(path: str | Path) -> Study:
                 if issue.file == "--set":
                     name = next(
                         (n for n in names if any(issue.path == q.strip() or issue.path.startswith(q.strip()) for q in n.split(","))),
-                        names[0],
+                        None,
                     )
-                    issues.append(locate(lines, data, ("vary", name), f"{issue.path}: {issue.message}"))
+                    if name is None:
+                        set_key = next((k for k, _ in fixed if issue.path.startswith(k)), None)
+                        where = ("set", set_key) if set_key else ("vary", names[0])
+                        issues.append(locate(lines, data, where, f"{issue.path}: {issue.message}"))
+                    else:
+                        issues.append(locate(lines, data, ("vary", name), f"{issue.path}: {issue.message}"))
                 else:
                     issues.append(issue)
             raise ConfigError(issues) from None
     runs = []
     for i, point in enumerate(points):
         params = tuple(zip(names, point))
+        varied_seed = dict(params).get("seed")
         for s in range(spec.seeds):
-            seed = base_seed + s
-            digest = hashlib.sha1(json.dumps([params, seed, sorted(spec.set.items())], default=str).encode()).hexdigest()[:10]
-            runs.append(Run(f"{i:05d}-{s:03d}-{digest}", i, params, seed, tuple(spec.set.items())))
-    return Study(path, spec, arch, runs)
+            seed = varied_seed if varied_seed is not None else base_seed + s
+            runs.append(Run(_run_key(params, seed), i, params, seed, fixed))
+    return Study(path, spec, arch, runs, data, lines)
 
 
 def _dig(doc: Any, dotted: str) -> Any:
@@ -198,20 +280,65 @@ def _dig(doc: Any, dotted: str) -> Any:
     return doc
 
 
-def execute(architecture: str, overrides: list[str], metrics: Sequence[str]) -> dict[str, Any]:
-    """One run (a top-level function: it is shipped to worker processes or Dask workers)."""
+def _has(doc: Any, dotted: str) -> bool:
+    for k in dotted.split("."):
+        if not isinstance(doc, dict) or k not in doc:
+            return False
+        doc = doc[k]
+    return True
+
+
+def _leaves(doc: Any, prefix: str = "") -> list[str]:
+    out = []
+    for k, v in doc.items() if isinstance(doc, dict) else ():
+        name = f"{prefix}{k}"
+        out.extend(_leaves(v, name + ".") if isinstance(v, dict) and v else [name])
+    return out
+
+
+def metric_problems(summary: dict[str, Any], metrics: Sequence[str]) -> dict[str, str]:
+    """For each name of ``metrics`` that a run's ``summary`` does not have: what to say about it
+    (with the closest existing name, if any)."""
+    out = {}
+    leaves: list[str] | None = None
+    for m in metrics:
+        if _has(summary, m):
+            continue
+        if leaves is None:
+            leaves = _leaves(summary)
+        close = difflib.get_close_matches(m, leaves, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        out[m] = f"{m!r} is not in a run's summary{hint}"
+    return out
+
+
+def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()) -> dict[str, Any]:
+    """One run (a top-level function: it is shipped to worker processes or Dask workers).
+
+    Returns ``summary`` (the whole summary document, ``None`` if the run failed), ``error``
+    (one line, or ``None``) and ``wall_time``; with ``metrics``, also their values.
+    """
     import simparc
 
     t0 = time.perf_counter()
     try:
         r = simparc.simulate(simparc.load(architecture, overrides))
-        summary = r.summary
-        values = {k: _dig(summary, k) for k in metrics}
+        summary: dict[str, Any] | None = r.summary
         error = None
     except Exception as exc:  # a failed run is a result, not the study's end
-        values = dict.fromkeys(metrics)
+        summary = None
         error = f"{type(exc).__name__}: {exc}".splitlines()[0]
-    return {"metrics": values, "error": error, "wall_time": time.perf_counter() - t0}
+    out: dict[str, Any] = {"summary": summary, "error": error, "wall_time": time.perf_counter() - t0}
+    if metrics:
+        out["metrics"] = {k: _dig(summary, k) for k in metrics}
+    return out
+
+
+def worker_init() -> None:
+    """Initializer of a sweep's worker processes: they ignore SIGINT, so Ctrl-C in a terminal
+    (sent to the whole process group) lets each finish its current run, which the parent writes,
+    and the parent alone decides to stop."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -221,7 +348,7 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def done_runs(study: Study, folder: Path) -> dict[str, dict[str, Any]]:
-    """The runs already on disk (a restarted study skips them)."""
+    """The run files on disk that belong to runs of ``study`` (kept or not: see ``run_study``)."""
     out = {}
     runs_dir = folder / "runs"
     keys = {r.key for r in study.runs}
@@ -229,10 +356,90 @@ def done_runs(study: Study, folder: Path) -> dict[str, dict[str, Any]]:
         for f in runs_dir.glob("*.json"):
             if f.stem in keys:
                 try:
-                    out[f.stem] = json.loads(f.read_text(encoding="utf-8"))
+                    rec = json.loads(f.read_text(encoding="utf-8"))
                 except (OSError, ValueError):
                     continue  # a torn file: the run is simply redone
+                if isinstance(rec, dict):
+                    out[f.stem] = rec
     return out
+
+
+@dataclass(frozen=True)
+class RestartReport:
+    """What a (re)started study found on disk: runs kept, redone because an input changed (per
+    part of the digest: ``model``, ``code``, ``simparc``; a run may count under several),
+    retried after a failure, and new (no file yet)."""
+
+    kept: int = 0
+    redone: int = 0
+    changed: tuple[tuple[str, int], ...] = ()
+    retried: int = 0
+    new: int = 0
+
+    @property
+    def restarted(self) -> bool:
+        """Whether any run file of the study was found."""
+        return bool(self.kept or self.redone or self.retried)
+
+    def __str__(self) -> str:
+        why = ", ".join(f"{part} changed: {n}" for part, n in self.changed)
+        redone = f"{self.redone} redone" + (f" ({why})" if why else "")
+        return f"{self.kept} kept, {redone}, {self.retried} retried after a failure, {self.new} new"
+
+
+@dataclass
+class StudyRun:
+    """The outcome of ``run_study``: every record (in the study's order), what the restart found,
+    and whether it was interrupted (then only the finished runs are in ``records``)."""
+
+    records: list[dict[str, Any]]
+    report: RestartReport
+    interrupted: bool = False
+
+
+def _plan(study: Study, folder: Path) -> tuple[dict[str, dict[str, Any]], list[Run], dict[str, RunDigest | None], RestartReport]:
+    """Decide, run by run, whether its file on disk can be kept."""
+    on_disk = done_runs(study, folder)
+    arch_data, arch_lines = read_yaml(study.architecture)
+    digester = Digester()
+    kept: dict[str, dict[str, Any]] = {}
+    todo: list[Run] = []
+    digests: dict[str, RunDigest | None] = {}
+    counts = dict.fromkeys(PARTS, 0)
+    redone = retried = new = 0
+    for run in study.runs:
+        try:
+            model = load_data(copy.deepcopy(arch_data), copy.deepcopy(arch_lines), run.overrides)
+        except ConfigError:
+            digests[run.key] = None  # this point does not validate: the run reports it as its error
+        else:
+            digests[run.key] = digester.run(model)
+        rec = on_disk.get(run.key)
+        digest = digests[run.key]
+        if rec is None:
+            new += 1
+        elif rec.get("error") or rec.get("summary") is None:
+            retried += 1
+        elif digest is None or digest.changed(rec.get("digest")):
+            redone += 1
+            for part in digest.changed(rec.get("digest")) if digest else PARTS:
+                counts[part] += 1
+        else:
+            kept[run.key] = rec
+            continue
+        todo.append(run)
+    report = RestartReport(len(kept), redone, tuple((p, n) for p, n in counts.items() if n), retried, new)
+    return kept, todo, digests, report
+
+
+def _with_metrics(study: Study, rec: dict[str, Any]) -> dict[str, Any]:
+    return {**rec, "metrics": {m: _dig(rec.get("summary"), m) for m in study.spec.metrics}}
+
+
+def _check_metrics(study: Study, summary: dict[str, Any]) -> None:
+    problems = metric_problems(summary, study.spec.metrics)
+    if problems:
+        raise ConfigError([study.metric_issue(m, msg) for m, msg in problems.items()])
 
 
 def run_study(
@@ -240,58 +447,111 @@ def run_study(
     folder: Path,
     executor: Executor,
     progress: Callable[[int, int, int], None] | None = None,
-    max_pending: int = 64,
-) -> list[dict[str, Any]]:
-    """Run what is not done yet; every finished run is written at once. Returns all records."""
+    window: int | None = None,
+) -> StudyRun:
+    """Run what is not done yet; every finished run is written at once.
+
+    A run file is kept when its digest matches the run's (``simparc.digest``) and it succeeded;
+    anything else is run again. At most ``window`` runs are submitted at a time (default: the
+    executor's worker count), so an interrupt (``KeyboardInterrupt``) stops at once: nothing
+    more is submitted, waiting runs are cancelled, the running ones finish and are written, and
+    the result says ``interrupted``. The metric names are checked against the first successful
+    run's summary (``ConfigError`` located at the study file's metric, after the runs in flight
+    are written).
+    """
     runs_dir = folder / "runs"
+    kept, todo_list, digests, report = _plan(study, folder)
+    records: dict[str, dict[str, Any]] = {k: _with_metrics(study, r) for k, r in kept.items()}
+    checked = False
+    if kept:
+        _check_metrics(study, next(iter(kept.values()))["summary"])
+        checked = True
     runs_dir.mkdir(parents=True, exist_ok=True)
-    records = done_runs(study, folder)
-    todo: Iterator[Run] = iter([r for r in study.runs if r.key not in records])
-    failed = sum(1 for r in records.values() if r.get("error"))
+    todo = iter(todo_list)
+    failed = 0
     pending: dict[Future, Run] = {}
     total = len(study.runs)
+    # ProcessPoolExecutor's worker count; other executors (Dask) are told by the caller
+    limit = max(1, window or getattr(executor, "_max_workers", None) or 4)
 
     def submit_more() -> None:
-        for run in todo:
-            pending[executor.submit(execute, str(study.architecture), run.overrides, list(study.spec.metrics))] = run
-            if len(pending) >= max_pending:
-                break
+        while len(pending) < limit:
+            run = next(todo, None)
+            if run is None:
+                return
+            pending[executor.submit(execute, str(study.architecture), run.overrides)] = run
 
-    submit_more()
-    if progress:
-        progress(len(records), failed, total)
-    while pending:
-        finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-        for fut in finished:
-            run = pending.pop(fut)
-            lost = False
-            try:
-                res = fut.result()
-            except Exception as exc:  # the worker itself was lost (execute never raises)
-                res = {
-                    "metrics": dict.fromkeys(study.spec.metrics),
-                    "error": f"lost worker: {type(exc).__name__}: {exc}",
-                    "wall_time": math.nan,
-                }
-                lost = True
-            rec = {"key": run.key, "point": run.point, "params": dict(run.params), "seed": run.seed, **res}
-            if not lost:  # a lost run is not written: the next start of the study redoes it
-                _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
-            records[run.key] = rec
-            failed += 1 if rec["error"] else 0
-            if progress:
-                progress(len(records), failed, total)
+    def collect(fut: Future) -> dict[str, Any]:
+        run = pending.pop(fut)
+        lost = False
+        try:
+            res = fut.result()
+        except Exception as exc:  # the worker itself was lost (execute never raises)
+            res = {"summary": None, "error": f"lost worker: {type(exc).__name__}: {exc}", "wall_time": math.nan}
+            lost = True
+        digest = digests.get(run.key)
+        rec = {
+            "key": run.key,
+            "point": run.point,
+            "params": dict(run.params),
+            "seed": run.seed,
+            "digest": digest.as_dict() if digest else None,
+            "summary": res.get("summary"),
+            "error": res.get("error"),
+            "wall_time": res.get("wall_time"),
+        }
+        if not lost:  # a lost run is not written: the next start of the study redoes it
+            _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
+        records[run.key] = _with_metrics(study, rec)
+        return rec
+
+    def stop() -> None:
+        """Cancel what has not started; let the running runs finish and write them."""
+        for fut in list(pending):
+            if fut.cancel():
+                del pending[fut]
+        if pending:
+            wait(list(pending))
+        for fut in list(pending):
+            if not fut.cancelled():
+                collect(fut)
+        pending.clear()
+
+    interrupted = False
+    try:
         submit_more()
-    return [records[r.key] for r in study.runs if r.key in records]
+        if progress:
+            progress(len(records), failed, total)
+        while pending:
+            finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+            for fut in finished:
+                rec = collect(fut)
+                failed += 1 if rec["error"] else 0
+                if progress:
+                    progress(len(records), failed, total)
+                if not checked and rec["summary"] is not None:
+                    checked = True
+                    _check_metrics(study, rec["summary"])
+            submit_more()
+    except KeyboardInterrupt:
+        interrupted = True
+        stop()
+    except ConfigError:
+        stop()
+        raise
+    order = [records[r.key] for r in study.runs if r.key in records]
+    return StudyRun(order, report, interrupted)
 
 
 def write_results(study: Study, records: list[dict[str, Any]], folder: Path) -> list[Path]:
     """``results.csv`` (and ``results.parquet`` when pyarrow is installed): one row per run."""
-    cols = [*study.parameters, "seed", *study.spec.metrics, "wall_time", "error"]
+    seed_col = [] if "seed" in study.parameters else ["seed"]
+    cols = [*study.parameters, *seed_col, *study.spec.metrics, "wall_time", "error"]
     rows = []
     for rec in records:
-        row = [rec["params"].get(p) for p in study.parameters] + [rec["seed"]]
-        row += [rec["metrics"].get(m) for m in study.spec.metrics] + [rec["wall_time"], rec["error"] or ""]
+        row = [rec["params"].get(p) for p in study.parameters] + ([rec["seed"]] if seed_col else [])
+        metrics = rec.get("metrics") or {m: _dig(rec.get("summary"), m) for m in study.spec.metrics}
+        row += [metrics.get(m) for m in study.spec.metrics] + [rec["wall_time"], rec["error"] or ""]
         rows.append(row)
     out = [folder / "results.csv"]
     tmp = folder / ".results.csv.tmp"

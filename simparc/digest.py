@@ -1,0 +1,219 @@
+"""Digests of everything that determines a run's result, so that a stored result can be trusted.
+
+A run is determined by three things, each digested on its own so that a restarted study can say
+*what* changed:
+
+- ``model``: the validated ``Architecture`` after every override (seed included), as canonical
+  JSON. Formatting, comments and spelling (``10 ms`` or ``10000 us``) do not count; values do.
+- ``code``: the source of every module a task's or the plant's ``module:Name`` names, and of the
+  modules those import that are not installed packages (found by reading their ``import``
+  statements, without executing them); each file counts with its module name and bytes.
+- ``simparc``: the package's version and the digest of its own sources (an edited kernel gives
+  other numbers under the same version number).
+
+Code reached only by a dynamic import (``importlib.import_module`` of a computed name) and data
+files a model opens by name are not covered.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import importlib.util
+import json
+import sys
+import sysconfig
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .config import Architecture
+
+__all__ = ["PARTS", "Digester", "RunDigest", "code_files", "code_refs", "model_digest", "simparc_digest"]
+
+#: the parts of a run's digest, in the order a change is reported
+PARTS = ("model", "code", "simparc")
+
+
+@dataclass(frozen=True)
+class RunDigest:
+    """The digest of one run's inputs, part by part (hex strings)."""
+
+    model: str
+    code: str
+    simparc: str
+
+    def as_dict(self) -> dict[str, str]:
+        """The parts as a plain mapping (what a run file stores)."""
+        return asdict(self)
+
+    def changed(self, stored: Mapping[str, Any] | None) -> list[str]:
+        """The parts that differ from a stored digest (every part when none was stored)."""
+        stored = stored if isinstance(stored, Mapping) else {}
+        return [p for p in PARTS if stored.get(p) != getattr(self, p)]
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def model_digest(model: Architecture) -> str:
+    """The digest of a validated model: its canonical JSON (sorted keys, no whitespace)."""
+    text = json.dumps(model.model_dump(mode="json", by_alias=True), sort_keys=True, separators=(",", ":"), default=str)
+    return _sha(text.encode())
+
+
+def code_refs(model: Architecture) -> list[str]:
+    """The module names of the local code a model loads: tasks' ``code`` and the plant's model."""
+    from .config import REMOTE_CODE
+
+    refs = [t.code for t in model.tasks if t.code and not t.code.startswith(REMOTE_CODE)]
+    if model.plant is not None:
+        refs.append(model.plant.model)
+    return sorted({r.partition(":")[0] for r in refs})
+
+
+def _installed_roots() -> list[Path]:
+    paths = sysconfig.get_paths()
+    roots = {Path(paths[k]).resolve() for k in ("stdlib", "platstdlib", "purelib", "platlib") if k in paths}
+    return sorted(roots)
+
+
+def _origin(name: str) -> Path | None:
+    """The file a module would be loaded from (``None``: not found, built in, or a namespace).
+
+    Only a dotted name's parent packages are imported (to read their ``__path__``).
+    """
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError, AttributeError):
+        return None
+    if spec is None or not spec.has_location or not spec.origin:
+        return None
+    return Path(spec.origin)
+
+
+def _is_package(path: Path) -> bool:
+    return path.name.startswith("__init__.")
+
+
+def _imported_names(source: bytes, module: str, package: bool) -> set[str]:
+    """The absolute names a module's ``import`` statements may load (a ``from a import b``
+    gives ``a`` and ``a.b``, since ``b`` may be a submodule)."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return set()
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = module.split(".") if package else module.split(".")[:-1]
+                if node.level - 1 > len(parts):
+                    continue
+                parts = parts[: len(parts) - (node.level - 1)]
+                base = ".".join([*parts, node.module] if node.module else parts)
+            else:
+                base = node.module or ""
+            if not base:
+                continue
+            names.add(base)
+            names.update(f"{base}.{a.name}" for a in node.names if a.name != "*")
+    return names
+
+
+def code_files(modules: Iterable[str]) -> dict[str, Path]:
+    """The source file of each named module and of every module it imports, transitively, that
+    belongs to the same top-level package or is not installed (not under the interpreter's
+    standard library or site-packages). ``simparc`` itself is left to ``simparc_digest``."""
+    roots = _installed_roots()
+    mods = sorted(set(modules))
+    own = {m.split(".")[0] for m in mods}
+
+    def followed(name: str) -> bool:
+        top = name.split(".")[0]
+        if top == "simparc" or top in sys.builtin_module_names:
+            return False
+        if top in own:
+            return True
+        origin = _origin(top)  # a top-level spec: nothing is executed
+        if origin is None:
+            return False
+        origin = origin.resolve()
+        return not any(origin.is_relative_to(r) for r in roots)
+
+    found: dict[str, Path] = {}
+    queue = list(mods)
+    seen: set[str] = set()
+    while queue:
+        name = queue.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        if name not in mods and not followed(name):
+            continue
+        parent = name.rpartition(".")[0]
+        if parent and parent not in seen:
+            queue.append(parent)  # a package's __init__ runs before its submodule
+        path = _origin(name)
+        if path is None:
+            continue
+        found[name] = path
+        if path.suffix == ".py":
+            try:
+                source = path.read_bytes()
+            except OSError:
+                continue
+            queue.extend(_imported_names(source, name, _is_package(path)) - seen)
+    return dict(sorted(found.items()))
+
+
+def _files_digest(files: Mapping[str, Path]) -> str:
+    h = hashlib.sha256()
+    for name, path in sorted(files.items()):
+        try:
+            data = path.read_bytes()
+        except OSError:
+            data = b"<unreadable>"
+        h.update(f"{name}\0{len(data)}\0".encode())
+        h.update(data)
+    return h.hexdigest()
+
+
+def simparc_digest() -> str:
+    """``<version>+<digest of simparc's own .py files>``."""
+    from . import __version__
+
+    root = Path(__file__).resolve().parent
+    files = {p.relative_to(root).as_posix(): p for p in root.rglob("*.py")}
+    return f"{__version__}+{_files_digest(files)[:16]}"
+
+
+class Digester:
+    """Digests runs of one study: code and simparc digests are computed once per set of modules
+    (the files are read once per ``Digester``, so one instance serves one restart decision)."""
+
+    def __init__(self) -> None:
+        self._simparc: str | None = None
+        self._code: dict[tuple[str, ...], str] = {}
+
+    def code(self, model: Architecture) -> str:
+        """The digest of the code ``model`` loads."""
+        refs = tuple(code_refs(model))
+        if refs not in self._code:
+            self._code[refs] = _files_digest(code_files(refs))
+        return self._code[refs]
+
+    def simparc(self) -> str:
+        """The digest of simparc itself."""
+        if self._simparc is None:
+            self._simparc = simparc_digest()
+        return self._simparc
+
+    def run(self, model: Architecture) -> RunDigest:
+        """The digest of a run of ``model``."""
+        return RunDigest(model_digest(model), self.code(model), self.simparc())
