@@ -219,7 +219,7 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
     import os
 
     from .errors import SimparcError
-    from .study import load_study, run_study, write_results
+    from .study import load_study, run_study, worker_init, write_results
 
     try:
         study = load_study(study_file)
@@ -250,24 +250,34 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
             fail(ValueError("--dask needs the dask extra: pip install 'simparc[dask]'"))
         client = Client(dask_address)
         executor = client.get_executor()
+        window = max(1, sum(client.nthreads().values()))
     else:
         from concurrent.futures import ProcessPoolExecutor
 
         client = None
-        executor = ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+        window = jobs or os.cpu_count() or 1
+        executor = ProcessPoolExecutor(max_workers=window, initializer=worker_init)
     t0 = time.perf_counter()
     try:
         with bar:
-            records = run_study(study, folder, executor, progress)
-    except KeyboardInterrupt:
+            outcome = run_study(study, folder, executor, progress, window=window)
+    except KeyboardInterrupt:  # a second Ctrl-C while the running runs finish
         click.echo(f"interrupted: finished runs are kept in {folder}/runs; the same command resumes", err=True)
         sys.exit(130)
+    except SimparcError as exc:
+        fail(exc)
     finally:
         if client is not None:
             executor.shutdown(wait=False)
             client.close()
         else:
             executor.shutdown(wait=False, cancel_futures=True)
+    if outcome.report.restarted:
+        click.echo(f"restart: {outcome.report}", err=True)
+    records = outcome.records
+    if outcome.interrupted:
+        click.echo(f"interrupted: {len(records)} finished runs are kept in {folder}/runs; the same command resumes", err=True)
+        sys.exit(130)
     files = write_results(study, records, folder)
     from .output.study_plots import study_report
 
@@ -285,7 +295,7 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
 @click.option("--until", default=">= 1", show_default=True, metavar="'OP VALUE'", help="The run fails when METRIC OP VALUE holds.")
 @click.option("--lo", required=True, help="A value that passes (with its unit).")
 @click.option("--hi", required=True, help="A value that fails.")
-@click.option("--tolerance", default=0.005, show_default=True, help="Relative width of the final bracket.")
+@click.option("--tolerance", default=0.005, show_default=True, help="Relative width of the final bracket (> 0).")
 @click.option("--seeds", default=1, show_default=True, help="Runs per value (it fails if any seed fails).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
 @set_option
@@ -315,11 +325,20 @@ def margin(
     if as_json:
         click.echo(
             json.dumps(
-                {"path": path, "criterion": str(crit), "passing": result.passing, "failing": result.failing, "runs": len(result.runs)}
+                {
+                    "path": path,
+                    "criterion": str(crit),
+                    "passing": result.passing,
+                    "failing": result.failing,
+                    "values": len(result.runs),
+                    "runs": result.simulations,
+                }
             )
         )
     else:
-        click.echo(f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} runs")
+        click.echo(
+            f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} values, {result.simulations} runs"
+        )
 
 
 main.add_command(cosim_group)
