@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from .clikit import EXIT_PEER, cosim_options, fail, load_model, parse_window, set_option
+from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, parse_window, set_option
 from .cosim.cli import cosim as cosim_group
 
 
@@ -94,6 +94,7 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
 @click.option("--local-plant", is_flag=True, help="With --cosim: keep the plant in this process (only 'zenoh://' tasks are remote).")
 @click.option("--timeout", default=10.0, show_default=True, metavar="SECONDS", help="With --cosim: how long a peer may take to answer.")
 @click.option("--no-telemetry", is_flag=True, help="With --cosim: do not publish live telemetry.")
+@click.option("--force", is_flag=True, help="Replace the output folder even if simparc did not make it.")
 @cosim_options
 @set_option
 def run(
@@ -108,6 +109,7 @@ def run(
     local_plant: bool,
     timeout: float,
     no_telemetry: bool,
+    force: bool,
     connect: tuple[str, ...],
     listen: tuple[str, ...],
     run_id: str,
@@ -116,13 +118,21 @@ def run(
 ) -> None:
     """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots.
 
-    Exit status 2 for a mistake in the input, 3 when a co-simulation peer fails (what was
-    simulated until then is written, marked incomplete in summary.json).
+    Exit status 2 for a mistake in the input or a fault of the task code or the plant during
+    the run, 3 when a co-simulation peer fails (for run-time faults what was simulated until
+    then is written, marked incomplete in summary.json).
     """
     win = parse_window(window)
     m = load_model(file, overrides, seed)
     from .errors import PeerError, SimparcError
     from .output.files import summary_json, write_run
+    from .output.folder import check_target
+
+    folder = Path(out) if out else Path("out") / m.name
+    try:
+        check_target(folder, force, [Path(file)])  # refused before the run, not after it
+    except SimparcError as exc:
+        fail(exc)
 
     options = None
     if cosim is not None:
@@ -147,7 +157,7 @@ def run(
     except SimparcError as exc:
         fail(exc)
     wall = time.perf_counter() - t0
-    if ideal:
+    if ideal and "incomplete" not in result.extra:  # a run stopped early has nothing to compare
         if m.plant is None:
             fail(ValueError("--ideal needs a plant (the file has no 'plant' section)"))
         from .ideal import simulate_ideal
@@ -159,8 +169,10 @@ def run(
         result.extra["ideal"] = ir.control
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
-    folder = Path(out) if out else Path("out") / m.name
-    write_run(result, folder, plots=not no_plots, window=win)
+    try:
+        write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=[Path(file)])
+    except SimparcError as exc:
+        fail(exc)
     incomplete = result.extra.get("incomplete")
     if as_json:
         click.echo(summary_json(result), nl=False)
@@ -169,10 +181,10 @@ def run(
 
         print_summary(result, folder, wall)
     if incomplete:
-        click.echo(
-            f"error: {incomplete['reason']} (run stopped at t = {incomplete['at']:.6f} s; outputs in {folder}/ are incomplete)", err=True
-        )
-        sys.exit(EXIT_PEER)
+        peer = incomplete.get("kind", "peer") == "peer"  # else the reason names the instant itself
+        when = f"run stopped at t = {incomplete['at']:.6f} s; " if peer else ""
+        click.echo(f"error: {incomplete['reason']} ({when}outputs in {folder}/ are incomplete)", err=True)
+        sys.exit(EXIT_PEER if peer else EXIT_USER)
 
 
 @main.command()

@@ -27,7 +27,7 @@ from pydantic import (
 )
 
 from .errors import ConfigError, Issue
-from .units import duration_ns, parse_quantity
+from .units import MAX_DURATION_NS, MAX_SIZE_BITS, duration_ns, parse_quantity
 from .yamlio import Lines, display_path, locate, parse_yaml, read_yaml
 
 __all__ = [
@@ -77,6 +77,8 @@ def _size_bits(v: object) -> int:
     bits = parse_quantity(v, "size") * 8
     if bits.denominator != 1:
         raise ValueError(f"size {v!r} is not a whole number of bits")
+    if abs(bits) > MAX_SIZE_BITS:
+        raise ValueError(f"size {v!r} is out of range (at most 2^62 - 1 bits)")
     return int(bits)
 
 
@@ -95,8 +97,33 @@ SizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_non_negat
 """A size, stored as integer bits (``64 B`` -> 512)."""
 Rate = Annotated[Fraction, BeforeValidator(_rate), _schema("rate", "'1 Mbit/s'")]
 """A data rate in bit/s, stored exactly."""
+Priority = Annotated[int, Field(ge=-(2**62), le=2**62)]
+"""A priority (lower is more urgent), within the recorders' 64-bit integers."""
 
 _NAME = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
+#: a name that is also a safe file name: no path separator, not empty, no '..', not hidden
+_FILE_NAME = r"^[A-Za-z0-9_][A-Za-z0-9_.\-]{0,127}$"
+
+
+def _file_name(v: str) -> str:
+    if ".." in v:
+        raise ValueError(f"{v!r} is not a safe folder name: '..' is not allowed")
+    return v
+
+
+FileName = Annotated[
+    str,
+    Field(pattern=_FILE_NAME, description="a safe folder name: letters, digits, '_', '-' and '.', not starting with '.'"),
+    AfterValidator(_file_name),
+]
+
+
+def safe_file_name(text: str, default: str = "model") -> str:
+    """``text`` made into a ``FileName`` (the default name of a run from its file's stem)."""
+    import re
+
+    out = re.sub(r"[^A-Za-z0-9_.\-]", "_", text).replace("..", "_").lstrip(".")[:128]
+    return out or default
 Name = Annotated[str, Field(pattern=_NAME, description="an identifier: letters, digits, '_' and '-'")]
 CodeRef = Annotated[str, Field(pattern=r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$", description="a Python object as 'module:Name'")]
 #: a task's code served by a co-simulation node: ``zenoh://<key>`` (see docs/cosim-protocol.md)
@@ -111,7 +138,7 @@ TaskCodeRef = Annotated[
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, arbitrary_types_allowed=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, arbitrary_types_allowed=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- hardware
@@ -122,7 +149,7 @@ class Cpu(_Model):
 
     name: Name
     scheduler: Literal["fixed_priority", "fixed_priority_np", "edf", "round_robin"]
-    speed: Annotated[float, Field(gt=0, description="execution times are divided by this factor")] = 1.0
+    speed: Annotated[float, Field(ge=1e-6, le=1e6, description="execution times are divided by this factor (1e-6 to 1e6)")] = 1.0
     context_switch: NonNegativeDuration = Field(0, description="charged on every dispatch of a job other than the last one run")
     quantum: PositiveDuration | None = Field(None, description="time slice of round_robin")
     interrupt_nesting: bool = Field(True, description="a more urgent ISR preempts a running ISR")
@@ -173,7 +200,7 @@ class Interrupt(_Model):
     name: Name
     cpu: str
     handler: PositiveDuration
-    priority: int = Field(0, description="among ISRs of the CPU; lower number is more urgent")
+    priority: Priority = Field(0, description="among ISRs of the CPU; lower number is more urgent")
     period: PositiveDuration | None = None
     offset: NonNegativeDuration = 0
     activates: tuple[str, ...] = ()
@@ -224,7 +251,7 @@ class Task(_Model):
     jitter: NonNegativeDuration = Field(0, description="release jitter: each release delayed by U[0, jitter]")
     trigger: str | None = Field(None, description="an interrupt, a message or a task whose completion releases a job")
     deadline: PositiveDuration | None = Field(None, description="relative deadline (default: the period)")
-    priority: int | None = Field(None, description="lower number is more urgent (default: deadline monotonic)")
+    priority: Priority | None = Field(None, description="lower number is more urgent (default: deadline monotonic)")
     wcet: PositiveDuration
     execution_time: ExecutionTime | None = None
     miss_policy: Literal["continue", "abort", "skip_next"] = "continue"
@@ -244,7 +271,7 @@ class Task(_Model):
 
 class Mailbox(_Model):
     kind: Literal["latest", "fifo"] = "latest"
-    capacity: Annotated[int, Field(ge=1)] = 1
+    capacity: Annotated[int, Field(ge=1, le=2**31)] = 1
 
 
 class Message(_Model):
@@ -255,7 +282,7 @@ class Message(_Model):
     to: str
     bus: str | None = Field(None, description="none: delivered instantly (shared memory)")
     size: SizeBits = 0
-    priority: int | None = Field(None, description="arbitration priority / CAN identifier; lower wins (default: declaration order)")
+    priority: Priority | None = Field(None, description="arbitration priority / CAN identifier; lower wins (default: declaration order)")
     mailbox: Mailbox = Mailbox()
     irq: str | None = Field(None, description="interrupt raised at the receiver on delivery")
 
@@ -293,9 +320,9 @@ class PlantSpec(_Model):
 class Architecture(_Model):
     """A whole architecture file."""
 
-    name: str = "model"
+    name: FileName = Field("model", description="names the default output folder out/<name>")
     duration: PositiveDuration
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1, description="the run seed: a non-negative integer")] = 0
     cpus: Annotated[tuple[Cpu, ...], Field(min_length=1)]
     buses: tuple[Bus, ...] = ()
     devices: tuple[Device, ...] = ()
@@ -304,6 +331,9 @@ class Architecture(_Model):
     messages: tuple[Message, ...] = ()
     chains: tuple[Chain, ...] = ()
     plant: PlantSpec | None = None
+    allow_nonfinite: bool = Field(
+        False, description="let NaN and infinite actuator commands and plant states through (default: an error at the instant)"
+    )
 
     def task(self, name: str) -> Task:
         return next(t for t in self.tasks if t.name == name)
@@ -347,7 +377,11 @@ def _pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issu
             msg = f"unknown distribution {err.get('input')!r}; " + msg.split("expected tags: ")[-1].join(["expected one of ", ""])
         elif err["type"] == "string_pattern_mismatch":
             msg = f"{_short(err.get('input'))} is not a valid " + (
-                "'module:Name' reference (or 'zenoh://<key>' for remote task code)" if loc and loc[-1] == "code" else "name"
+                "'module:Name' reference (or 'zenoh://<key>' for remote task code)"
+                if loc and loc[-1] == "code"
+                else "folder name (letters, digits, '_', '-', '.'; not empty, no '/', not starting with '.')"
+                if loc == ("name",)
+                else "name (letters, digits, '_' and '-', starting with a letter or '_')"
             )
         issues.append(locate(lines, data, loc, msg))
     return issues
@@ -509,7 +543,7 @@ def load_data(data: Any, lines: Lines, overrides: Sequence[str] = ()) -> Archite
     apply_overrides(data, lines, overrides)
     if "name" not in data:
         stem = Path(lines.file).stem
-        data = {"name": stem if stem and not stem.startswith("<") else "model", **data}
+        data = {"name": safe_file_name(stem) if stem and not stem.startswith("<") else "model", **data}
     try:
         model = Architecture.model_validate(data)
     except ValidationError as exc:
@@ -612,6 +646,9 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                     break
         elif isinstance(et, ExecCode) and t.code is None:
             bad(p + ("execution_time",), "distribution 'code' needs the task to have code")
+        cpu_speed = next((c.speed for c in m.cpus if c.name == t.cpu), 1.0)
+        if t.wcet / cpu_speed > MAX_DURATION_NS:
+            bad(p + ("wcet",), f"wcet / cpu speed ({cpu_speed:g}) is beyond the clock's range (about 146 years)")
         if t.relative_deadline is None and (t.io == "let" or t.miss_policy != "continue"):
             key = "io" if t.io == "let" else "miss_policy"
             bad(p + (key,), f"{key}={getattr(t, key)!r} needs a deadline")
@@ -636,6 +673,8 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                         bad(p + (key, j), f"message {ref_name!r} is {verb} {getattr(msg, end)!r}, not this task")
                 elif not any(d.name == ref_name for d in m.devices):
                     bad(p + (key, j), f"no device or message named {ref_name!r}")
+                elif key == "reads" and any(d.name == ref_name and d.kind == "actuator" for d in m.devices):
+                    bad(p + (key, j), f"{ref_name!r} is an actuator: a task writes to it, it cannot read it")
 
     for i, t in enumerate(m.tasks):  # completion-trigger cycles
         seen_chain = [t.name]
@@ -686,6 +725,9 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
         if bus is not None:
             if msg.size <= 0:
                 bad(p + ("size",), "a message on a bus needs a positive size")
+            elif (why := _frames_problem(bus, msg.size)) is not None:
+                bad(p + ("size",), why)
+                continue
             if bus.kind == "can":
                 prio = msg.priority if msg.priority is not None else i
                 other = can_ids.get((bus.name, prio))
@@ -718,6 +760,27 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     return issues
 
 
+#: the most frames one message may be split into
+MAX_FRAMES = 1_000_000
+
+
+def _frames_problem(bus: Bus, size_bits: int) -> str | None:
+    """Why a message of ``size_bits`` cannot be sent on ``bus`` within the clock's range, if so."""
+    from .kernel.bus import frame_time
+
+    per = 64 if bus.kind == "can" else (bus.frame_payload or size_bits or 1)
+    frames = -(-size_bits // per)
+    if frames > MAX_FRAMES:
+        return f"needs {frames} frames on bus {bus.name!r} (size / frame payload); at most {MAX_FRAMES:,}"
+    total = frames * frame_time(bus, min(per, size_bits))
+    if total > MAX_DURATION_NS:
+        return (
+            f"takes {total / 1e9 / 86400 / 365.25:.3g} years to send on bus {bus.name!r} at {float(bus.bandwidth):g} bit/s: "
+            "beyond the clock's range (about 146 years)"
+        )
+    return None
+
+
 def plant_quantity(value: Any, dimension: str) -> float:
     """The quantity reader handed to plant models: units as everywhere else, SI floats out
     (``dimension`` ``number``: a plain number)."""
@@ -740,6 +803,8 @@ def build_plant(spec: PlantSpec) -> tuple[Any, dict[str, Any]]:
         if not path or path[0] != "initial":
             path = ("params", *path)
         raise ValueError(path, msg) from None
+    except Exception as exc:  # the model's own code failed on these parameters: still the user's to fix
+        raise ValueError(("params",), f"{spec.model} rejects its parameters: {type(exc).__name__}: {exc}") from None
     sensors = {}
     for name, sspec in spec.sensors.items():
         try:
@@ -747,6 +812,8 @@ def build_plant(spec: PlantSpec) -> tuple[Any, dict[str, Any]]:
         except ValueError as exc:
             path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
             raise ValueError(("sensors", name, *path), msg) from None
+        except Exception as exc:  # the model's own code
+            raise ValueError(("sensors", name), f"{spec.model} rejects this sensor: {type(exc).__name__}: {exc}") from None
     return model, sensors
 
 

@@ -15,10 +15,23 @@ from fractions import Fraction
 
 __all__ = [
     "DIMENSIONS",
+    "MAX_DURATION_NS",
+    "MAX_SIZE_BITS",
     "format_ns",
     "ns_to_s",
     "parse_quantity",
 ]
+
+#: The clock is a signed 64-bit count of nanoseconds (2^63 ns, about 292 years). One duration in
+#: a file is limited to half of it (2^62 - 1 ns, about 146 years), so that an instant plus a
+#: duration (a release plus its deadline, a send plus a frame time) always fits in the clock.
+MAX_DURATION_NS = 2**62 - 1
+#: the largest size, in bits (about 576 PB)
+MAX_SIZE_BITS = 2**62 - 1
+#: decimal exponents beyond this are refused before any exact arithmetic (``1e400000000``)
+_MAX_EXPONENT = 40
+#: longest number literal read (a million-digit string is not a quantity)
+_MAX_LITERAL = 64
 
 #: unit symbol -> factor to the base unit, per dimension. Base units: ns for durations (the
 #: kernel clock), byte for sizes, bit/s for rates, metre, radian, m/s.
@@ -99,10 +112,25 @@ def _exact(number: str | int | float) -> Fraction:
     """Exact value of a decimal literal (a float is read back through its shortest repr)."""
     if isinstance(number, bool):
         raise ValueError("expected a number, got a boolean")
+    text = str(number) if not isinstance(number, str) else number
+    if len(text) > _MAX_LITERAL:
+        raise ValueError(f"number too long ({len(text)} characters; at most {_MAX_LITERAL})")
+    if not text.isascii():
+        raise ValueError(f"not a number: {_clip(text)} (only ASCII digits are numbers)")
     try:
-        return Fraction(Decimal(str(number) if not isinstance(number, str) else number))
+        d = Decimal(text)
     except (InvalidOperation, ValueError) as exc:
-        raise ValueError(f"not a number: {number!r}") from exc
+        raise ValueError(f"not a number: {_clip(text)}") from exc
+    if not d.is_finite():
+        raise ValueError("must be finite")
+    if d and abs(d.adjusted()) > _MAX_EXPONENT:
+        raise ValueError(f"{_clip(text)} is out of range (|exponent| at most {_MAX_EXPONENT})")
+    return Fraction(d)
+
+
+def _clip(text: str) -> str:
+    r = repr(text)
+    return r if len(r) <= 40 else r[:37] + "..."
 
 
 def parse_quantity(value: object, dimension: str) -> Fraction:
@@ -117,14 +145,18 @@ def parse_quantity(value: object, dimension: str) -> Fraction:
     if isinstance(value, (int, float)):
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f"{dimension} must be finite")
+        if isinstance(value, int) and value.bit_length() > 128:
+            raise ValueError(f"{dimension} out of range")
         return _exact(value) * _PLAIN[dimension]
+    if len(value) > 200:
+        raise ValueError(f"malformed {dimension}: {len(value)} characters")
     match = _QUANTITY.match(value)
     if not match:
         raise ValueError(f"malformed {dimension} {value!r}: expected a number and a unit, e.g. {_example(dimension)}")
     number, unit = match.group(1), match.group(2)
     if unit is None:
         return _exact(number) * _PLAIN[dimension]
-    unit = unit.strip()
+    unit = unit.strip().replace("\u03bc", "\u00b5")  # Greek mu (μ) read as the micro sign (µ)
     if unit not in units:
         other = next((d for d, u in DIMENSIONS.items() if unit in u), None)
         hint = f" ({unit!r} is a {other})" if other else ""
@@ -149,6 +181,8 @@ def duration_ns(value: object) -> int:
     exact = parse_quantity(value, "duration")
     if exact.denominator != 1:
         raise ValueError(f"duration {value!r} is not a whole number of nanoseconds")
+    if abs(exact) > MAX_DURATION_NS:
+        raise ValueError(f"duration {value!r} is beyond the clock's range (at most 2^62 - 1 ns, about 146 years)")
     return int(exact)
 
 

@@ -2,6 +2,10 @@
 
 Errors must name the file and line of the offending key, so the loader returns the plain data
 and a map from each value's path (keys and list indices, as pydantic reports ``loc``) to its line.
+
+Hostile documents are refused before they are expanded: nesting deeper than ``MAX_DEPTH`` and
+documents whose aliases expand to more than ``MAX_VALUES`` values (a "billion laughs") are
+located errors. Every read has its own constructor: nothing is kept between reads.
 """
 
 from __future__ import annotations
@@ -13,9 +17,16 @@ import yaml
 
 from .errors import ConfigError, Issue
 
-__all__ = ["Lines", "display_path", "locate", "read_yaml"]
+__all__ = ["MAX_DEPTH", "MAX_VALUES", "Lines", "display_path", "locate", "parse_yaml", "read_yaml"]
 
 Path_ = tuple[str | int, ...]
+
+#: deepest nesting of mappings and lists accepted
+MAX_DEPTH = 64
+#: most values (scalars, mappings and lists, aliases counted as expanded) in one document
+MAX_VALUES = 5_000_000
+
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class Lines:
@@ -45,44 +56,74 @@ class Lines:
         return self.by_path.get(())
 
 
-def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str) -> Any:
+def _expanded_size(node: yaml.Node, file: str, memo: dict[int, int], depth: int = 0) -> int:
+    """Values ``node`` expands to (an alias counts as its whole target), checking the depth."""
+    known = memo.get(id(node))
+    if known is not None:
+        return known
+    if depth > MAX_DEPTH:
+        raise ConfigError([Issue(file, node.start_mark.line + 1, "", f"nesting deeper than {MAX_DEPTH} levels")])
+    n = 1
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            n += _expanded_size(k, file, memo, depth + 1) + _expanded_size(v, file, memo, depth + 1)
+    elif isinstance(node, yaml.SequenceNode):
+        for v in node.value:
+            n += _expanded_size(v, file, memo, depth + 1)
+    memo[id(node)] = n
+    return n
+
+
+def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str, scalar: Any) -> Any:
     lines.by_path.setdefault(path, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
         out: dict[Any, Any] = {}
         for key_node, value_node in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
                 raise ConfigError([Issue(file, key_node.start_mark.line + 1, "", "YAML merge keys ('<<') are not supported")])
-            key = yaml.safe_load(yaml.serialize(key_node)) if not isinstance(key_node, yaml.ScalarNode) else _scalar(key_node)
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise ConfigError([Issue(file, key_node.start_mark.line + 1, display_path(path, None), "a key must be a plain value")])
+            key = scalar(key_node)
             if not isinstance(key, str):
                 key = str(key)
             if key in out:
                 raise ConfigError([Issue(file, key_node.start_mark.line + 1, display_path(path + (key,), None), "duplicate key")])
             lines.by_path[path + (key,)] = key_node.start_mark.line + 1
-            out[key] = _construct(value_node, path + (key,), lines, file)
+            out[key] = _construct(value_node, path + (key,), lines, file, scalar)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_construct(item, path + (i,), lines, file) for i, item in enumerate(node.value)]
-    return _scalar(node)
+        return [_construct(item, path + (i,), lines, file, scalar) for i, item in enumerate(node.value)]
+    return scalar(node)
 
 
-_SAFE = yaml.SafeLoader("")
+def _scalar_reader() -> Any:
+    """A fresh scalar constructor (YAML 1.1 safe tags), for one read only."""
+    constructor = yaml.constructor.SafeConstructor()
 
+    def scalar(node: yaml.ScalarNode) -> Any:
+        try:
+            return constructor.construct_object(node)
+        finally:
+            constructor.constructed_objects.clear()
 
-def _scalar(node: yaml.ScalarNode) -> Any:
-    return _SAFE.construct_object(node, deep=True)
+    return scalar
 
 
 def read_yaml(path: str | Path) -> tuple[Any, Lines]:
     """Parse a YAML file into plain data and its line map; ``ConfigError`` on any problem."""
     name = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        raw = Path(path).read_bytes()
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ConfigError([Issue(name, line, "", f"not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset {exc.start}")]) from None
     except FileNotFoundError:
         raise ConfigError([Issue(name, None, "", "no such file")]) from None
     except IsADirectoryError:
         raise ConfigError([Issue(name, None, "", "is a directory, not a YAML file")]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([Issue(name, None, "", f"cannot read: {exc}")]) from None
+    except OSError as exc:
+        raise ConfigError([Issue(name, None, "", f"cannot read: {exc.strerror or exc}")]) from None
     return parse_yaml(text, name)
 
 
@@ -90,7 +131,9 @@ def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
     """Parse YAML text (``name`` is used in error messages)."""
     lines = Lines(name)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_Loader)
+    except RecursionError:
+        raise ConfigError([Issue(name, None, "", f"nesting deeper than {MAX_DEPTH} levels")]) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
@@ -100,11 +143,17 @@ def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
         raise ConfigError([Issue(name, None, "", f"YAML syntax error: {exc}")]) from None
     if node is None:
         raise ConfigError([Issue(name, 1, "", "the file is empty")])
+    size = _expanded_size(node, name, {})
+    if size > MAX_VALUES:
+        raise ConfigError([Issue(name, 1, "", f"the document expands to {size:,} values (aliases?); at most {MAX_VALUES:,}")])
     try:
-        data = _construct(node, (), lines, name)
+        data = _construct(node, (), lines, name, _scalar_reader())
     except yaml.constructor.ConstructorError as exc:
         mark = exc.problem_mark
         raise ConfigError([Issue(name, mark.line + 1 if mark else None, "", f"YAML error: {exc.problem}")]) from None
+    except ValueError as exc:  # e.g. an integer literal longer than Python's digit limit
+        line = node.start_mark.line + 1
+        raise ConfigError([Issue(name, line, "", f"YAML error: {exc}")]) from None
     return data, lines
 
 

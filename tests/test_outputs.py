@@ -17,7 +17,7 @@ def test_run_writes_every_output(tmp_path):
     out = tmp_path / "run"
     p = cli("run", str(VORTEX), "-o", str(out), "--window", "0:250ms")
     assert p.returncode == 0, p.stderr
-    assert sorted(x.name for x in out.iterdir()) == ["gantt.png", "jobs.csv", "messages.csv", "summary.json", "trace.json"]
+    assert sorted(x.name for x in out.iterdir()) == [".simparc-run", "gantt.png", "jobs.csv", "messages.csv", "summary.json", "trace.json"]
     assert (out / "gantt.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     s = json.loads((out / "summary.json").read_text())
     for key in ("tasks", "cpus", "buses", "messages", "chains", "interrupts"):
@@ -69,8 +69,8 @@ def test_same_seed_gives_byte_identical_outputs_and_another_seed_changes_only_th
 
 def test_rerun_replaces_the_folder(tmp_path):
     out = tmp_path / "o"
-    out.mkdir()
-    (out / "stale.txt").write_text("old")
+    assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
+    (out / "stale.txt").write_text("old")  # a leftover in simparc's own folder
     assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
     assert not (out / "stale.txt").exists() and (out / "jobs.csv").exists()
     assert [x.name for x in tmp_path.iterdir()] == ["o"]

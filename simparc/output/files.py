@@ -5,11 +5,7 @@ failed or interrupted write never leaves a half-written folder behind."""
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -19,34 +15,12 @@ from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, M
 from ..kernel.sim import NO_DEADLINE
 from ..result import Result
 from ..units import format_ns
+from .folder import atomic_folder
 from .trace import write_chrome_trace
 
 __all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_messages_csv", "write_run"]
 
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted")
-
-
-@contextmanager
-def atomic_folder(target: Path) -> Iterator[Path]:
-    """Yield a fresh temporary folder beside ``target``; on success it becomes ``target``."""
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once in place, not mkdtemp's 0700
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        target.rename(old)
-    tmp.rename(target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def _s(ns: int) -> str:
@@ -117,9 +91,14 @@ def write_run(
     plots: bool = True,
     window: tuple[int, int] | None = None,
     extra: Callable[[Path], Any] | None = None,
+    force: bool = False,
+    inputs: Iterable[Path] = (),
 ) -> list[Path]:
-    """Write every output of a run into ``out`` (replaced atomically); the files written."""
-    with atomic_folder(out) as tmp:
+    """Write every output of a run into ``out`` (replaced atomically); the files written.
+
+    ``out`` is replaced only if simparc made it (see ``output.folder``), or with ``force``.
+    """
+    with atomic_folder(out, "run", force, inputs) as tmp:
         (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
         write_jobs_csv(r, tmp / "jobs.csv")
         write_messages_csv(r, tmp / "messages.csv")
@@ -133,5 +112,5 @@ def write_run(
             plant_figures(r, tmp)
         if extra is not None:
             extra(tmp)
-        names = sorted(p.name for p in tmp.iterdir())
+        names = sorted(p.name for p in tmp.iterdir() if not p.name.startswith("."))
     return [out / n for n in names]

@@ -1,0 +1,257 @@
+"""Output folders that are not simparc's are never replaced; values at the edges of the clock
+and hostile YAML documents are located errors (exit 2), never tracebacks or hangs."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+import simparc
+from simparc.errors import ConfigError
+from simparc.output.folder import MARKER
+
+from .conftest import ROOT, cli
+
+MINIMAL = ROOT / "architecture" / "timing" / "minimal.yaml"
+VORTEX = ROOT / "architecture" / "timing" / "vortex_2cpu.yaml"
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _copy_minimal(tmp_path: Path, text: str | None = None) -> Path:
+    f = tmp_path / "arch.yaml"
+    f.write_text(text if text is not None else MINIMAL.read_text(encoding="utf-8"), encoding="utf-8")
+    return f
+
+
+# --------------------------------------------------------------------------- output folders
+
+
+def test_a_users_folder_is_refused_and_left_untouched(tmp_path):
+    mine = tmp_path / "mydir"
+    (mine / "chapter").mkdir(parents=True)
+    (mine / "thesis.tex").write_text("\\chapter{One}")
+    (mine / "chapter" / "notes.md").write_text("notes")
+    before = _tree(mine)
+    p = cli("run", str(MINIMAL), "-o", str(mine), "--no-plots")
+    assert p.returncode == 2, p.stderr
+    assert "was not made by simparc" in p.stderr and "--force" in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert _tree(mine) == before
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["mydir"]  # no temporary folder left
+
+
+def test_force_replaces_a_users_folder(tmp_path):
+    mine = tmp_path / "mydir"
+    mine.mkdir()
+    (mine / "old.txt").write_text("x")
+    p = cli("run", str(MINIMAL), "-o", str(mine), "--no-plots", "--force")
+    assert p.returncode == 0, p.stderr
+    assert not (mine / "old.txt").exists() and (mine / "jobs.csv").is_file()
+
+
+def test_the_marker_says_who_made_the_folder(tmp_path):
+    out = tmp_path / "o"
+    assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
+    doc = json.loads((out / MARKER).read_text())
+    assert doc["kind"] == "run" and doc["simparc"] and "run" in doc["command"]
+    # simparc's own folder is replaced without --force, an empty folder is used as is
+    assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert cli("run", str(MINIMAL), "-o", str(empty), "--no-plots").returncode == 0
+
+
+def test_a_file_in_place_of_the_folder_is_refused(tmp_path):
+    f = tmp_path / "o"
+    f.write_text("mine")
+    p = cli("run", str(MINIMAL), "-o", str(f), "--no-plots")
+    assert p.returncode == 2 and ("not a folder" in p.stderr or "is a file" in p.stderr)
+    assert f.read_text() == "mine"
+
+
+@pytest.mark.parametrize("where", [".", "..", "inputs"])
+def test_even_force_never_replaces_the_current_folder_or_the_inputs(tmp_path, where):
+    work = tmp_path / "work"
+    work.mkdir()
+    arch = _copy_minimal(work)
+    target = {"inputs": str(work), ".": ".", "..": ".."}[where]
+    cwd = work if where != "inputs" else tmp_path
+    before = _tree(tmp_path)
+    p = cli("run", str(arch), "-o", target, "--no-plots", "--force", cwd=cwd)
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr
+    assert _tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("name", ['""', "../victim", "a/b", ".hidden", "..", "/abs"])
+def test_unsafe_run_names_are_errors(tmp_path, name):
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("keep")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "earlier").mkdir()
+    before = _tree(tmp_path)
+    arch = _copy_minimal(tmp_path)
+    p = cli("run", str(arch), "--no-plots", "--set", f"name={name}", cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert "name:" in p.stderr and "folder name" in p.stderr and "Traceback" not in p.stderr
+    after = _tree(tmp_path)
+    after.pop("arch.yaml")
+    assert after == before
+
+
+def test_the_default_name_is_a_safe_folder_name(tmp_path):
+    f = tmp_path / "my arch (v2).yaml"
+    f.write_text(MINIMAL.read_text(encoding="utf-8"), encoding="utf-8")
+    assert simparc.load(f).name == "my_arch__v2_"
+
+
+# --------------------------------------------------------------------------- the clock's range
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("duration=1e400", "out of range"),
+        ('duration="1e400 s"', "out of range"),
+        ("duration=1e999999999", "out of range"),
+        ("tasks.t1.period=1e12", "beyond the clock's range"),
+        ("tasks.t1.wcet=200 years", "unit 'years'"),
+        ("cpus.cpu0.speed=.inf", "finite"),
+        ("cpus.cpu0.speed=.nan", "finite"),
+        ("cpus.cpu0.speed=1e-9", "greater than or equal to 0.000001"),
+        ("seed=-1", "greater than or equal to 0"),
+        ("seed=1e30", "valid integer"),
+        ("tasks.t1.priority=100000000000000000000000", "less than or equal to"),
+        ('tasks.t1.period="７ ms"', "only ASCII digits"),
+        ("tasks.t1.period=" + "1" * 70 + " ns", "too long"),
+    ],
+)
+def test_values_beyond_the_clock_are_located_errors(override, message):
+    with pytest.raises(ConfigError) as exc:
+        simparc.load(MINIMAL, [override])
+    assert message in str(exc.value)
+    assert str(exc.value).startswith("--set: ") and len(exc.value.issues) == 1
+
+
+def test_a_value_beyond_the_clock_from_the_command_line(tmp_path):
+    f = _copy_minimal(tmp_path, MINIMAL.read_text(encoding="utf-8").replace("duration: 4200 ms", "duration: 1e400"))
+    p = cli("run", str(f), "-o", str(tmp_path / "o"))
+    assert p.returncode == 2 and p.stderr == f"{f}:2: duration: '1e400' is out of range (|exponent| at most 40)\n"
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("buses.vme.bandwidth=1e-9", "beyond the clock's range"),
+        ("buses.vme.bandwidth=1e-90", "out of range"),
+        ("buses.vme.frame_payload=1 bit", "needs 8388608 frames"),
+    ],
+)
+def test_buses_too_slow_for_the_clock_are_errors(override, message):
+    # the vme bus carries a 1 MiB message: at 1e-9 bit/s it takes thousands of years
+    with pytest.raises(ConfigError) as exc:
+        simparc.load(VORTEX, [override, "messages.ranges.size=1 MiB"])
+    assert message in str(exc.value)
+
+
+def test_the_longest_duration_runs_and_one_more_ns_is_refused():
+    top = 2**62 - 1
+    m = simparc.loads(MINIMAL.read_text(encoding="utf-8"), "m.yaml", [f"tasks.t2.deadline={top} ns", "duration=30 ms"])
+    assert m.task("t2").deadline == top
+    r = simparc.simulate(m)
+    assert r.summary["tasks"]["t2"]["deadline_misses"] == 0
+    with pytest.raises(ConfigError, match="beyond the clock's range"):
+        simparc.loads(MINIMAL.read_text(encoding="utf-8"), "m.yaml", [f"tasks.t2.deadline={top + 1} ns"])
+
+
+def test_window_beyond_the_clock_is_an_error(tmp_path):
+    p = cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), "--window", "0:1e400")
+    assert p.returncode == 2 and "--window" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_greek_mu_is_the_micro_sign():
+    a = simparc.loads(MINIMAL.read_text(encoding="utf-8"), "m.yaml", ["tasks.t1.wcet=5 \u03bcs"])
+    b = simparc.loads(MINIMAL.read_text(encoding="utf-8"), "m.yaml", ["tasks.t1.wcet=5 \u00b5s"])
+    assert a.task("t1").wcet == b.task("t1").wcet == 5000
+
+
+# --------------------------------------------------------------------------- hostile YAML
+
+BOMB = """\
+a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]
+b: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]
+c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]
+d: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]
+e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]
+f: &f [*e,*e,*e,*e,*e,*e,*e,*e,*e]
+g: &g [*f,*f,*f,*f,*f,*f,*f,*f,*f]
+h: &h [*g,*g,*g,*g,*g,*g,*g,*g,*g]
+i: &i [*h,*h,*h,*h,*h,*h,*h,*h,*h]
+duration: 1 s
+cpus: [{name: c, scheduler: edf}]
+"""
+
+
+def test_billion_laughs_is_refused_at_once(tmp_path):
+    f = tmp_path / "bomb.yaml"
+    f.write_text(BOMB)
+    t0 = time.monotonic()
+    p = cli("validate", str(f))
+    assert time.monotonic() - t0 < 20
+    assert p.returncode == 2 and "expands to" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("depth, style", [(65, "flow"), (900, "flow"), (100_000, "flow"), (65, "block"), (900, "block"), (3000, "block")])
+def test_deep_nesting_is_refused(depth, style):
+    if style == "flow":
+        text = "duration: 1 s\na: " + "[" * depth + "]" * depth + "\n"
+    else:
+        text = "duration: 1 s\na:\n" + "".join(" " * i + "-\n" for i in range(depth))
+    with pytest.raises(ConfigError, match=r"nesting|YAML syntax error"):
+        simparc.loads(text, "deep.yaml")
+
+
+def test_shallow_aliases_are_still_fine():
+    text = "duration: 1 s\ncpus: [{name: c, scheduler: edf}]\ncommon: &t {cpu: c, period: 10 ms, wcet: 1 ms}\n"
+    with pytest.raises(ConfigError, match="unknown key 'common'"):
+        simparc.loads(text, "a.yaml")  # the alias was read; the unknown section is the only issue
+
+
+def test_reads_share_no_loader_state():
+    import yaml
+
+    from simparc import yamlio
+
+    assert not any(isinstance(v, yaml.constructor.BaseConstructor) for v in vars(yamlio).values())
+    for _ in range(3):
+        simparc.load(MINIMAL)
+
+
+def test_bom_crlf_and_bad_bytes(tmp_path):
+    text = MINIMAL.read_text(encoding="utf-8")
+    f = tmp_path / "bom.yaml"
+    f.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    assert simparc.load(f).task("t2").wcet == 3_000_000
+    g = tmp_path / "bytes.yaml"
+    g.write_bytes(b"duration: 1 s\ncpus: [{name: c,\xff scheduler: edf}]\n")
+    p = cli("validate", str(g))
+    assert p.returncode == 2 and f"{g}:2: not UTF-8" in p.stderr
+
+
+def test_huge_integer_literal_is_an_error(tmp_path):
+    f = tmp_path / "int.yaml"
+    f.write_text("duration: 1 s\nseed: " + "9" * 5000 + "\ncpus: [{name: c, scheduler: edf}]\n")
+    p = cli("validate", str(f))
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert os.path.basename(str(f)) in p.stderr
