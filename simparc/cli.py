@@ -226,7 +226,8 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
 @click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<study name>).")
 @click.option("-j", "--jobs", type=int, default=None, help="Worker processes (default: the core count).")
 @click.option("--dask", "dask_address", default=None, metavar="ADDRESS", help="Run on an existing Dask cluster, e.g. tcp://host:8786.")
-def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str | None) -> None:
+@click.option("--force", is_flag=True, help="Write into the output folder even if simparc did not make it.")
+def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str | None, force: bool) -> None:
     """Run a study: every grid point and seed; resumes where an interrupted run stopped."""
     import os
 
@@ -237,7 +238,14 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         study = load_study(study_file)
     except SimparcError as exc:
         fail(exc)
-    folder = Path(out) if out else Path("out") / Path(study_file).stem
+    from .config import safe_file_name
+    from .output.folder import ensure_folder
+
+    folder = Path(out) if out else Path("out") / safe_file_name(Path(study_file).stem, "study")
+    try:
+        ensure_folder(folder, "study", force, [Path(study_file), Path(study.architecture)])
+    except SimparcError as exc:
+        fail(exc)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     bar = Progress(
@@ -282,8 +290,8 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         if client is not None:
             executor.shutdown(wait=False)
             client.close()
-        else:
-            executor.shutdown(wait=False, cancel_futures=True)
+        else:  # the workers are idle or finishing their one run; waiting avoids a race at exit
+            executor.shutdown(wait=True, cancel_futures=True)
     if outcome.report.restarted:
         click.echo(f"restart: {outcome.report}", err=True)
     records = outcome.records

@@ -255,3 +255,41 @@ def test_huge_integer_literal_is_an_error(tmp_path):
     p = cli("validate", str(f))
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert os.path.basename(str(f)) in p.stderr
+
+
+# --------------------------------------------------------------------------- study folders
+
+LOOP = ROOT / "architecture" / "timing" / "integrator_loop.yaml"
+
+
+def _study_file(tmp_path: Path) -> Path:
+    f = tmp_path / "study.yaml"
+    f.write_text(
+        f"architecture: {LOOP}\nvary:\n  tasks.controller.wcet: [10 ms]\nset: {{duration: 2 s}}\nmetrics: [control.growth]\n",
+        encoding="utf-8",
+    )
+    return f
+
+
+def test_sweep_refuses_a_users_folder(tmp_path):
+    mine = tmp_path / "results"
+    mine.mkdir()
+    (mine / "results.csv").write_text("my own numbers\n")
+    before = _tree(mine)
+    p = cli("sweep", str(_study_file(tmp_path)), "-o", str(mine), "-j", "1")
+    assert p.returncode == 2 and "was not made by simparc" in p.stderr and "Traceback" not in p.stderr
+    assert _tree(mine) == before
+
+
+def test_sweep_marks_its_folder_and_resumes_into_it(tmp_path):
+    out = tmp_path / "study_out"
+    study = _study_file(tmp_path)
+    assert cli("sweep", str(study), "-o", str(out), "-j", "1").returncode == 0
+    assert json.loads((out / MARKER).read_text())["kind"] == "study"
+    p = cli("sweep", str(study), "-o", str(out), "-j", "1")
+    assert p.returncode == 0, p.stderr
+    forced = tmp_path / "forced"
+    forced.mkdir()
+    (forced / "keep.txt").write_text("k")
+    assert cli("sweep", str(study), "-o", str(forced), "-j", "1", "--force").returncode == 0
+    assert (forced / "keep.txt").read_text() == "k"  # a study writes into the folder, it deletes nothing
