@@ -315,8 +315,9 @@ def metric_problems(summary: dict[str, Any], metrics: Sequence[str]) -> dict[str
 def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()) -> dict[str, Any]:
     """One run (a top-level function: it is shipped to worker processes or Dask workers).
 
-    Returns ``summary`` (the whole summary document, ``None`` if the run failed), ``error``
-    (one line, or ``None``) and ``wall_time``; with ``metrics``, also their values.
+    Returns ``summary`` (the whole summary document; ``None`` if the run raised, what was
+    simulated if it stopped early), ``error`` (one line, or ``None``; a run that stopped early
+    is an error) and ``wall_time``; with ``metrics``, also their values.
     """
     import simparc
 
@@ -325,6 +326,9 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
         r = simparc.simulate(simparc.load(architecture, overrides))
         summary: dict[str, Any] | None = r.summary
         error = None
+        if summary is not None and summary.get("complete") is False:  # stopped early: a failed run
+            reason = (summary.get("incomplete") or {}).get("reason", "unknown reason")
+            error = f"incomplete run: {reason}".splitlines()[0]
     except Exception as exc:  # a failed run is a result, not the study's end
         summary = None
         error = f"{type(exc).__name__}: {exc}".splitlines()[0]
@@ -433,7 +437,9 @@ def _plan(study: Study, folder: Path) -> tuple[dict[str, dict[str, Any]], list[R
 
 
 def _with_metrics(study: Study, rec: dict[str, Any]) -> dict[str, Any]:
-    return {**rec, "metrics": {m: _dig(rec.get("summary"), m) for m in study.spec.metrics}}
+    """The record with the study's metrics taken from its summary (none for a failed run)."""
+    summary = None if rec.get("error") else rec.get("summary")
+    return {**rec, "metrics": {m: _dig(summary, m) for m in study.spec.metrics}}
 
 
 def _check_metrics(study: Study, summary: dict[str, Any]) -> None:
@@ -529,7 +535,7 @@ def run_study(
                 failed += 1 if rec["error"] else 0
                 if progress:
                     progress(len(records), failed, total)
-                if not checked and rec["summary"] is not None:
+                if not checked and rec["summary"] is not None and not rec["error"]:
                     checked = True
                     _check_metrics(study, rec["summary"])
             submit_more()
@@ -550,7 +556,7 @@ def write_results(study: Study, records: list[dict[str, Any]], folder: Path) -> 
     rows = []
     for rec in records:
         row = [rec["params"].get(p) for p in study.parameters] + ([rec["seed"]] if seed_col else [])
-        metrics = rec.get("metrics") or {m: _dig(rec.get("summary"), m) for m in study.spec.metrics}
+        metrics = rec.get("metrics") or _with_metrics(study, rec)["metrics"]
         row += [metrics.get(m) for m in study.spec.metrics] + [rec["wall_time"], rec["error"] or ""]
         rows.append(row)
     out = [folder / "results.csv"]
