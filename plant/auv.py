@@ -31,7 +31,7 @@ import numpy as np
 
 from .seabed import Seabed, _plain, _q
 
-__all__ = ["Hydrodynamics", "TorpedoAUV3DOF", "allocate", "thrust_to_tau"]
+__all__ = ["Hydrodynamics", "TorpedoAUV3DOF", "allocate", "check_params", "thrust_to_tau"]
 
 Quantity = Callable[[Any, str], float]
 
@@ -64,6 +64,36 @@ INITIAL: dict[str, tuple[str, float]] = {
     "heave": ("speed", 0.0),
     "pitch_rate": ("angle", 0.0),  # rad/s
 }
+
+
+#: coefficients that must be > 0 (masses, inertia, the hull) and >= 0 (damping)
+POSITIVE = ("m11", "m22", "m33", "length", "radius")
+NON_NEGATIVE = ("d_u0", "d_u_exp", "d_uu", "d_w", "d_ww", "d_wu", "d_q", "d_qq")
+
+
+def check_params(overrides: Mapping[str, float]) -> None:
+    """``ValueError((key,), message)`` unless the coefficients (the defaults with ``overrides``)
+    describe a vehicle: finite, positive masses and hull, non-negative damping, a positive
+    definite mass matrix, a hull longer than its diameter, distinct thruster positions."""
+    p = {k: v for k, (_, v) in PARAMS.items()}
+    p.update(overrides)
+    for k in overrides:
+        if not math.isfinite(p[k]):
+            raise ValueError((k,), f"must be finite, got {p[k]!r}")
+    for k in POSITIVE:
+        if p[k] <= 0:
+            raise ValueError((k,), f"must be positive, got {p[k]:g}")
+    for k in NON_NEGATIVE:
+        if p[k] < 0:
+            raise ValueError((k,), f"a damping coefficient must not be negative, got {p[k]:g}")
+    if p["m11"] * p["m33"] - p["m13"] ** 2 <= 0:
+        raise ValueError(("m13" if "m13" in overrides else "m11",), "the mass matrix must be positive definite (m11 m33 > m13²)")
+    if p["length"] <= 2 * p["radius"]:
+        raise ValueError(
+            ("length" if "length" in overrides else "radius",), "the hull must be longer than its diameter (length > 2 radius)"
+        )
+    if p["x_fore"] == p["x_aft"]:
+        raise ValueError(("x_fore" if "x_fore" in overrides else "x_aft",), "the two vertical thrusters must be at different positions")
 
 
 def thrust_to_tau(f: tuple[float, float, float], x_fore: float, x_aft: float) -> tuple[float, float, float]:
@@ -169,6 +199,9 @@ class TorpedoAUV3DOF(Hydrodynamics):
                 raise ValueError((k,), f"unknown parameter {k!r}; known: {', '.join(PARAMS)}, seabed, current")
             dim = PARAMS[k][0]
             p[k] = _q(quantity, v, dim, (k,)) if dim else _q(_plain, v, "number", (k,))
+        check_params(p)
+        if not all(math.isfinite(v) for v in current):
+            raise ValueError(("current",), "must be finite")
         init = {}
         for k, v in initial.items():
             if k not in INITIAL:

@@ -14,6 +14,8 @@ import heapq
 from typing import Any
 
 from .config import Architecture, build_plant
+from .contracts import ContractError, actuator_value, call_code, route, split_timed
+from .errors import TaskCodeError
 from .kernel.plantrt import PlantRT
 from .kernel.sim import flatten, instantiate
 from .kernel.streams import stream
@@ -37,7 +39,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
     seed = m.seed if seed is None else seed
     end = m.duration
     plant_model, sensor_fns = build_plant(m.plant)
-    plant = PlantRT(None, m.plant, plant_model, end)
+    plant = PlantRT(None, m.plant, plant_model, end, m.allow_nonfinite)
     codes = {t.name: instantiate(t.code, t.params) for t in m.tasks if t.code}
     last_out: dict[str, Any] = {}
     latest: dict[str, Any] = {}  # device readings
@@ -60,6 +62,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
             activates[t.trigger].append(t.name)
     followers = {t.name: [u.name for u in m.tasks if u.trigger == t.name] for t in m.tasks}
     by_msg = {x.name: [u.name for u in m.tasks if u.trigger == x.name] for x in m.messages}
+    jobs = {t.name: 0 for t in m.tasks}
 
     def sample(name: str, now: int) -> Any:
         d = dev[name]
@@ -73,6 +76,9 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
     def run_task(name: str, now: int, trigger: tuple[str, Any] | None = None) -> None:
         t = task_by[name]
         outputs: Any = None
+        job = jobs[name]
+        jobs[name] = job + 1
+        sent: dict[str, Any] | None = None  # the value per output (the task contract); None: all
         if name in codes:
             inputs: dict[str, Any] = {}
             for x in to_task[name]:
@@ -85,13 +91,25 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
                     inputs[r] = latest.get(r) if dev[r].period else sample(r, now)
             if trigger is not None:
                 inputs[trigger[0]] = trigger[1]
-            result = codes[name](now / 1e9, inputs)
-            if t.execution_time is not None and t.execution_time.distribution == "code":
-                result = result[0]
+            names = [x.name for x in from_task[name]] + [w for w in t.writes if w in dev and dev[w].kind == "actuator"]
+            try:
+                result = call_code(codes[name], now / 1e9, inputs)
+                if t.execution_time is not None and t.execution_time.distribution == "code":
+                    result = split_timed(result)[0]
+                values = route(result, names)
+                sent = dict.fromkeys(names) if values is None else dict(zip(names, values))
+                for w in sent:
+                    if w in actuators and sent[w] is not None:
+                        sent[w] = actuator_value(sent[w], w, dev[w].inputs, m.allow_nonfinite)
+            except ContractError as exc:
+                raise TaskCodeError(name, job, now, str(exc)) from None
             outputs = result
             last_out[name] = outputs
         for x in from_task[name]:
-            mailbox[x.name] = outputs.get(x.name, outputs) if isinstance(outputs, dict) else outputs
+            value = None if sent is None else sent[x.name]
+            if sent is not None and value is None:
+                continue  # nothing sent on this message
+            mailbox[x.name] = value
             if x.irq:
                 for a in activates.get(x.irq, []):
                     run_task(a, now)
@@ -99,7 +117,9 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
                 run_task(a, now)
         for w in t.writes:
             if w in actuators:
-                actuators[w].apply(now, outputs.get(w, outputs) if isinstance(outputs, dict) else outputs)
+                value = None if sent is None else sent[w]
+                if value is not None:
+                    actuators[w].apply(now, value)
             elif w in dev:
                 sample(w, now)
         for f in followers[name]:

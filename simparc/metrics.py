@@ -16,7 +16,7 @@ from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST
 if TYPE_CHECKING:
     from .result import Result
 
-__all__ = ["stats", "summarize"]
+__all__ = ["finite_document", "stats", "summarize"]
 
 
 def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
@@ -35,6 +35,7 @@ def summarize(r: Result) -> dict[str, Any]:
     """Per task, CPU, interrupt, bus, message and chain metrics, plus the run's identity."""
     m = r.model
     end = r.end
+    span = max(end, 1)  # a run stopped at t = 0 has no time to be busy in
     jobs = r.jobs
     flags = jobs["flags"]
     out: dict[str, Any] = {
@@ -73,9 +74,9 @@ def summarize(r: Result) -> dict[str, Any]:
     for i, c in enumerate(m.cpus):
         s = r.cpu_stats[i]
         out["cpus"][c.name] = {
-            "utilization": (s["busy_task"] + s["busy_isr"]) / end,
-            "task_utilization": s["busy_task"] / end,
-            "isr_utilization": s["busy_isr"] / end,
+            "utilization": (s["busy_task"] + s["busy_isr"]) / span,
+            "task_utilization": s["busy_task"] / span,
+            "isr_utilization": s["busy_isr"] / span,
             "context_switches": s["context_switches"],
             "preemptions": s["preemptions"],
         }
@@ -90,7 +91,7 @@ def summarize(r: Result) -> dict[str, Any]:
         }
     for i, b in enumerate(m.buses):
         ports = r.bus_ports[i]
-        utils = {name: busy / end for name, busy, _ in ports}
+        utils = {name: busy / span for name, busy, _ in ports}
         out["buses"][b.name] = {
             "kind": b.kind,
             "utilization": max(utils.values()) if utils else 0.0,
@@ -116,5 +117,20 @@ def summarize(r: Result) -> dict[str, Any]:
         out["control"] = r.control
     if "ideal" in r.extra:
         out["ideal"] = r.extra["ideal"]
-    out["warnings"] = list(r.warnings)
+    notes: list[str] = []
+    out = finite_document(out, "", notes)
+    out["warnings"] = list(r.warnings) + notes
     return out
+
+
+def finite_document(doc: Any, path: str, notes: list[str]) -> Any:
+    """``doc`` with every NaN or infinite float replaced by ``None`` (JSON has no NaN); a note
+    per replacement, naming the key and the value, goes to ``notes``."""
+    if isinstance(doc, dict):
+        return {k: finite_document(v, f"{path}.{k}" if path else str(k), notes) for k, v in doc.items()}
+    if isinstance(doc, (list, tuple)):
+        return [finite_document(v, f"{path}[{i}]", notes) for i, v in enumerate(doc)]
+    if isinstance(doc, (float, np.floating)) and not math.isfinite(doc):
+        notes.append(f"{path} is {float(doc)!r}: written as null")
+        return None
+    return doc

@@ -87,7 +87,7 @@ def control_metrics(model: Any, ts: Columns, spec: Any, collided_at: int | None,
 
     out: dict[str, Any] = {}
     fn = getattr(model, "control_metrics", None)
-    if fn is not None:
+    if fn is not None and ts["t"].size:  # a run stopped at t = 0 recorded nothing to measure
         out.update(fn(ts, spec.metrics, plant_quantity, spec.record / 1e9))
     out["collided"] = collided_at is not None
     out["collision_time"] = None if collided_at is None else collided_at / 1e9
@@ -205,7 +205,10 @@ class Result:
             irq_counts=[q.count for q in sim.irqs],
             extra={}
             if sim.incomplete is None
-            else {"complete": False, "incomplete": {"reason": sim.incomplete[0], "at": sim.incomplete[1] / 1e9}},
+            else {
+                "complete": False,
+                "incomplete": {"reason": sim.incomplete[0], "at": sim.incomplete[1] / 1e9, "kind": sim.incomplete[2]},
+            },
         )
 
     @cached_property

@@ -62,7 +62,9 @@ class _Base:
         q_max: float = 10.0,
         feedforward: str = "difference",
         ff_filter: float = 0.3,
+        setpoint: str = "setpoint",
     ):
+        self.setpoint_key = setpoint
         self.ff_filter = float(ff_filter)
         self._ff = (0.0, 0.0)
         if feedforward not in ("difference", "model", "none"):
@@ -101,10 +103,14 @@ class _Base:
             )
         self.w_d = w_d
         self._t_prev = t
-        return {"e": task.e, "w_d": w_d, "wd_dot": wd_dot, "mode": mode}
+        return self._record({"e": task.e, "w_d": w_d, "wd_dot": wd_dot, "mode": mode})
 
     def _hold(self) -> dict[str, Any]:
-        return {"e": (0.0, 0.0), "w_d": self.w_d, "wd_dot": (0.0, 0.0), "mode": -1}
+        return self._record({"e": (0.0, 0.0), "w_d": self.w_d, "wd_dot": (0.0, 0.0), "mode": -1})
+
+    def _record(self, out: dict[str, Any]) -> dict[str, Any]:
+        """The signals, and the same record as the ``setpoint`` message's payload."""
+        return {**out, self.setpoint_key: dict(out)}
 
     def _ranges(self, inputs: dict[str, Any]) -> list[float | None]:
         msg = inputs.get(self.ranges_key)

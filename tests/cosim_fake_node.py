@@ -1,7 +1,10 @@
 """A misbehaving plant node for the co-simulation tests: ``python cosim_fake_node.py MODE
 ENDPOINT RUN_ID``. MODE: ``version`` (answers with another protocol version), ``malformed``
 (answers bytes that are not JSON), ``backwards`` (correct for a few steps, then its time goes
-backwards), ``silent`` (declares the key, never answers)."""
+backwards), ``silent`` (declares the key, never answers), ``fail0`` (an error reply to the first
+step, at t = 0), ``badrow`` (a row whose state is a string), ``nostate`` (a row without the
+state), ``badsteps`` (a step count that is not a number), ``badlatency`` (a sample latency that is
+a string)."""
 
 import json
 import sys
@@ -34,10 +37,19 @@ def on_query(query):
         return
     steps[0] += 1
     t = req["ops"][-1][1]
-    results = [[0.5, 0] if op[0] == "sample" else {"t": op[1], "x": 0.5, "u": 0.0} for op in req["ops"] if op[0] in ("sample", "row")]
-    if steps[0] > 5:
-        t = 1  # time goes backwards
-    query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "t": t, "results": results}).encode())
+    if mode == "fail0":
+        query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "error": "the plant failed to start"}).encode())
+        return
+    x = "abc" if mode == "badrow" and steps[0] > 3 else 0.5
+    row = {"t": 0, "u": 0.0} if mode == "nostate" and steps[0] > 3 else {"x": x, "u": 0.0}
+    latency = "soon" if mode == "badlatency" and steps[0] > 3 else 0
+    results = [[0.5, latency] if op[0] == "sample" else {**row, "t": op[1]} for op in req["ops"] if op[0] in ("sample", "row")]
+    reply = {"v": 1, "seq": seq, "t": t, "results": results}
+    if mode == "backwards" and steps[0] > 5:
+        reply["t"] = 1  # time goes backwards
+    if mode == "badsteps" and steps[0] > 3:
+        reply["steps"] = "many"
+    query.reply(query.key_expr, json.dumps(reply).encode())
 
 
 session.declare_queryable(f"simparc/{run_id}/plant", on_query)

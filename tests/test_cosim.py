@@ -182,6 +182,86 @@ def test_a_peer_lost_mid_run_stops_it_with_an_incomplete_summary(tmp_path, how):
     assert (out / "jobs.csv").exists() and (out / "timeseries.csv").exists()
 
 
+@pytest.mark.parametrize("how", ["killed", "stopped"])
+def test_a_task_node_lost_mid_run_stops_it_within_the_timeout_exit_3(tmp_path, how):
+    p = port()
+    run_id = f"tlost-{how}"
+    task = simparc_node("task", INTEGRATOR, "controller", "--listen", ep(p), "--run-id", run_id)
+    out = tmp_path / "out"
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "simparc.cli", "run", INTEGRATOR, "--cosim", "zenoh", "--local-plant", "--run-id", run_id]
+            + ["--connect", ep(p), "--listen", ep(port()), "--timeout", "2", "-o", str(out), "--no-plots"]
+            + ["--set", "tasks.controller.code=zenoh://controller", "--set", "duration=1000000s"],
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(3)  # under way: 10 jobs per simulated second, days of them
+        assert proc.poll() is None
+        task.send_signal(signal.SIGKILL if how == "killed" else signal.SIGSTOP)
+        t0 = time.monotonic()
+        _out, stderr = proc.communicate(timeout=30)
+        waited = time.monotonic() - t0
+    finally:
+        if how == "stopped":
+            task.send_signal(signal.SIGCONT)
+        stop(task)
+    assert proc.returncode == 3, stderr
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert "task node 'controller' stopped answering" in stderr and "incomplete" in stderr
+    assert waited < 2 + 2  # one timeout, not a second one for the goodbye
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] is False and s["incomplete"]["kind"] == "peer" and "stopped answering" in s["incomplete"]["reason"]
+    assert 0 < s["incomplete"]["at"] < 1000000 and s["tasks"]["controller"]["jobs"] > 10
+    assert (out / "jobs.csv").exists() and (out / "timeseries.csv").exists()
+
+
+def test_a_fault_of_remote_task_code_is_a_task_code_error_exit_2(tmp_path):
+    p = port()
+    # the node's own copy of the file makes the code fail at its first job: -"abc" * y
+    task = simparc_node(
+        "task", INTEGRATOR, "controller", "--once", "--listen", ep(p), "--run-id", "tfault", "--set", "tasks.controller.params.gain=abc"
+    )
+    try:
+        r = cosim_run(tmp_path / "out", INTEGRATOR, "tfault", [p], "--local-plant", "--set", "tasks.controller.code=zenoh://controller")
+    finally:
+        stop(task)
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.strip()
+    assert "\n" not in line and "Traceback" not in line
+    assert line.startswith("error: task 'controller' job 0 at t = 0 s: step() raised TypeError") and "task node 'controller'" in line
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["complete"] is False and s["incomplete"]["kind"] == "task"
+
+
+@pytest.mark.parametrize(
+    ("mode", "message", "at_zero"),
+    [
+        ("fail0", "plant node: the plant failed to start", True),
+        ("badrow", "has 'x' = 'abc', not a number", False),
+        ("nostate", "has no state 'x'", False),
+        ("badsteps", "'steps' is 'many', not an integer", False),
+        ("badlatency", "latency for sample 'sensor' is 'soon'", False),
+    ],
+)
+def test_malformed_plant_replies_and_a_failure_at_t0_end_the_run_cleanly(tmp_path, mode, message, at_zero):
+    p = port()
+    fake = node(sys.executable, FAKE, mode, ep(p), f"fake-{mode}")
+    try:
+        r = cosim_run(tmp_path / "out", INTEGRATOR, f"fake-{mode}", [p], "--timeout", "2")
+    finally:
+        stop(fake)
+    assert r.returncode == 3, r.stderr
+    line = r.stderr.strip()
+    assert "Traceback" not in line and "\n" not in line and message in line and "incomplete" in line, line
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["complete"] is False and s["incomplete"]["kind"] == "peer" and message in s["incomplete"]["reason"]
+    assert (s["incomplete"]["at"] == 0) == at_zero
+    assert (tmp_path / "out" / "jobs.csv").exists()
+
+
 @pytest.mark.parametrize(
     ("mode", "message"),
     [
@@ -280,6 +360,8 @@ def test_telemetry_is_published_while_the_run_goes_on(tmp_path):
             ep(w),
             "--listen",
             ep(port()),
+            "-o",
+            str(tmp_path / "out"),
         )
         assert r.returncode == 0, r.stderr
         time.sleep(0.5)

@@ -278,7 +278,7 @@ def test_sensor_latency_interrupt_and_actuator_delay():
           - {name: ready, cpu: c, handler: 100 us}
         tasks:
           - {name: acq, cpu: c, trigger: ready, wcet: 1 ms, deadline: 10 ms, reads: [sonar], writes: [motor],
-             code: "tasks.examples:Counter"}
+             code: "tests.plantcode:ConstantThrust", params: {key: motor}}
         """
     )
     s = r.samples

@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from ..contracts import ContractError
 from ..errors import PeerError
 from .protocol import PROTOCOL_VERSION, decode, encode
 
@@ -83,6 +84,8 @@ class Link:
                 raise PeerError(f"{self.who} failed: {why}")
             out = decode(rep.ok.payload.to_bytes(), self.who)
             if "error" in out:
+                if out.get("fault") == "code":  # the peer is fine; the user's code on it failed
+                    raise ContractError(f"{out['error']} (on {self.who})")
                 raise PeerError(f"{self.who}: {out['error']}")
             if out.get("seq") != self.seq:
                 raise PeerError(f"{self.who} answered request {out.get('seq')!r} instead of {self.seq}")
@@ -153,7 +156,8 @@ class Node:
                     raise PeerError(f"unknown op {op!r}")
                 self.expect += 1
             out = encode({"v": PROTOCOL_VERSION, "seq": seq, **body})
-        except (PeerError, ValueError, KeyError, TypeError, IndexError) as exc:
-            return encode({"v": PROTOCOL_VERSION, "seq": seq, "error": str(exc) or type(exc).__name__})
+        except Exception as exc:  # a bad request, or the node's plant or code failing on it: an error reply, never silence
+            fault = {"fault": "code"} if isinstance(exc, ContractError) else {}
+            return encode({"v": PROTOCOL_VERSION, "seq": seq, "error": str(exc) or type(exc).__name__, **fault})
         self.last = (seq, out)
         return out

@@ -67,9 +67,11 @@ class RemotePlant:
         res = self._flush()
         try:
             value, latency = res[-1]
-            return value, int(latency)
         except (TypeError, ValueError, IndexError):
             raise self._broke(f"the plant node's answer to sample {device!r} is not [value, latency]") from None
+        if isinstance(latency, bool) or not isinstance(latency, int) or latency < 0:
+            raise self._broke(f"the plant node's latency for sample {device!r} is {latency!r}, not a count of ns >= 0")
+        return value, latency
 
     def apply(self, device: str, t_ns: int, value: Any) -> None:
         self._ops.append(["apply", t_ns, device, value])
@@ -133,15 +135,30 @@ class RemotePlant:
         if not isinstance(results, list) or len(results) != expected:
             raise self._broke(f"the plant node returned {len(results) if isinstance(results, list) else 'no'} results for {expected} ops")
         c = rep.get("collided_at")
-        self.collided_at = c if isinstance(c, int) else None
         m = rep.get("min_clearance")
-        self.min_clearance = float(m) if isinstance(m, (int, float)) else math.inf
-        self.integration_steps = int(rep.get("steps", 0))
+        steps = rep.get("steps", 0)
+        if c is not None and not _integer(c):
+            raise self._broke(f"the plant node's 'collided_at' is {c!r}, not a time in ns or null")
+        if m is not None and not _number(m):
+            raise self._broke(f"the plant node's 'min_clearance' is {m!r}, not a number or null")
+        if not _integer(steps):
+            raise self._broke(f"the plant node's 'steps' is {steps!r}, not an integer")
+        self.collided_at = c
+        self.min_clearance = float(m) if m is not None else math.inf
+        self.integration_steps = steps
         samples = []
         for op, res in zip((op for op in ops if op[0] in ("sample", "row")), results):
             if op[0] == "row":
                 if not isinstance(res, dict):
                     raise self._broke("the plant node's row is not an object")
+                if res.get("t") != op[1] or not _integer(res.get("t")):
+                    raise self._broke(f"the plant node's row for t = {op[1]} ns has t = {res.get('t')!r}")
+                missing = next((n for n in self.model.STATE if n not in res), None)
+                if missing is not None:
+                    raise self._broke(f"the plant node's row at t = {op[1]} ns has no state {missing!r}")
+                bad = next((k for k, v in res.items() if v is not None and not _number(v)), None)
+                if bad is not None:
+                    raise self._broke(f"the plant node's row at t = {op[1]} ns has {bad!r} = {res[bad]!r}, not a number")
                 res.update(self._probed.pop(0))
                 self.rows.append(res)
                 for listener in self.listeners:
@@ -149,6 +166,14 @@ class RemotePlant:
             else:
                 samples.append(res)
         return samples
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 class PlantNode:

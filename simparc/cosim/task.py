@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..config import Architecture, ExecCode
+from ..contracts import call_code, split_timed
 from ..errors import PeerError
 from ..kernel.sim import instantiate
 from .link import Link
@@ -25,26 +26,31 @@ class RemoteCode:
         self.task = task
         self.timed = timed
         self.closed = False
+        self.broken = False  # the node failed: no bye (it would only wait out another timeout)
         link.request({"op": "hello", "run": run_id, "task": task}, waiting="is not there")
 
     def __call__(self, t: float, inputs: dict[str, Any]) -> Any:
         t_ns = round(t * 1e9)
-        rep = self.link.request({"op": "step", "t": t_ns, "inputs": inputs})
-        rt = rep.get("t")
-        if not isinstance(rt, int) or rt != t_ns:
-            raise PeerError(f"{self.link.who} answered for t = {rt!r} ns instead of {t_ns} ns")
-        if "outputs" not in rep:
-            raise PeerError(f"{self.link.who}'s reply has no 'outputs'")
-        if self.timed:
-            seconds = rep.get("execution_time")
-            if not isinstance(seconds, (int, float)):
-                raise PeerError(f"{self.link.who} must return 'execution_time' (the task's execution time comes from its code)")
-            return rep["outputs"], float(seconds)
-        return rep["outputs"]
+        try:
+            rep = self.link.request({"op": "step", "t": t_ns, "inputs": inputs})
+            rt = rep.get("t")
+            if not isinstance(rt, int) or rt != t_ns:
+                raise PeerError(f"{self.link.who} answered for t = {rt!r} ns instead of {t_ns} ns")
+            if "outputs" not in rep:
+                raise PeerError(f"{self.link.who}'s reply has no 'outputs'")
+            if self.timed:
+                seconds = rep.get("execution_time")
+                if isinstance(seconds, bool) or not isinstance(seconds, (int, float)):
+                    raise PeerError(f"{self.link.who} must return 'execution_time' (the task's execution time comes from its code)")
+                return rep["outputs"], float(seconds)
+            return rep["outputs"]
+        except PeerError:
+            self.broken = True
+            raise
 
     def close(self) -> None:
         """Say bye (best effort)."""
-        if not self.closed:
+        if not self.closed and not self.broken:
             self.closed = True
             try:
                 self.link.request({"op": "bye"})
@@ -83,14 +89,8 @@ class TaskNode:
         inputs = req.get("inputs")
         if not isinstance(inputs, dict):
             raise PeerError("step needs an 'inputs' object")
-        try:
-            out = self.code(t / 1e9, inputs)
-        except Exception as exc:  # the user's code: anything
-            raise PeerError(f"task {self.spec.name!r} at t = {t / 1e9:.9f} s: code raised {type(exc).__name__}: {exc}") from None
+        out = call_code(self.code, t / 1e9, inputs)  # a ContractError: an error reply with "fault": "code"
         if self.timed:
-            try:
-                out, seconds = out
-            except (TypeError, ValueError):
-                raise PeerError(f"task {self.spec.name!r}: its code must return (outputs, seconds)") from None
-            return {"t": t, "outputs": out, "execution_time": float(seconds)}
+            out, seconds = split_timed(out)
+            return {"t": t, "outputs": out, "execution_time": seconds}
         return {"t": t, "outputs": out}

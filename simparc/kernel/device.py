@@ -110,8 +110,9 @@ class SensorRT:
 class ActuatorRT:
     """Runtime of an actuator device."""
 
-    def __init__(self, sim: Simulator, index: int, name: str, model: ActuatorModel, delay: int):
+    def __init__(self, sim: Simulator, index: int, name: str, model: ActuatorModel, delay: int, inputs: tuple[str, ...] = ()):
         self.sim = sim
+        self.inputs = inputs  # the plant inputs it drives (commands are checked against them)
         self.env = sim.env
         self.index = index
         self.name = name

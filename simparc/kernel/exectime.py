@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import ExecCode, ExecEmpirical, ExecNormal, ExecUniform, ExecutionTime
 
-__all__ = ["ExecSampler", "scale"]
+__all__ = ["ExecSampler", "scale", "truncated_normal"]
 
 _BATCH = 4096
 
@@ -23,6 +23,30 @@ def scale(ns: int, speed: float) -> int:
     if speed == 1.0:
         return ns
     return max(1, math.ceil(Fraction(ns) / Fraction(speed)))
+
+
+def truncated_normal(rng: np.random.Generator, mean: float, std: float, lo: int, hi: int, size: int) -> np.ndarray:
+    """``size`` integers (ns): a normal(mean, std) rounded to the nanosecond, conditioned on
+    landing in [lo, hi]. Sampled by inverting the CDF in log space (one uniform per value, no
+    rejection loop), so an interval far in a tail costs the same as any other."""
+    from scipy.special import log_ndtr, ndtri_exp
+
+    if std <= 0:
+        return np.full(size, min(max(round(mean), lo), hi), dtype=np.int64)
+    # the rounded value lies in [lo, hi] iff the continuous one lies in [lo - 1/2, hi + 1/2]
+    a = (lo - 0.5 - mean) / std
+    b = (hi + 0.5 - mean) / std
+    flip = a > 0  # an upper tail is sampled as the mirrored lower tail, where log Φ is accurate
+    if flip:
+        a, b = -b, -a
+    la, lb = log_ndtr(a), log_ndtr(b)
+    u = rng.random(size)
+    # Φ(z) = u Φ(b) + (1 - u) Φ(a), in logs: log Φ(b) + log(u + (1 - u) e^(log Φ(a) - log Φ(b)))
+    z = ndtri_exp(lb + np.log(u + (1.0 - u) * np.exp(la - lb)))
+    z = np.clip(z, a, b)
+    if flip:
+        z = -z
+    return np.clip(np.rint(mean + std * z), lo, hi).astype(np.int64)
 
 
 class ExecSampler:
@@ -64,8 +88,8 @@ class ExecSampler:
         return v
 
     def from_seconds(self, seconds: float) -> int:
-        """An execution time reported by the task's code, capped to [1 ns, wcet]."""
-        ns = min(max(1, round(seconds * 1e9)), self.wcet)
+        """An execution time reported by the task's code (finite, >= 0), capped to [1 ns, wcet]."""
+        ns = min(max(1, round(min(seconds, self.wcet / 1e9) * 1e9)), self.wcet)
         return scale(ns, self.speed)
 
     def _refill(self) -> None:
@@ -75,11 +99,7 @@ class ExecSampler:
             raw = rng.integers(m.min, m.max + 1, size=_BATCH)
         elif isinstance(m, ExecNormal):
             hi = m.max if m.max is not None else self.wcet
-            out = np.empty(0, dtype=np.int64)
-            while out.size < _BATCH:
-                x = np.rint(rng.normal(m.mean, m.std, size=_BATCH)).astype(np.int64)
-                out = np.concatenate([out, x[(x >= m.min) & (x <= hi)]])
-            raw = out[:_BATCH]
+            raw = truncated_normal(rng, m.mean, m.std, m.min, hi, _BATCH)
         elif isinstance(m, ExecEmpirical):
             raw = rng.choice(np.asarray(m.samples, dtype=np.int64), size=_BATCH)
         else:  # pragma: no cover - fixed and code never refill

@@ -26,6 +26,7 @@ from typing import Any
 from simpy.events import Timeout
 
 from ..config import Architecture, PlantSpec
+from ..errors import PlantError
 
 __all__ = ["CLOSING_SPEED", "DeviceActuator", "DeviceSensor", "PlantActuator", "PlantRT", "build_plant_rt"]
 
@@ -36,8 +37,11 @@ CLOSING_SPEED = 20.0
 class PlantRT:
     """The plant's state on the virtual clock."""
 
-    def __init__(self, env: Any, spec: PlantSpec, model: Any, end: int):
+    def __init__(self, env: Any, spec: PlantSpec, model: Any, end: int, allow_nonfinite: bool = False):
         self.env = env
+        #: let NaN/inf through (else a non-finite state is a ``PlantError`` at the instant it appears)
+        self.allow_nonfinite = allow_nonfinite
+        self.failed = False  # a PlantError was raised: the state stays as it was before
         self.spec = spec
         self.model = model
         self.f = model.derivatives
@@ -117,25 +121,43 @@ class PlantRT:
         return y
 
     def advance(self, t_ns: int) -> None:
-        """Integrate the plant up to ``t_ns`` with the commands held."""
-        if t_ns <= self.t:
+        """Integrate the plant up to ``t_ns`` with the commands held. A state that becomes NaN
+        or infinite, or a model that raises, is a ``PlantError`` at ``t_ns``; the plant then
+        stays where it was (``failed``)."""
+        if t_ns <= self.t or self.failed:
             return
         t0, t1 = self.t / 1e9, t_ns / 1e9
         y0 = self.s
         act0 = list(self.act)
-        y1 = self._integrate(y0, t0, t1, act0)
-        if self.clearance is not None and self.collided_at is None and t1 >= self._next_check:
-            c = self.clearance(y1)
-            self.min_clearance = min(self.min_clearance, c)
-            # the clearance cannot shrink faster than CLOSING_SPEED: no check is needed before
-            # it could reach zero; within the last metre every segment is checked, so that a
-            # crossing is always located inside the segment just integrated
-            self._next_check = t1 + max(0.0, (c - 1.0) / CLOSING_SPEED)
-            if c <= 0:
-                self.collided_at = self._locate_collision(y0, t0, t1, act0)
+        try:
+            y1 = self._integrate(y0, t0, t1, act0)
+            total = sum(y1)
+            if total - total != 0 and not self.allow_nonfinite:  # NaN or inf somewhere
+                bad = next(i for i, v in enumerate(y1) if not math.isfinite(v))
+                raise self._fail(
+                    t_ns,
+                    f"the state {self.model.STATE[bad]} became {y1[bad]!r} (set allow_nonfinite: true to let non-finite values through)",
+                )
+            if self.clearance is not None and self.collided_at is None and t1 >= self._next_check:
+                c = self.clearance(y1)
+                self.min_clearance = min(self.min_clearance, c)
+                # the clearance cannot shrink faster than CLOSING_SPEED: no check is needed before
+                # it could reach zero; within the last metre every segment is checked, so that a
+                # crossing is always located inside the segment just integrated
+                self._next_check = t1 + max(0.0, (c - 1.0) / CLOSING_SPEED)
+                if c <= 0:
+                    self.collided_at = self._locate_collision(y0, t0, t1, act0)
+        except PlantError:
+            raise
+        except Exception as exc:  # the model's code: anything
+            raise self._fail(t_ns, f"the model raised {type(exc).__name__}: {exc}") from None
         self.s = y1
         self.act = self._inputs_at(act0, t0, t1) if self._has_lag else list(self.cmd)
         self.t = t_ns
+
+    def _fail(self, t_ns: int, message: str) -> PlantError:
+        self.failed = True
+        return PlantError(t_ns, message)
 
     def _locate_collision(self, y0: list[float], t0: float, t1: float, act0: Sequence[float]) -> int:
         lo, hi = t0, t1
@@ -156,7 +178,7 @@ class PlantRT:
         self.advance(t_ns)
         for i, v in zip(indices, values):
             v = float(v)
-            if limit is not None:
+            if limit is not None and v == v:  # NaN (allowed by allow_nonfinite) is not clamped
                 v = max(-limit, min(limit, v))
             self.cmd[i] = v
             if not self.tau[i]:
@@ -168,8 +190,11 @@ class PlantRT:
         """Device ``device`` measures the plant at ``t_ns``: (value, answer latency in ns)."""
         fn, rng = self.sensors[device]
         self.advance(t_ns)
-        value, latency = fn(t_ns / 1e9, self.s, rng)
-        return value, max(0, round(latency * 1e9))
+        try:
+            value, latency = fn(t_ns / 1e9, self.s, rng)
+            return value, max(0, round(latency * 1e9))
+        except Exception as exc:  # the model's sensor code: anything
+            raise self._fail(t_ns, f"sensor {device!r} raised {type(exc).__name__}: {exc}") from None
 
     def apply(self, device: str, t_ns: int, value: Any) -> None:
         """Actuator ``device`` takes the command ``value`` at ``t_ns``."""
@@ -268,7 +293,7 @@ def build_plant_rt(env: Any, model: Architecture, seed: int, end: int) -> PlantR
 
     assert model.plant is not None
     plant_model, fns = build_plant(model.plant)
-    p = PlantRT(env, model.plant, plant_model, end)
+    p = PlantRT(env, model.plant, plant_model, end, model.allow_nonfinite)
     for d in model.devices:
         if d.sensor is not None:
             p.sensors[d.name] = (fns[d.sensor], stream(seed, "sensor", d.name))

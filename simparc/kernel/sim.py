@@ -18,7 +18,8 @@ import simpy
 from simpy.events import Event, Timeout
 
 from ..config import Architecture, Task, resolve_code
-from ..errors import PeerError, SimparcError
+from ..contracts import ContractError, actuator_value, call_code, route, split_timed
+from ..errors import PeerError, RunError, SimparcError, TaskCodeError
 from .bus import BusRT
 from .cpu import CpuRT
 from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
@@ -37,7 +38,8 @@ LATE = 2  # SimPy priority after NORMAL: dispatch decisions come last at an inst
 
 
 class SimulationError(SimparcError):
-    """The user's task code failed during a run."""
+    """The architecture cannot be simulated as given (remote code without a co-simulation,
+    task code whose constructor fails); nothing has run yet."""
 
 
 class Job:
@@ -53,6 +55,7 @@ class Job:
         "outputs",
         "release",
         "remaining",
+        "sends",
         "split",
         "start",
         "task",
@@ -72,6 +75,7 @@ class Job:
         self.done = False
         self.split = False
         self.outputs: Any = None
+        self.sends: list[Any] | None = None  # per output of the task (messages, then actuators)
         self.origins: dict[int, int] | None = None
         self.trigger_data: Any = None
 
@@ -235,6 +239,9 @@ class TaskRT:
         self.in_devs: list[SensorRT] = []
         self.out_msgs: list[MessageRT] = []
         self.out_devs: list[Any] = []
+        self.out_names: list[str] = []  # the keys its code must return: messages, then actuators
+        self.out_inputs: list[tuple[str, ...]] = []  # the plant inputs each output drives (() if none)
+        self.allow_nonfinite = sim.model.allow_nonfinite
         self.followers: list[TaskRT] = []
         self.chain_head = False
         self.chain_ends: list[tuple[int, int]] = []  # (chain index, head task index)
@@ -354,31 +361,50 @@ class TaskRT:
         if job.trigger_data is not None:
             inputs[job.trigger_data[0]] = job.trigger_data[1]
         try:
-            result = code(now / 1e9, inputs)
-        except Exception as exc:
-            raise SimulationError(
-                f"task {self.name!r} job {job.index} at t={now / 1e9:.9f} s: code raised {type(exc).__name__}: {exc}"
-            ) from exc
-        if self.sampler.from_code:
-            try:
-                result, seconds = result
-                job.remaining = self.sampler.from_seconds(float(seconds))
-            except (TypeError, ValueError):
-                raise SimulationError(f"task {self.name!r}: execution_time 'code' needs the code to return (outputs, seconds)") from None
+            result = call_code(code, now / 1e9, inputs)
+            if self.sampler.from_code:
+                result, seconds = split_timed(result)
+                job.remaining = self.sampler.from_seconds(seconds)
+            job.sends = self._route(result)
+        except ContractError as exc:
+            raise TaskCodeError(self.name, job.index, now, str(exc)) from None
         job.outputs = result
+
+    def _route(self, outputs: Any) -> list[Any] | None:
+        """The value for each output of the task (see ``simparc.contracts``), commands checked."""
+        sends = route(outputs, self.out_names)
+        if sends is not None:
+            for i, inputs in enumerate(self.out_inputs):
+                if inputs and sends[i] is not None:
+                    sends[i] = actuator_value(sends[i], self.out_names[i], inputs, self.allow_nonfinite)
+        return sends
 
     def write(self, job: Job, now: int) -> None:
         """The job's outputs appear: messages sent, actuators commanded, followers released."""
         outputs = job.outputs
         self.last_outputs = outputs
-        for msg in self.out_msgs:
-            value = outputs.get(msg.name, outputs) if isinstance(outputs, dict) else outputs
-            self.sim.send(msg, value, job.origins, now)
-        for dev in self.out_devs:
-            if isinstance(dev, ActuatorRT):
-                dev.command(now, outputs.get(dev.name, outputs) if isinstance(outputs, dict) else outputs)
-            else:
-                dev.request(now)
+        if self.code is None:  # timing only: messages and commands without data
+            for msg in self.out_msgs:
+                self.sim.send(msg, None, job.origins, now)
+            for dev in self.out_devs:
+                if isinstance(dev, ActuatorRT):
+                    dev.command(now, None)
+                else:
+                    dev.request(now)
+        else:
+            sends = job.sends  # None: the code returned None, nothing is sent
+            if sends is not None:
+                for msg, value in zip(self.out_msgs, sends):
+                    if value is not None:
+                        self.sim.send(msg, value, job.origins, now)
+            k = len(self.out_msgs)
+            for dev in self.out_devs:
+                if isinstance(dev, ActuatorRT):
+                    if sends is not None and sends[k] is not None:
+                        dev.command(now, sends[k])
+                    k += 1
+                else:
+                    dev.request(now)
         for f in self.followers:
             f.release(now, job.origins, (self.name, outputs))
         if self.chain_ends and job.origins:
@@ -434,8 +460,9 @@ class Simulator:
         self.model = model
         self._plant_factory = plant
         self._codes = dict(codes or {})
-        #: (reason, virtual time) when a co-simulation peer failed and the run stopped early
-        self.incomplete: tuple[str, int] | None = None
+        #: (reason, virtual time, kind) when the run stopped early: a co-simulation peer failed
+        #: (kind "peer"), the task code broke its contract ("task") or the plant failed ("plant")
+        self.incomplete: tuple[str, int, str] | None = None
         self.seed = model.seed if seed is None else seed
         self.env = simpy.Environment()
         self.end = model.duration if end is None else end
@@ -496,7 +523,7 @@ class Simulator:
                 model = sensors.get(d.name) or FixedLatencySensor(d.latency)
                 self.devices.append(SensorRT(self, i, d.name, model, d.period, d.offset, irq_by.get(d.irq) if d.irq else None))
             else:
-                self.devices.append(ActuatorRT(self, i, d.name, actuators.get(d.name) or NullActuator(), d.delay))
+                self.devices.append(ActuatorRT(self, i, d.name, actuators.get(d.name) or NullActuator(), d.delay, d.inputs))
         dev_by = {d.name: d for d in self.devices}
         self.msgs: list[MessageRT] = []
         for i, x in enumerate(m.messages):
@@ -527,7 +554,10 @@ class Simulator:
             elif tm.code is not None:
                 if tm.code.startswith("zenoh://"):
                     raise SimulationError(f"task {tm.name!r}: its code is remote ({tm.code}): run with --cosim zenoh")
-                t.code = instantiate(tm.code, tm.params)
+                try:
+                    t.code = instantiate(tm.code, tm.params)
+                except Exception as exc:  # the user's constructor: anything
+                    raise SimulationError(f"task {tm.name!r}: {tm.code} could not be created: {type(exc).__name__}: {exc}") from None
             if tm.trigger is not None:
                 if tm.trigger in irq_by:
                     if t not in irq_by[tm.trigger].activates:
@@ -542,6 +572,8 @@ class Simulator:
             for w in tm.writes:
                 if w in dev_by:
                     t.out_devs.append(dev_by[w])
+            t.out_names = [x.name for x in t.out_msgs] + [d.name for d in t.out_devs if isinstance(d, ActuatorRT)]
+            t.out_inputs = [()] * len(t.out_msgs) + [d.inputs for d in t.out_devs if isinstance(d, ActuatorRT)]
         for ci, ch in enumerate(m.chains):
             head = task_by[ch.tasks[0]]
             head.chain_head = True
@@ -674,9 +706,9 @@ class Simulator:
                     at = min(stop, at + step)
                     env.run(until=at)
                     progress(at / stop)
-        except PeerError as exc:
+        except (PeerError, RunError) as exc:
             # what was simulated up to the failure is kept, and marked incomplete
-            self.incomplete = (str(exc), env.now)
+            self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
             self.end = env.now
         unfinished: list[Job] = []
         for c in self.cpus:
