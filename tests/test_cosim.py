@@ -173,7 +173,7 @@ def test_a_peer_lost_mid_run_stops_it_with_an_incomplete_summary(tmp_path, how):
         stop(plant)
     assert proc.returncode == 3, stderr
     assert "Traceback" not in stderr
-    assert "plant node stopped answering" in stderr and "incomplete" in stderr
+    assert "plant node stopped answering" in stderr and "incomplete" in stderr, stderr
     assert waited < 2 + 10
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] is False and "stopped answering" in s["incomplete"]["reason"]

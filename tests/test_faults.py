@@ -268,6 +268,7 @@ def test_allow_nonfinite_lets_nan_through_and_the_summary_writes_null(run, tmp_p
     ts = (tmp_path / "out" / "timeseries.csv").read_text().splitlines()
     assert ts[-1].split(",")[1] == ""  # x became NaN (empty in the CSV): not clamped to the saturation
     assert "Traceback" not in err
+    assert any("written as null" in w for w in s["warnings"])  # a NaN metric, and still valid JSON
 
 
 def test_a_non_finite_plant_state_stops_the_run_at_that_instant(run, tmp_path):

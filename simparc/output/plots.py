@@ -50,6 +50,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     import matplotlib.pyplot as plt
 
     a, b = window or default_window(r)
+    b = max(b, a + 1)  # a run stopped at t = 0 still gets an axis
     m = r.model
     rows: list[str] = []
     for c in m.cpus:
