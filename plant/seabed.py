@@ -22,7 +22,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Seabed", "random_segments"]
+__all__ = ["MAX_LENGTH", "Seabed", "random_segments"]
+
+#: the longest line, arc radius or random profile accepted, metres (1000 km)
+MAX_LENGTH = 1e6
 
 Quantity = Callable[[Any, str], float]
 
@@ -73,11 +76,16 @@ class Seabed:
             r = spec["random"]
             if not isinstance(r, Mapping):
                 raise ValueError(("random",), "expected a mapping {seed, length, max_break}")
-            segs = random_segments(
-                int(r.get("seed", 0)),
-                _q(quantity, r.get("length", 2000.0), "length", ("random", "length")),
-                _q(quantity, r.get("max_break", math.radians(45)), "angle", ("random", "max_break")),
-            )
+            seed = r.get("seed", 0)
+            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+                raise ValueError(("random", "seed"), "expected a non-negative integer")
+            length = _q(quantity, r.get("length", 2000.0), "length", ("random", "length"))
+            if not 0 < length <= MAX_LENGTH:
+                raise ValueError(("random", "length"), f"must be positive and at most {MAX_LENGTH:g} m")
+            max_break = _q(quantity, r.get("max_break", math.radians(45)), "angle", ("random", "max_break"))
+            if not 0 <= max_break <= math.radians(100) + 1e-9:
+                raise ValueError(("random", "max_break"), "must be within 0 to 100 deg")
+            segs = random_segments(seed, length, max_break)
             return cls.from_segments(x0, z0, slope, segs)
         segs_in = spec.get("segments")
         if not isinstance(segs_in, Sequence) or isinstance(segs_in, str) or not segs_in:
@@ -95,17 +103,20 @@ class Seabed:
                 raise ValueError(("segments", i, sorted(extra)[0]), f"unknown key {sorted(extra)[0]!r}")
             if kind == "line":
                 length = _q(quantity, seg["line"], "length", ("segments", i, "line"))
-                if length <= 0:
-                    raise ValueError(("segments", i, "line"), "must be positive")
+                if not 0 < length <= MAX_LENGTH:
+                    raise ValueError(("segments", i, "line"), f"must be positive and at most {MAX_LENGTH:g} m")
                 sl = _q(quantity, seg["slope"], "angle", ("segments", i, "slope")) if "slope" in seg else None
                 segs.append(("line", length, sl))
             elif kind == "arc":
                 radius = _q(quantity, seg["arc"], "length", ("segments", i, "arc"))
-                if radius <= 0:
-                    raise ValueError(("segments", i, "arc"), "must be positive")
+                if not 0 < radius <= MAX_LENGTH:
+                    raise ValueError(("segments", i, "arc"), f"must be positive and at most {MAX_LENGTH:g} m")
                 if "angle" not in seg:
                     raise ValueError(("segments", i), "an arc needs an angle")
-                segs.append(("arc", radius, _q(quantity, seg["angle"], "angle", ("segments", i, "angle"))))
+                phi = _q(quantity, seg["angle"], "angle", ("segments", i, "angle"))
+                if abs(phi) > math.pi + 1e-12:
+                    raise ValueError(("segments", i, "angle"), "an arc turns the slope by at most ±180 deg")
+                segs.append(("arc", radius, phi))
             else:
                 d = _q(quantity, seg["break"], "angle", ("segments", i, "break"))
                 if abs(d) > math.radians(100) + 1e-9:
@@ -259,7 +270,10 @@ def random_segments(seed: int, length: float, max_break: float) -> list[tuple[st
 
 def _q(quantity: Quantity, value: Any, dimension: str, path: tuple[Any, ...]) -> float:
     try:
-        return float(quantity(value, dimension))
+        v = float(quantity(value, dimension))
     except ValueError as exc:
         msg = exc.args[-1] if exc.args else str(exc)
         raise ValueError(path, str(msg)) from None
+    if not math.isfinite(v) or abs(v) > 1e12:
+        raise ValueError(path, "out of range")
+    return v

@@ -133,7 +133,33 @@ def op_huge_list(doc: Any, rnd: random.Random) -> None:
         _parent(doc, p)[p[-1]] = [rnd.choice([1, "1 ms", None])] * rnd.choice([100, 20_000])
 
 
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)(.*)$")
+
+
+def op_scale(doc: Any, rnd: random.Random) -> None:
+    """Scale a number, or the number of a quantity, keeping its unit: plausible-looking values
+    at the edges (zero, negative, tiny, huge)."""
+    paths = [
+        p
+        for p in _paths(doc)
+        if (isinstance(v := _parent(doc, p)[p[-1]], (int, float)) and not isinstance(v, bool)) or (isinstance(v, str) and _NUMBER.match(v))
+    ]
+    if not paths:
+        return
+    p = rnd.choice(paths)
+    v = _parent(doc, p)[p[-1]]
+    factor = rnd.choice([0, -1, 1e-12, 1e-6, 1e-3, 0.5, 2, 10, 1e3, 1e6, 1e12, 1e20])
+    if isinstance(v, str):
+        m = _NUMBER.match(v)
+        assert m is not None
+        _parent(doc, p)[p[-1]] = f"{float(m.group(1)) * factor:g}{m.group(2)}"
+    else:
+        _parent(doc, p)[p[-1]] = v * factor
+
+
 DATA_OPS: dict[str, Callable[[Any, random.Random], None]] = {
+    "scale": op_scale,
+    "scale2": op_scale,
     "delete": op_delete,
     "retype": op_retype,
     "dangle": op_dangle,
@@ -301,7 +327,7 @@ def max_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def campaign(n: int, seed: int) -> int:
+def campaign(n: int, seed: int, memory_mb: float = 1000.0) -> int:
     """Run ``n`` mutants and print the outcome table; the number of rule violations."""
     rnd = random.Random(seed)
     table: collections.Counter[str] = collections.Counter()
@@ -310,8 +336,12 @@ def campaign(n: int, seed: int) -> int:
     for i in range(n):
         src = rnd.choice(SHIPPED)
         data, ops = mutate(src, rnd, rnd.randint(0, 3), rnd.randint(0, 2))
+        rss0 = max_rss_mb()
         try:
             table[check_mutant(data, src.stem)] += 1
+            if max_rss_mb() - rss0 > memory_mb:
+                table["memory blowup"] += 1
+                broken.append((i, src.name, ops, f"peak RSS grew by {max_rss_mb() - rss0:.0f} MB"))
         except Timeout as exc:
             table["hang"] += 1
             broken.append((i, src.name, ops, str(exc)))
@@ -323,7 +353,7 @@ def campaign(n: int, seed: int) -> int:
             broken.append((i, src.name, ops, f"{type(exc).__name__}: {exc}"[:300]))
     print(f"{n} mutants of {len(SHIPPED)} shipped files, seed {seed}, {time.monotonic() - t0:.0f} s, peak RSS {max_rss_mb():.0f} MB")
     print("| outcome | count |\n|---|---|")
-    for k in ("error", "ok", "traceback", "hang", "rule broken"):
+    for k in ("error", "ok", "traceback", "hang", "memory blowup", "rule broken"):
         print(f"| {k} | {table[k]} |")
     for b in broken[:50]:
         print("  ", *b)

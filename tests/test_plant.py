@@ -188,6 +188,22 @@ BAD = [
         "the plant has no input 'rudder'",
     ),
     ("bad integrator", "INTEGRATOR", "{method: euler}", "plant.integrator.method", "'euler' is not allowed"),
+    (
+        "seabed arc turning too far",
+        "[{line: 5000 m}]",
+        "[{line: 5000 m}, {arc: 100 m, angle: -4.5e7 deg}]",
+        "plant.params.seabed.segments[1].angle",
+        "at most ±180 deg",
+    ),
+    ("negative seabed arc", "[{line: 5000 m}]", "[{arc: -5 m, angle: 10 deg}]", "plant.params.seabed.segments[0].arc", "must be positive"),
+    ("endless seabed line", "[{line: 5000 m}]", "[{line: 1e9 m}]", "plant.params.seabed.segments[0].line", "at most 1e+06 m"),
+    (
+        "endless random seabed",
+        "{start: [0 m, 100 m], segments: [{line: 5000 m}]}",
+        "{start: [0 m, 100 m], random: {seed: 1, length: 1e12 m}}",
+        "plant.params.seabed.random.length",
+        "at most 1e+06 m",
+    ),
 ]
 
 
