@@ -130,6 +130,9 @@ def find_margin(
             sets = [*overrides, f"{path}={value}", f"seed={base.seed + s}"]
             summary = simparc.simulate(simparc.load(file, sets)).summary
             count[0] += 1
+            if summary.get("complete") is False:  # a fault in the code or the plant: no verdict
+                why = (summary.get("incomplete") or {}).get("reason", "unknown reason")
+                raise ValueError(f"the run with {path} = {value}, seed {base.seed + s} stopped early: {why}")
             if count[0] == 1:
                 problem = metric_problems(summary, [criterion.metric]).get(criterion.metric)
                 if problem:

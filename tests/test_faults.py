@@ -394,3 +394,15 @@ def test_a_far_tail_execution_time_does_not_hang_the_run(run):
     code, _o, err, s = run(text)
     assert code == 0, err
     assert 0.0014 <= s["tasks"]["t"]["response_time"]["min"] <= s["tasks"]["t"]["response_time"]["max"] <= 0.00141
+
+
+def test_margin_stops_at_a_run_that_faulted(tmp_path, monkeypatch):
+    """A run stopped by a fault gives no verdict: margin says so instead of bisecting on it."""
+    from simparc.margin import find_margin, parse_criterion
+
+    (tmp_path / "faultcode.py").write_text(FAULTS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    f = tmp_path / "arch.yaml"
+    f.write_text(loop("Raises", after=3))
+    with pytest.raises(ValueError, match=r"stopped early: task 'ctl' job 3 .*ZeroDivisionError"):
+        find_margin(f, "tasks.ctl.wcet", parse_criterion("control.final_error", ">= 1"), "1 ms", "9 ms")
