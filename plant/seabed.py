@@ -69,6 +69,9 @@ class Seabed:
             raise ValueError(("start",), "expected [x, depth]")
         x0 = _q(quantity, start[0], "length", ("start", 0))
         z0 = _q(quantity, start[1], "length", ("start", 1))
+        for k, v in enumerate((x0, z0)):
+            if abs(v) > MAX_LENGTH:
+                raise ValueError(("start", k), f"must be within ±{MAX_LENGTH:g} m")
         slope = _q(quantity, spec.get("slope", 0.0), "angle", ("slope",))
         if "random" in spec:
             if "segments" in spec:
@@ -274,6 +277,6 @@ def _q(quantity: Quantity, value: Any, dimension: str, path: tuple[Any, ...]) ->
     except ValueError as exc:
         msg = exc.args[-1] if exc.args else str(exc)
         raise ValueError(path, str(msg)) from None
-    if not math.isfinite(v) or abs(v) > 1e12:
-        raise ValueError(path, "out of range")
+    if not math.isfinite(v):
+        raise ValueError(path, "must be finite")
     return v
