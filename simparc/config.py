@@ -249,6 +249,9 @@ class Task(_Model):
     period: PositiveDuration | None = None
     offset: NonNegativeDuration = 0
     jitter: NonNegativeDuration = Field(0, description="release jitter: each release delayed by U[0, jitter]")
+    jitter_trace: tuple[NonNegativeDuration, ...] = Field(
+        (), description="the jitter of successive releases instead of random draws (the last value repeats); each at most jitter"
+    )
     trigger: str | None = Field(None, description="an interrupt, a message or a task whose completion releases a job")
     deadline: PositiveDuration | None = Field(None, description="relative deadline (default: the period)")
     priority: Priority | None = Field(None, description="lower number is more urgent (default: deadline monotonic)")
@@ -285,6 +288,7 @@ class Message(_Model):
     priority: Priority | None = Field(None, description="arbitration priority / CAN identifier; lower wins (default: declaration order)")
     mailbox: Mailbox = Mailbox()
     irq: str | None = Field(None, description="interrupt raised at the receiver on delivery")
+    deadline: PositiveDuration | None = Field(None, description="latency the message must meet, from its queuing (analysis verdict)")
 
 
 class Chain(_Model):
@@ -625,8 +629,12 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             bad(p + ("trigger",), "a task cannot be triggered by its own completion")
         if t.period is None and t.trigger is None and t.name not in activated:
             bad(p, "task has no activation: give it a period or a trigger")
-        if t.period is None and (t.offset or t.jitter):
-            bad(p + ("offset" if t.offset else "jitter",), "applies to periodic tasks only")
+        if t.period is None and (t.offset or t.jitter or t.jitter_trace):
+            bad(p + ("offset" if t.offset else "jitter" if t.jitter else "jitter_trace",), "applies to periodic tasks only")
+        for j, v in enumerate(t.jitter_trace):
+            if v > t.jitter:
+                bad(p + ("jitter_trace", j), f"exceeds the task's jitter ({t.jitter} ns)")
+                break
         et = t.execution_time
         if isinstance(et, ExecUniform):
             if et.min > et.max:

@@ -138,11 +138,13 @@ def _fmt(v: Any) -> str:
 
 
 def print_analysis(rep: Any, m: Any) -> None:
-    """Bounds beside simulated worst cases; violations in red."""
+    """Bounds (from the actual release) beside simulated worst cases, the bounds from the nominal
+    release, how the holistic iteration ended; violations in red, reasons for every item that
+    could not be analysed."""
     con = _console()
     t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left")
-    for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "note"):
-        t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline") else "left")
+    for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "from nominal", "note"):
+        t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline", "from nominal") else "left")
     for b in rep.bounds:
         st = b.status
         style = {"EXCEEDED": "bold red", "unschedulable": "yellow", "ok": "green"}.get(st, "dim")
@@ -155,10 +157,16 @@ def print_analysis(rep: Any, m: Any) -> None:
             "-" if b.simulated is None else human_ns(b.simulated),
             "-" if b.deadline is None else human_ns(b.deadline),
             f"[{style}]{st}[/]",
+            "-" if b.bound_nominal is None else human_ns(b.bound_nominal),
             b.note,
         )
     con.print(t)
+    con.print("bound: from the actual release (a message: from its queuing); from nominal: from the nominal release")
     for name, v in rep.resources.items():
         con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}")
+    if rep.converged:
+        con.print(f"holistic iteration: converged after {rep.iterations} pass(es)")
+    else:
+        con.print(f"[yellow]holistic iteration: not converged after {rep.iterations} passes[/]")
     if rep.violations:
         con.print(f"[bold red]{len(rep.violations)} simulated value(s) above their bound: a bug in the simulator or the analysis[/]")

@@ -85,10 +85,13 @@ messages:
     rep = analyze(model(text))
     # m1: blocked by the longest lower frame (270 us) minus 1 ns, then its own 270 us;
     # m2: + one m1 frame; m3: no blocking, m1 and m2 ahead: 270 + 270 + 150 us
-    # (senders p1, p2 have no output jitter: fixed execution times, p2 is preempted by p1 only
-    # at time 0, giving m2 and m3 a jitter of 100 us: R = J + w + C)
+    # (p1 has no output jitter: fixed execution time; p2 is preempted by p1 at time 0, so its
+    # response from the nominal release is 100 to 200 us: m2 and m3 inherit a jitter of
+    # R' - BCET = 100 us. From the queuing the bound is w + C; from the nominal instant J + w + C)
     assert rep.get("message", "m1").bound == 270 * US - 1 + 270 * US
-    assert rep.get("message", "m3").bound == 100 * US + 270 * US + 270 * US + 150 * US
+    assert rep.get("message", "m3").bound == 270 * US + 270 * US + 150 * US
+    assert rep.get("message", "m3").bound_nominal == 100 * US + 270 * US + 270 * US + 150 * US
+    assert rep.get("message", "m3").jitter == 100 * US
     r = simulate(text)
     for name in ("m1", "m2", "m3"):
         worst = max(d - s for s, _, d in msgs(r, name))

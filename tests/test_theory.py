@@ -212,6 +212,6 @@ def test_edf_schedulable_by_qpa_means_no_miss_with_constrained_deadlines(ts, dpc
 
 def test_rta_kernel_on_a_hand_example():
     # C=3 against (1 every 4) and (2 every 6): w = 3 + 1*ceil(w/4) + 2*ceil(w/6) -> 10
-    assert fp_response(Item(3, 10), [Interferer(1, 4), Interferer(2, 6)], 10**6) == 10
+    assert fp_response(Item(3, 10), [Interferer(1, 4), Interferer(2, 6)], 10**6).actual == 10
     # overload: the busy window never closes
     assert fp_response(Item(3, 4), [Interferer(2, 4)], 10**6) is None

@@ -1,24 +1,57 @@
-"""Whole-architecture analysis: activation models of every task, ISR and message, the per-CPU
-and per-bus response-time kernels of ``rta``, iterated until inherited jitters settle."""
+"""Whole-architecture analysis (holistic analysis, Tindell & Clark 1994; the compositional view of
+Richter 2005 and pyCPA): an activation model (period, release jitter) for every task, ISR and
+message; the per-CPU and per-bus kernels of ``rta``; jitter propagated along triggers and messages;
+the whole system iterated from zero jitter to a fixed point, cycles included.
+
+Jitter propagation: a job released at nominal instant n finishes (and writes its outputs) within
+[n + BCET, n + R'] where R' is the bound from the *nominal* release (it already holds the job's own
+release jitter), so what it activates inherits the period and the jitter
+
+    J_out = R' − BCET          (a task; an ISR: R'_isr − C_isr; a message: R'_msg − L_min)
+
+and a LET task writes at release + deadline: J_out = its own release jitter.
+
+Each scheduler and each bus kind has its own function below (``_cpu_*``, ``_bus_*``); they read
+the current activation models and return the bound of each of their items, or why there is none.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from ..config import Architecture
+from ..config import Architecture, Bus, Message, Task
 from ..kernel.bus import frame_bits, frame_time
 from ..kernel.exectime import ExecSampler, scale
 from ..kernel.sim import priority_ranks
-from .rta import Interferer, Item, edf_schedulable, fp_np_response, fp_response
+from .rta import (
+    Interferer,
+    Item,
+    Response,
+    edf_schedulable,
+    fifo_response,
+    fp_np_response,
+    fp_response,
+    rr_response,
+    tdma_response,
+)
 
 __all__ = ["Bound", "Report", "analyze", "compare"]
+
+Key = tuple[str, str]  # (kind, name): kind is "task", "interrupt" or "message"
+#: what a solver returns for one item: a response, or the reason there is none
+Outcome = Response | str
 
 
 @dataclass
 class Bound:
-    """The analytic worst case of one task (response time), ISR (response) or message (latency)."""
+    """The analytic worst case of one task (response time), ISR (response) or message (latency).
+
+    ``bound`` counts from the actual release (a message: from its queuing), the instant the
+    simulator measures from and deadlines count from; ``bound_nominal`` from the nominal release
+    (a message: the sender's nominal release plus its best-case execution time)."""
 
     kind: str
     name: str
@@ -28,13 +61,15 @@ class Bound:
     deadline: int | None = None
     note: str = ""
     simulated: int | None = None
+    bound_nominal: int | None = None
+    jitter: int | None = None
 
     @property
     def status(self) -> str:
-        """``ok``, ``EXCEEDED`` (simulation above the bound: a bug), ``miss`` (bound above the
-        deadline: not schedulable) or ``n/a``."""
+        """``ok``, ``EXCEEDED`` (simulation above the bound: a bug), ``unschedulable`` (bound
+        above the deadline) or ``not analysable`` (``note`` says why)."""
         if self.bound is None:
-            return "n/a"
+            return "not analysable"
         if self.simulated is not None and self.simulated > self.bound:
             return "EXCEEDED"
         if self.deadline is not None and self.bound > self.deadline:
@@ -42,7 +77,11 @@ class Bound:
         return "ok"
 
     def as_dict(self) -> dict[str, Any]:
-        s = lambda v: None if v is None else v / 1e9
+        """The JSON form (seconds and ns)."""
+
+        def s(v: int | None) -> float | None:
+            return None if v is None else v / 1e9
+
         return {
             "kind": self.kind,
             "name": self.name,
@@ -50,6 +89,9 @@ class Bound:
             "method": self.method,
             "bound": s(self.bound),
             "bound_ns": self.bound,
+            "bound_nominal": s(self.bound_nominal),
+            "bound_nominal_ns": self.bound_nominal,
+            "jitter_ns": self.jitter,
             "deadline": s(self.deadline),
             "simulated": s(self.simulated),
             "simulated_ns": self.simulated,
@@ -60,306 +102,622 @@ class Bound:
 
 @dataclass
 class Report:
+    """All bounds, per-resource utilisation, and how the holistic iteration ended."""
+
     bounds: list[Bound] = field(default_factory=list)
     resources: dict[str, dict[str, Any]] = field(default_factory=dict)
+    iterations: int = 0
+    converged: bool = True
 
     def get(self, kind: str, name: str) -> Bound:
+        """The bound of item ``name`` of ``kind`` (task, interrupt, message)."""
         return next(b for b in self.bounds if b.kind == kind and b.name == name)
 
     @property
     def violations(self) -> list[Bound]:
+        """Bounds a simulated value exceeds."""
         return [b for b in self.bounds if b.status == "EXCEEDED"]
 
     def as_dict(self) -> dict[str, Any]:
-        return {"resources": self.resources, "bounds": [b.as_dict() for b in self.bounds], "violations": len(self.violations)}
+        """The JSON form printed by ``simparc analyze --json``."""
+        return {
+            "resources": self.resources,
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "bounds": [b.as_dict() for b in self.bounds],
+            "violations": len(self.violations),
+        }
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Act:
-    """Activation model: minimum inter-arrival ``t`` (None: unknown), jitter ``j``."""
+    """Activation model of an item: period ``t`` and release jitter ``j``."""
 
-    t: int | None
-    j: int = 0
+    t: int
+    j: int
 
 
-def analyze(m: Architecture, max_iterations: int = 100) -> Report:
-    """Bounds for every task, interrupt and message the analyses cover."""
-    speed = {c.name: c.speed for c in m.cpus}
-    cpu_of = {t.name: t.cpu for t in m.tasks}
-    sched = {c.name: c for c in m.cpus}
-    ranks = priority_ranks(m)
-    cost = {t.name: ExecSampler(t.execution_time, t.wcet, speed[t.cpu], None).bounds for t in m.tasks}
-    isr_c = {q.name: scale(q.handler, speed[q.cpu]) for q in m.interrupts}
-    periods = (
-        [t.period for t in m.tasks if t.period] + [q.period for q in m.interrupts if q.period] + [d.period for d in m.devices if d.period]
-    )
-    horizon = 1000 * max(periods + [1]) + m.duration
-    bus_by = {b.name: b for b in m.buses}
-    dev_by = {d.name: d for d in m.devices}
-    raised_by: dict[str, list[tuple[str, str]]] = {q.name: [] for q in m.interrupts}
-    for d in m.devices:
-        if d.irq:
-            raised_by[d.irq].append(("device", d.name))
-    for x in m.messages:
-        if x.irq:
-            raised_by[x.irq].append(("message", x.name))
-    activates: dict[str, str] = {}
-    for q in m.interrupts:
-        for t in q.activates:
-            activates[t] = q.name
+def _util(items: list[tuple[int, int]]) -> Fraction:
+    return sum((Fraction(c, t) for c, t in items), Fraction(0))
 
-    R: dict[tuple[str, str], int | None] = {}  # (kind, name) -> worst response / latency
-    L_min: dict[str, int] = {}  # message: best-case latency
 
-    def out_jitter(task: str) -> tuple[int | None, int | None]:
-        """(period, jitter) of the instants a task's job writes its outputs."""
-        a = acts[("task", task)]
-        r = R.get(("task", task))
-        if a.t is None or r is None:
-            return None, None
-        t = m.task(task)
-        if t.io == "let":
-            return a.t, a.j
-        return a.t, a.j + r - cost[task][0]
+class _Holistic:
+    """State of one analysis: static structure, current activation models, current outcomes."""
 
-    def msg_act(name: str) -> _Act:
-        x = next(y for y in m.messages if y.name == name)
-        t, j = out_jitter(x.from_)
-        return _Act(t, j or 0) if t is not None and j is not None else _Act(None)
-
-    def delivery(name: str) -> tuple[int | None, int | None]:
-        a = acts[("message", name)]
-        r = R.get(("message", name))
-        if a.t is None or r is None:
-            return None, None
-        return a.t, r - L_min[name]
-
-    acts: dict[tuple[str, str], _Act] = {}
-    for q in m.interrupts:
-        acts[("irq", q.name)] = _Act(q.period, 0) if q.period else _Act(None)
-    for t in m.tasks:
-        acts[("task", t.name)] = _Act(t.period, t.jitter) if t.period else _Act(None)
-    for x in m.messages:
-        acts[("message", x.name)] = _Act(None)
-
-    def update_acts() -> bool:
-        changed = False
-
-        def setact(key: tuple[str, str], a: _Act) -> None:
-            nonlocal changed
-            if acts[key] != a:
-                acts[key] = a
-                changed = True
-
-        for q in m.interrupts:
-            if q.period:
-                continue
-            cands: list[_Act] = []
-            for kind, src in raised_by[q.name]:
-                if kind == "device":
-                    d = dev_by[src]
-                    cands.append(_Act(d.period, 0) if d.period else _Act(None))
-                else:
-                    t, j = delivery(src)
-                    cands.append(_Act(t, j) if t is not None and j is not None else _Act(None))
-            if len(cands) == 1:
-                setact(("irq", q.name), cands[0])
+    def __init__(self, m: Architecture):
+        self.m = m
+        speed = {c.name: c.speed for c in m.cpus}
+        self.cpu_by = {c.name: c for c in m.cpus}
+        self.task_by = {t.name: t for t in m.tasks}
+        self.irq_by = {q.name: q for q in m.interrupts}
+        self.msg_by = {x.name: x for x in m.messages}
+        self.bus_by = {b.name: b for b in m.buses}
+        self.ranks = priority_ranks(m)
+        self.cost = {t.name: ExecSampler(t.execution_time, t.wcet, speed[t.cpu], None).bounds for t in m.tasks}
+        self.isr_c = {q.name: scale(q.handler, speed[q.cpu]) for q in m.interrupts}
+        periods = (
+            [t.period for t in m.tasks if t.period]
+            + [q.period for q in m.interrupts if q.period]
+            + [d.period for d in m.devices if d.period]
+        )
+        #: busy windows and jitters beyond this diverge (stated in the README)
+        self.horizon = 1000 * max(periods + [1]) + m.duration
+        self.msg_prio = {x.name: (x.priority if x.priority is not None else i) for i, x in enumerate(m.messages)}
+        self.frames = {
+            x.name: [frame_time(self.bus_by[x.bus], b) for b in frame_bits(self.bus_by[x.bus], x.size)] for x in m.messages if x.bus
+        }
+        self.l_min = {x.name: self._l_min(x) for x in m.messages}
+        self.sources = {k: self._sources(k) for k in self.keys()}
+        self.period: dict[Key, int | str] = {}
+        for k in self.keys():
+            self.period[k] = self._period(k, ())
+        self.act: dict[Key, _Act | str] = {}
+        for k in self.keys():
+            p = self.period[k]
+            if isinstance(p, str):
+                self.act[k] = p
             else:
-                setact(("irq", q.name), _Act(None))
-        for x in m.messages:
-            setact(("message", x.name), msg_act(x.name))
-        for t in m.tasks:
-            if t.period:
+                src = self.sources[k]
+                self.act[k] = _Act(p, src[0][2] if src[0][0] == "periodic" else 0)
+        self.out: dict[Key, Outcome] = {}
+
+    # ------------------------------------------------------------------ structure
+
+    def keys(self) -> list[Key]:
+        m = self.m
+        return (
+            [("interrupt", q.name) for q in m.interrupts] + [("task", t.name) for t in m.tasks] + [("message", x.name) for x in m.messages]
+        )
+
+    def _l_min(self, x: Message) -> int:
+        """Best-case latency of a message (every frame sent at once, no wait)."""
+        if x.bus is None:
+            return 0
+        bus = self.bus_by[x.bus]
+        frames = sum(self.frames[x.name])
+        if bus.kind == "switched":
+            return 2 * frames + 2 * bus.propagation + bus.switch_delay
+        return frames + bus.propagation
+
+    def _sources(self, key: Key) -> list[tuple]:
+        """What activates ``key``: ("periodic", T, J), ("out", key) (the outputs of another item)
+        or ("none", why)."""
+        kind, name = key
+        m = self.m
+        if kind == "task":
+            t = self.task_by[name]
+            src: list[tuple] = [("periodic", t.period, t.jitter)] if t.period else []
+            trig = [t.trigger] if t.trigger else []
+            trig += [q.name for q in m.interrupts if name in q.activates and q.name not in trig]
+            for s in trig:
+                k = ("interrupt", s) if s in self.irq_by else ("message", s) if s in self.msg_by else ("task", s)
+                src.append(("out", k))
+            return src
+        if kind == "interrupt":
+            q = self.irq_by[name]
+            if q.period:
+                return [("periodic", q.period, 0)]
+            src = [("out", ("message", x.name)) for x in m.messages if x.irq == name]
+            for d in m.devices:
+                if d.irq != name:
+                    continue
+                if d.sensor is not None:
+                    src.append(
+                        ("none", f"raised by sensor {d.name!r}, whose answer latency comes from the plant model (unbounded)", d.name)
+                    )
+                    continue
+                if d.period:
+                    src.append(("periodic", d.period, 0))
+                src += [("out", ("task", t.name)) for t in m.tasks if d.name in t.writes]
+            return src
+        x = self.msg_by[name]
+        return [("out", ("task", x.from_))]
+
+    def _period(self, key: Key, seen: tuple[Key, ...]) -> int | str:
+        """The period an item inherits, or why it has none (naming the item where the chain of
+        activations breaks)."""
+        if key in self.period:
+            return self.period[key]
+        src = self.sources[key]
+        here = f"{key[0]} {key[1]!r}"
+        if not src:
+            return f"{here} is never activated"
+        if len(src) > 1:
+            names = ", ".join(
+                f"{s[1][0]} {s[1][1]!r}" if s[0] == "out" else "its own period" if s[0] == "periodic" else f"plant sensor {s[2]!r}"
+                for s in src
+            )
+            return f"{here} is activated by several sources ({names}): a merged stream has no single period; the analysis needs one source"
+        s = src[0]
+        if s[0] == "none":
+            return f"{here} is {s[1]}"
+        if s[0] == "periodic":
+            return s[1]
+        if s[1] in seen or s[1] == key:
+            return "activation cycle without a periodic source: " + " <- ".join(k[1] for k in (*seen, key, s[1]))
+        p = self._period(s[1], (*seen, key))
+        if isinstance(p, str):
+            return p if p.startswith("no period") else f"no period: {p}"
+        return p
+
+    # ------------------------------------------------------------------ jitter propagation
+
+    def out_jitter(self, key: Key) -> int | str:
+        """Jitter of the instants item ``key`` activates what it triggers (see the module)."""
+        o = self.out.get(key)
+        if o is None or isinstance(o, str):
+            return f"{key[0]} {key[1]!r} is not analysable"
+        kind, name = key
+        if kind == "task":
+            t = self.task_by[name]
+            if t.io == "let":
+                a = self.act[key]
+                return a.j if isinstance(a, _Act) else str(a)
+            return o.nominal - self.cost[name][0]
+        if kind == "interrupt":
+            return o.nominal - self.isr_c[name]
+        return o.nominal - self.l_min[name]
+
+    def update(self) -> bool:
+        """New activation models from the current outcomes; True if any changed."""
+        changed = False
+        for k in self.keys():
+            a = self.act[k]
+            if isinstance(a, str):
+                continue  # sticky: jitters only grow
+            s = self.sources[k][0]
+            if s[0] != "out":
                 continue
-            src = t.trigger or activates.get(t.name)
-            a = _Act(None)
-            if src in isr_c:
-                ia = acts[("irq", src)]
-                r = R.get(("irq", src))
-                if ia.t is not None and r is not None:
-                    a = _Act(ia.t, ia.j + r - isr_c[src])
-            elif src in cost:
-                per, j = out_jitter(src)
-                if per is not None and j is not None:
-                    a = _Act(per, j)
-            elif src is not None:
-                per, j = delivery(src)
-                if per is not None and j is not None:
-                    a = _Act(per, j)
-            setact(("task", t.name), a)
+            j = self.out_jitter(s[1])
+            if isinstance(j, str):
+                new: _Act | str = f"its source {j}"
+            elif j > self.horizon:
+                new = f"the jitter inherited from {s[1][0]} {s[1][1]!r} grows past the limit ({self.horizon} ns): the iteration diverges"
+            else:
+                new = _Act(a.t, max(a.j, j))
+            if new != a:
+                self.act[k] = new
+                changed = True
         return changed
 
-    def solve() -> None:
-        # ISRs
+    # ------------------------------------------------------------------ one pass
+
+    def solve(self) -> None:
+        """Every item's outcome under the current activation models."""
+        m = self.m
+        out: dict[Key, Outcome] = {}
         for cpu in m.cpus:
-            irqs = [q for q in m.interrupts if q.cpu == cpu.name]
-            for q in irqs:
-                a = acts[("irq", q.name)]
-                if a.t is None:
-                    R[("irq", q.name)] = None
-                    continue
-                others = [x for x in irqs if x is not q]
-                hp, ok = [], True
-                for x in others:
-                    if x.priority <= q.priority:
-                        xa = acts[("irq", x.name)]
-                        if xa.t is None:
-                            ok = False
-                            break
-                        hp.append(Interferer(isr_c[x.name], xa.t, xa.j))
-                if not ok:
-                    R[("irq", q.name)] = None
-                    continue
-                item = Item(isr_c[q.name], a.t, a.j)
-                if cpu.interrupt_nesting:
-                    R[("irq", q.name)] = fp_response(item, hp, horizon)
-                else:
-                    lp = [isr_c[x.name] for x in others if x.priority > q.priority]
-                    R[("irq", q.name)] = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, horizon)
-        # tasks
+            out.update(_isrs(self, cpu.name))
         for cpu in m.cpus:
             on = [t for t in m.tasks if t.cpu == cpu.name]
-            isr_int, isr_ok = [], True
+            isr_int: list[Interferer] | str = []
             for q in m.interrupts:
                 if q.cpu == cpu.name:
-                    qa = acts[("irq", q.name)]
-                    if qa.t is None:
-                        isr_ok = False
-                    else:
-                        isr_int.append(Interferer(isr_c[q.name], qa.t, qa.j))
-            cs = cpu.context_switch
-            if cpu.scheduler == "round_robin":
-                for t in on:
-                    R[("task", t.name)] = None
-                continue
-            if cpu.scheduler == "edf":
-                rows, ok = [], isr_ok
-                for t in on:
-                    a = acts[("task", t.name)]
-                    if a.t is None or t.relative_deadline is None:
-                        ok = False
+                    a = self.act[("interrupt", q.name)]
+                    if isinstance(a, str):
+                        isr_int = f"interrupt {q.name!r} on this cpu is not analysable ({a})"
                         break
-                    rows.append((cost[t.name][1] + 2 * cs, a.t, t.relative_deadline, a.j))
-                good = ok and edf_schedulable(rows, isr_int, horizon)
-                for t in on:
-                    # deadlines count from each job's actual release, so a schedulable task's
-                    # response from its release is at most its deadline
-                    R[("task", t.name)] = t.relative_deadline if good else None
-                continue
-            for t in on:
-                a = acts[("task", t.name)]
-                if a.t is None or not isr_ok:
-                    R[("task", t.name)] = None
-                    continue
-                hp, lp, ok = [], [], True
-                for o in on:
-                    if o is t:
-                        continue
-                    oa = acts[("task", o.name)]
-                    if ranks[o.name] <= ranks[t.name]:
-                        if oa.t is None:
-                            ok = False
-                            break
-                        hp.append((cost[o.name][1], oa))
-                    else:
-                        lp.append(cost[o.name][1])
-                if not ok:
-                    R[("task", t.name)] = None
-                    continue
-                c = cost[t.name][1]
-                if cpu.scheduler == "fixed_priority":
-                    inter = [Interferer(ch + 2 * cs, oa.t, oa.j) for ch, oa in hp] + isr_int
-                    R[("task", t.name)] = fp_response(Item(c + cs, a.t, a.j), inter, horizon)
-                else:
-                    inter = [Interferer(ch + cs, oa.t, oa.j) for ch, oa in hp]
-                    block = max(lp) + cs - 1 if lp else 0
-                    R[("task", t.name)] = fp_np_response(Item(c + cs, a.t, a.j), inter, isr_int, block, horizon)
-        # messages
+                    isr_int.append(Interferer(self.isr_c[q.name], a.t, a.j))  # type: ignore[union-attr]
+            solver = _CPU_SOLVERS[cpu.scheduler]
+            out.update(solver(self, cpu.name, on, isr_int))
         for x in m.messages:
-            a = acts[("message", x.name)]
             if x.bus is None:
-                L_min[x.name] = 0
-                R[("message", x.name)] = a.j if a.t is not None else None
-                continue
-            bus = bus_by[x.bus]
-            frames = frame_bits(bus, x.size)
-            c = frame_time(bus, frames[0])
-            L_min[x.name] = sum(frame_time(bus, b) for b in frames) + bus.propagation
-            if a.t is None or len(frames) != 1 or not (bus.kind == "can" or (bus.kind == "shared" and bus.arbitration == "priority")):
-                R[("message", x.name)] = None
-                continue
-            same = [y for y in m.messages if y.bus == x.bus and y is not x]
-            prio = lambda y: y.priority if y.priority is not None else m.messages.index(y)
-            hp, lp, ok = [], [], True
-            for y in same:
-                yb = frame_bits(bus, y.size)
-                yc = sum(frame_time(bus, b) for b in yb)
-                if prio(y) <= prio(x):
-                    ya = acts[("message", y.name)]
-                    if ya.t is None:
-                        ok = False
-                        break
-                    hp.append(Interferer(yc, ya.t, ya.j))
-                else:
-                    lp.append(max(frame_time(bus, b) for b in yb))
-            if not ok:
-                R[("message", x.name)] = None
-                continue
-            r = fp_np_response(Item(c, a.t, a.j), hp, [], max(lp) - 1 if lp else 0, horizon)
-            R[("message", x.name)] = None if r is None else r + bus.propagation
+                a = self.act[("message", x.name)]
+                out[("message", x.name)] = a if isinstance(a, str) else Response(0, a.j)
+        for bus in m.buses:
+            on = [x for x in m.messages if x.bus == bus.name]
+            out.update(_BUS_SOLVERS[bus.kind](self, bus, on))
+        self.out = out
 
-    for _ in range(max_iterations):
-        solve()
-        if not update_acts():
-            break
+    # ------------------------------------------------------------------ helpers for solvers
 
+    def acts_or_reason(self, keys: list[Key], what: str) -> list[_Act] | str:
+        """The activation models of ``keys``, or why one is unknown."""
+        acts = []
+        for k in keys:
+            a = self.act[k]
+            if isinstance(a, str):
+                return f"{what} {k[1]!r} is not analysable: {a}"
+            acts.append(a)
+        return acts
+
+
+# ---------------------------------------------------------------------- CPUs
+
+
+def _isrs(h: _Holistic, cpu: str) -> dict[Key, Outcome]:
+    """ISRs of a CPU: preemptive fixed priority with nesting, else non-preemptive (the most
+    urgent pending ISR runs next; a lower one running blocks for its handler minus 1 ns)."""
+    m = h.m
+    irqs = [q for q in m.interrupts if q.cpu == cpu]
+    out: dict[Key, Outcome] = {}
+    nesting = h.cpu_by[cpu].interrupt_nesting
+    for q in irqs:
+        key = ("interrupt", q.name)
+        a = h.act[key]
+        if isinstance(a, str):
+            out[key] = a
+            continue
+        others = [x for x in irqs if x is not q]
+        hp_keys = [("interrupt", x.name) for x in others if x.priority <= q.priority]
+        acts = h.acts_or_reason(hp_keys, "more urgent interrupt")
+        if isinstance(acts, str):
+            out[key] = acts
+            continue
+        hp = [Interferer(h.isr_c[k[1]], b.t, b.j) for k, b in zip(hp_keys, acts)]
+        item = Item(h.isr_c[q.name], a.t, a.j)
+        if nesting:
+            r = fp_response(item, hp, h.horizon)
+        else:
+            lp = [h.isr_c[x.name] for x in others if x.priority > q.priority]
+            r = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, h.horizon)
+        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp] + [(item.c, item.t)])
+    return out
+
+
+def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
+    u = _util(load)
+    if u > 1:
+        return f"overload: utilisation {float(u):.3f} > 1 at this priority level"
+    return f"busy window does not close within {h.horizon} ns (utilisation {float(u):.3f} at this level, jitter included)"
+
+
+def _task_setup(h: _Holistic, on: list[Task], isr_int: list[Interferer] | str) -> tuple[dict[Key, Outcome], list[Task]]:
+    """Outcomes of tasks that cannot be analysed whatever the scheduler; the rest."""
+    out: dict[Key, Outcome] = {}
+    rest = []
+    for t in on:
+        a = h.act[("task", t.name)]
+        if isinstance(a, str):
+            out[("task", t.name)] = a
+        elif isinstance(isr_int, str):
+            out[("task", t.name)] = isr_int
+        else:
+            rest.append(t)
+    return out, rest
+
+
+def _cpu_fixed_priority(
+    h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str, preemptive: bool = True
+) -> dict[Key, Outcome]:
+    """Fixed priority, preemptive (Tindell's busy window, ``fp_response``) or not (Davis et al.
+    2007, ``fp_np_response``, with ISRs still preempting). A context switch costs ``cs`` per
+    dispatch: C + cs for the job, C_j + 2 cs per preemption by a higher-priority job (C_j + cs
+    without preemption)."""
+    out, rest = _task_setup(h, on, isr_int)
+    cs = h.cpu_by[cpu].context_switch
+    for t in rest:
+        key = ("task", t.name)
+        a = h.act[key]
+        hp_keys = [("task", o.name) for o in on if o is not t and h.ranks[o.name] <= h.ranks[t.name]]
+        acts = h.acts_or_reason(hp_keys, "higher-priority task")
+        if isinstance(acts, str):
+            out[key] = acts
+            continue
+        extra = 2 * cs if preemptive else cs
+        hp = [Interferer(h.cost[k[1]][1] + extra, b.t, b.j) for k, b in zip(hp_keys, acts)]
+        item = Item(h.cost[t.name][1] + cs, a.t, a.j)  # type: ignore[union-attr]
+        if preemptive:
+            r = fp_response(item, hp + list(isr_int), h.horizon)  # type: ignore[arg-type]
+        else:
+            lp = [h.cost[o.name][1] for o in on if o is not t and h.ranks[o.name] > h.ranks[t.name]]
+            r = fp_np_response(item, hp, list(isr_int), max(lp) + cs - 1 if lp else 0, h.horizon)  # type: ignore[arg-type]
+        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp + list(isr_int)] + [(item.c, item.t)])  # type: ignore[arg-type]
+    return out
+
+
+def _cpu_fixed_priority_np(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
+    """Non-preemptive fixed priority: see ``_cpu_fixed_priority``."""
+    return _cpu_fixed_priority(h, cpu, on, isr_int, preemptive=False)
+
+
+def _cpu_edf(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
+    """EDF: processor demand with jitter checked by QPA; a schedulable task's bound is its
+    deadline (from the actual release), its nominal bound deadline + J."""
+    out, rest = _task_setup(h, on, isr_int)
+    if len(rest) != len(on):
+        why = "another task on this EDF cpu is not analysable"
+        return {("task", t.name): out.get(("task", t.name), why) for t in on}
+    cs = h.cpu_by[cpu].context_switch
+    rows = []
+    for t in on:
+        a = h.act[("task", t.name)]
+        rows.append((h.cost[t.name][1] + 2 * cs, a.t, t.relative_deadline, a.j))  # type: ignore[union-attr]
+    if any(r[2] is None for r in rows):
+        return {("task", t.name): "EDF needs a deadline for every task of the cpu" for t in on}
+    if not edf_schedulable(rows, list(isr_int), h.horizon):  # type: ignore[arg-type]
+        return {("task", t.name): "EDF demand test fails: not schedulable" for t in on}
+    return {("task", t.name): Response(t.relative_deadline, t.relative_deadline + r[3]) for t, r in zip(on, rows)}  # type: ignore[operator]
+
+
+def _cpu_round_robin(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
+    """Round robin over jobs with a quantum (``rr_response``)."""
+    out, rest = _task_setup(h, on, isr_int)
+    c = h.cpu_by[cpu]
+    quantum, cs = c.quantum or 0, c.context_switch
+    for t in rest:
+        key = ("task", t.name)
+        if quantum <= cs:
+            out[key] = f"quantum ({quantum} ns) not longer than the context switch ({cs} ns): a preempted job may never progress"
+            continue
+        o_keys = [("task", o.name) for o in on if o is not t]
+        acts = h.acts_or_reason(o_keys, "task")
+        if isinstance(acts, str):
+            out[key] = acts
+            continue
+        a = h.act[key]
+        others = [Interferer(h.cost[k[1]][1], b.t, b.j) for k, b in zip(o_keys, acts)]
+        item = Item(h.cost[t.name][1], a.t, a.j)  # type: ignore[union-attr]
+        r = rr_response(item, others, list(isr_int), quantum, cs, h.horizon)  # type: ignore[arg-type]
+        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in others + list(isr_int)] + [(item.c, item.t)])  # type: ignore[arg-type]
+    return out
+
+
+_CPU_SOLVERS: dict[str, Callable[..., dict[Key, Outcome]]] = {
+    "fixed_priority": _cpu_fixed_priority,
+    "fixed_priority_np": _cpu_fixed_priority_np,
+    "edf": _cpu_edf,
+    "round_robin": _cpu_round_robin,
+}
+
+
+# ---------------------------------------------------------------------- buses
+
+
+def _streams(h: _Holistic, msgs: list[Message], jitter: Callable[[Message, _Act], int] | None = None) -> dict[str, Interferer] | str:
+    """Each message as an interferer (all its frames), or why one has no activation model."""
+    res = {}
+    for y in msgs:
+        a = h.act[("message", y.name)]
+        if isinstance(a, str):
+            return f"message {y.name!r} on the same port is not analysable: {a}"
+        res[y.name] = Interferer(sum(h.frames[y.name]), a.t, jitter(y, a) if jitter else a.j)
+    return res
+
+
+def _add(r: Response | None, delay: int) -> Response | None:
+    return None if r is None else Response(r.actual + delay, r.nominal + delay, r.jobs)
+
+
+def _bus_priority(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
+    """CAN and priority-arbitrated shared buses: non-preemptive fixed priority per frame (Davis
+    et al. 2007); a message of several frames may be overtaken between its frames (deferred
+    preemption, the last frame non-preemptive); a lower-priority frame blocks for at most its
+    length minus 1 ns."""
+    out: dict[Key, Outcome] = {}
+    st = _streams(h, on)
+    for x in on:
+        key = ("message", x.name)
+        a = h.act[key]
+        if isinstance(a, str):
+            out[key] = a
+            continue
+        if isinstance(st, str):
+            out[key] = st
+            continue
+        hp = [st[y.name] for y in on if y is not x and h.msg_prio[y.name] <= h.msg_prio[x.name]]
+        lp = [max(h.frames[y.name]) for y in on if y is not x and h.msg_prio[y.name] > h.msg_prio[x.name]]
+        fr = h.frames[x.name]
+        item = Item(sum(fr), a.t, a.j)
+        r = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, h.horizon, last=fr[-1])
+        out[key] = _add(r, bus.propagation) or _overload(h, [(i.c, i.t) for i in hp] + [(item.c, item.t)])
+    return out
+
+
+def _bus_fifo(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
+    """A FIFO-arbitrated shared bus: one FIFO server for every frame (``fifo_response``)."""
+    out: dict[Key, Outcome] = {}
+    st = _streams(h, on)
+    for x in on:
+        key = ("message", x.name)
+        a = h.act[key]
+        if isinstance(a, str) or isinstance(st, str):
+            out[key] = a if isinstance(a, str) else st  # type: ignore[assignment]
+            continue
+        others = [st[y.name] for y in on if y is not x]
+        item = Item(sum(h.frames[x.name]), a.t, a.j)
+        r = fifo_response(item, others, h.horizon)
+        out[key] = _add(r, bus.propagation) or _overload(h, [(i.c, i.t) for i in others] + [(item.c, item.t)])
+    return out
+
+
+def _bus_shared(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
+    """A shared bus: by priority or FIFO, as its ``arbitration`` says."""
+    return _bus_fifo(h, bus, on) if bus.arbitration == "fifo" else _bus_priority(h, bus, on)
+
+
+def _bus_tdma(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
+    """TDMA: a FIFO port per slot owner served only in its slots (``tdma_response``)."""
+    out: dict[Key, Outcome] = {}
+    cycle = sum(s.length for s in bus.slots)
+    own: dict[str, list[tuple[int, int]]] = {}
+    at = 0
+    for s in bus.slots:
+        own.setdefault(s.owner, []).append((at, at + s.length))
+        at += s.length
+    for x in on:
+        key = ("message", x.name)
+        a = h.act[key]
+        if isinstance(a, str):
+            out[key] = a
+            continue
+        src = h.task_by[x.from_].cpu
+        port = [y for y in on if h.task_by[y.from_].cpu == src]
+        st = _streams(h, port)
+        if isinstance(st, str):
+            out[key] = st
+            continue
+        others = [st[y.name] for y in port if y is not x]
+        longest = max(max(h.frames[y.name]) for y in port)
+        item = Item(sum(h.frames[x.name]), a.t, a.j)
+        r = tdma_response(item, others, own.get(src, []), cycle, longest, h.horizon)
+        if r is None and not any(e - s >= longest for s, e in own.get(src, [])):
+            out[key] = f"no slot of cpu {src!r} holds the longest frame of its port ({longest} ns)"
+            continue
+        share = Fraction(sum(e - s for s, e in own.get(src, [])), cycle)
+        out[key] = _add(r, bus.propagation) or (
+            f"overload: the port of cpu {src!r} needs {float(_util([(i.c, i.t) for i in others] + [(item.c, item.t)])):.3f} of the bus, its slots give {float(share):.3f}"
+        )
+    return out
+
+
+def _bus_switched(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
+    """Switched Ethernet, store and forward: the sender's uplink (FIFO), then propagation and the
+    switch delay, then the receiver's output port (FIFO), then propagation. The output port sees
+    each message with the jitter it leaves the uplink with (R'_1 − Σ frames). Latency bound
+    R = R_1 + prop + switch_delay + R_2 + prop (each hop from its actual arrival)."""
+    out: dict[Key, Outcome] = {}
+    src = {x.name: h.task_by[x.from_].cpu for x in on}
+    dst = {x.name: h.task_by[x.to].cpu for x in on}
+    hop1: dict[str, Response | str] = {}
+    for x in on:
+        a = h.act[("message", x.name)]
+        if isinstance(a, str):
+            hop1[x.name] = a
+            continue
+        port = [y for y in on if src[y.name] == src[x.name]]
+        st = _streams(h, port)
+        if isinstance(st, str):
+            hop1[x.name] = st
+            continue
+        item = Item(sum(h.frames[x.name]), a.t, a.j)
+        others = [st[y.name] for y in port if y is not x]
+        r = fifo_response(item, others, h.horizon)
+        hop1[x.name] = r if r is not None else f"overload on the uplink of cpu {src[x.name]!r}"
+    for x in on:
+        key = ("message", x.name)
+        r1 = hop1[x.name]
+        if isinstance(r1, str):
+            out[key] = r1
+            continue
+        port = [y for y in on if dst[y.name] == dst[x.name]]
+        bad = next((y for y in port if isinstance(hop1[y.name], str)), None)
+        if bad is not None:
+            out[key] = f"message {bad.name!r} sharing the output port to {dst[x.name]!r} is not analysable: {hop1[bad.name]}"
+            continue
+        a = h.act[key]
+
+        def j2(y: Message, _a: _Act) -> int:
+            return hop1[y.name].nominal - sum(h.frames[y.name])  # type: ignore[union-attr]
+
+        st = _streams(h, port, j2)
+        item = Item(sum(h.frames[x.name]), a.t, j2(x, a))  # type: ignore[arg-type]
+        others = [st[y.name] for y in port if y is not x]  # type: ignore[index]
+        r2 = fifo_response(item, others, h.horizon)
+        if r2 is None:
+            out[key] = f"overload on the output port to cpu {dst[x.name]!r}"
+            continue
+        fixed = 2 * bus.propagation + bus.switch_delay
+        out[key] = Response(r1.actual + fixed + r2.actual, r1.nominal + fixed + r2.actual, r1.jobs)
+    return out
+
+
+_BUS_SOLVERS: dict[str, Callable[[_Holistic, Bus, list[Message]], dict[Key, Outcome]]] = {
+    "can": _bus_priority,
+    "shared": _bus_shared,
+    "tdma": _bus_tdma,
+    "switched": _bus_switched,
+}
+
+_CPU_METHOD = {
+    "fixed_priority": "FP RTA (Tindell 1994)",
+    "fixed_priority_np": "FP-NP (Davis 2007)",
+    "edf": "EDF demand (QPA)",
+    "round_robin": "RR (per-job cap, safe)",
+}
+
+
+def _bus_method(bus: Bus) -> str:
+    if bus.kind == "can" or (bus.kind == "shared" and bus.arbitration == "priority"):
+        return "CAN/NP (Davis 2007)"
+    if bus.kind == "shared":
+        return "FIFO"
+    if bus.kind == "tdma":
+        return "TDMA FIFO port (safe)"
+    return "switched, 2 FIFO hops (safe)"
+
+
+# ---------------------------------------------------------------------- entry points
+
+
+def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
+    """Bounds for every task, interrupt and message (or the reason there is none).
+
+    Holistic iteration (Tindell & Clark 1994): every inherited jitter starts at zero; each pass
+    solves every CPU and bus under the current jitters and then propagates them; the iteration
+    stops when no jitter changes (``Report.converged``) or after ``max_iterations`` passes. Jitters
+    only grow, so an item whose bound or jitter diverges stays not analysable."""
+    h = _Holistic(m)
     rep = Report()
+    for n in range(1, max_iterations + 1):
+        h.solve()
+        rep.iterations = n
+        if not h.update():
+            break
+    else:
+        rep.converged = False
     for cpu in m.cpus:
-        u = sum(
-            (Fraction(cost[t.name][1], acts[("task", t.name)].t) for t in m.tasks if t.cpu == cpu.name and acts[("task", t.name)].t),
-            Fraction(0),
-        )
-        u += sum(
-            (Fraction(isr_c[q.name], acts[("irq", q.name)].t) for q in m.interrupts if q.cpu == cpu.name and acts[("irq", q.name)].t),
-            Fraction(0),
-        )
-        rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, "utilization": float(u)}
-    method = {"fixed_priority": "FP RTA", "fixed_priority_np": "FP-NP (Davis 2007)", "edf": "EDF demand (QPA)", "round_robin": "-"}
+        load = [(h.cost[t.name][1], a.t) for t in m.tasks if t.cpu == cpu.name and isinstance(a := h.act[("task", t.name)], _Act)]
+        load += [(h.isr_c[q.name], a.t) for q in m.interrupts if q.cpu == cpu.name and isinstance(a := h.act[("interrupt", q.name)], _Act)]
+        rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, "utilization": float(_util(load))}
+    for bus in m.buses:
+        load = [(sum(h.frames[x.name]), a.t) for x in m.messages if x.bus == bus.name and isinstance(a := h.act[("message", x.name)], _Act)]
+        sched = bus.kind + (f" ({bus.arbitration})" if bus.kind == "shared" else "")
+        rep.resources[bus.name] = {"kind": "bus", "scheduler": sched, "utilization": float(_util(load))}
+
+    def bound(kind: str, name: str, resource: str, method: str, deadline: int | None) -> Bound:
+        o = h.out.get((kind, name), "not reached")
+        a = h.act[(kind, name)]
+        jit = a.j if isinstance(a, _Act) else None
+        if not rep.converged:
+            return Bound(
+                kind,
+                name,
+                resource,
+                method,
+                None,
+                deadline,
+                f"the holistic iteration did not converge in {max_iterations} passes",
+                jitter=jit,
+            )
+        if isinstance(o, str):
+            return Bound(kind, name, resource, method, None, deadline, o, jitter=jit)
+        return Bound(kind, name, resource, method, o.actual, deadline, "", bound_nominal=o.nominal, jitter=jit)
+
     for q in m.interrupts:
-        r = R.get(("irq", q.name))
-        note = "" if r is not None else "unknown minimum inter-arrival time"
-        rep.bounds.append(Bound("interrupt", q.name, q.cpu, "FP RTA" if sched[q.cpu].interrupt_nesting else "FP-NP", r, None, note))
+        rep.bounds.append(bound("interrupt", q.name, q.cpu, "FP RTA" if h.cpu_by[q.cpu].interrupt_nesting else "FP-NP", None))
     for t in m.tasks:
-        r = R.get(("task", t.name))
-        s = sched[cpu_of[t.name]].scheduler
-        note = ""
-        if r is None:
-            if s == "round_robin":
-                note = "no analysis for round_robin"
-            elif acts[("task", t.name)].t is None:
-                note = "unknown minimum inter-arrival time (trigger source not analysable)"
-            elif s == "edf":
-                note = "EDF demand test fails: not schedulable"
-            else:
-                note = "busy window does not close (overload)"
-        rep.bounds.append(Bound("task", t.name, t.cpu, method[s], r, t.relative_deadline, note))
+        rep.bounds.append(bound("task", t.name, t.cpu, _CPU_METHOD[h.cpu_by[t.cpu].scheduler], t.relative_deadline))
     for x in m.messages:
-        r = R.get(("message", x.name))
-        bus = bus_by.get(x.bus) if x.bus else None
-        note = ""
-        if r is None:
-            if bus is not None and len(frame_bits(bus, x.size)) != 1:
-                note = "multi-frame messages not analysed"
-            elif bus is not None and not (bus.kind == "can" or (bus.kind == "shared" and bus.arbitration == "priority")):
-                note = f"no analysis for {bus.kind}{' fifo' if bus.arbitration == 'fifo' else ''} buses"
-            else:
-                note = "sender not analysable"
-        rep.bounds.append(Bound("message", x.name, x.bus or "(local)", "CAN/NP (Davis 2007)" if bus else "local", r, None, note))
+        bus = h.bus_by.get(x.bus) if x.bus else None
+        rep.bounds.append(bound("message", x.name, x.bus or "(local)", _bus_method(bus) if bus else "local", x.deadline))
     return rep
 
 
 def compare(rep: Report, result: Any) -> Report:
-    """Fill in the simulated worst cases of ``result`` (a ``Result``) beside the bounds."""
+    """Fill in the simulated worst cases of ``result`` (a ``Result``) beside the bounds: task
+    responses from the actual release, ISR responses from the raise, message latencies from the
+    queuing (the references of ``Bound.bound``)."""
     irqs = [q.name for q in result.model.interrupts]
     msgs = [x.name for x in result.model.messages]
     for b in rep.bounds:

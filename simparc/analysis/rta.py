@@ -1,11 +1,41 @@
-"""Response-time analysis kernels on plain integers (ns). Each returns ``None`` when the busy
-window does not close within ``horizon`` (the load is 1 or more at that level)."""
+"""Response-time analysis kernels on plain integers (ns), one function per scheduler or server.
+
+Every kernel analyses one *item* (a task, an ISR, a message) activated periodically with release
+jitter (the PJ event model: the k-th activation happens in ``[k T − J, k T]`` after the first
+one's nominal instant, so that ``n`` activations span at least ``δ⁻(n) = max(0, (n − 1) T − J)``)
+and returns a :class:`Response`, or ``None`` when its busy window does not close within
+``horizon`` (the load is 1 or more at that level).
+
+Two reference instants are returned (see the README, "Analysis"):
+
+- ``actual``: from the item's actual (jittered) release, or for a message from its queuing; the
+  instant the simulator measures from and counts deadlines from. For the busy window of ``q + 1``
+  activations, R = max_q (w_q − δ⁻(q + 1)) = max_q (w_q − max(0, q T − J)) (Lehoczky 1990; the
+  compositional form of Richter 2005, eq. 2.3-2.5, as in pyCPA's ``Scheduler.compute_wcrt``).
+- ``nominal``: from the nominal (un-jittered) release, Tindell's R = max_q (w_q − q T + J)
+  (Tindell, Burns & Wellings 1994). It is at most ``actual + J`` and is what holistic analysis
+  propagates: outputs happen within ``[BCET, nominal]`` of the nominal release.
+
+Discrete time: a lower-priority job or frame blocks for at most its cost minus 1 ns, and a
+higher-priority activation at exactly the start instant wins.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Interferer", "Item", "edf_schedulable", "fp_np_response", "fp_response"]
+__all__ = [
+    "Interferer",
+    "Item",
+    "Response",
+    "edf_schedulable",
+    "fifo_response",
+    "fp_np_response",
+    "fp_response",
+    "rr_response",
+    "tdma_response",
+    "tdma_supply_delay",
+]
 
 
 def _ceil(a: int, b: int) -> int:
@@ -14,11 +44,19 @@ def _ceil(a: int, b: int) -> int:
 
 @dataclass(frozen=True)
 class Interferer:
-    """A source of higher-priority work: ``c`` every ``t`` at most, with release jitter ``j``."""
+    """A source of competing work: ``c`` every ``t`` at most, with release jitter ``j``."""
 
     c: int
     t: int
     j: int = 0
+
+    def eta(self, w: int) -> int:
+        """Activations in a half-open window of length ``w`` (η⁺(w) = ⌈(w + J) / T⌉)."""
+        return _ceil(w + self.j, self.t) if w > 0 else 0
+
+    def eta_closed(self, w: int) -> int:
+        """Activations in a closed window of length ``w`` (⌊(w + J) / T⌋ + 1)."""
+        return (w + self.j) // self.t + 1
 
 
 @dataclass(frozen=True)
@@ -29,79 +67,234 @@ class Item:
     t: int
     j: int = 0
 
+    def earliest(self, q: int) -> int:
+        """The earliest release of activation ``q`` (0-based) after the first: δ⁻(q + 1)."""
+        return max(0, q * self.t - self.j)
 
-def fp_response(item: Item, hp: list[Interferer], horizon: int) -> int | None:
-    """Preemptive fixed priority: worst response time from the nominal release.
 
-    w(q) = (q+1) C + Σ ⌈(w + J_j) / T_j⌉ C_j,   R = max_q w(q) − q T + J   (Tindell's busy window).
+@dataclass(frozen=True)
+class Response:
+    """Worst-case response from the actual release (``actual``) and from the nominal release
+    (``nominal``), and the number of activations in the longest busy window (``jobs``)."""
+
+    actual: int
+    nominal: int
+    jobs: int = 1
+
+
+def fp_response(item: Item, hp: list[Interferer], horizon: int) -> Response | None:
+    """Preemptive fixed priority, arbitrary deadlines, release jitter.
+
+    w_q = (q + 1) C + Σ_hp ⌈(w_q + J_j) / T_j⌉ C_j        (Joseph & Pandya 1986; Tindell 1994)
+    R   = max_q (w_q − max(0, q T − J))   from the actual release,
+    R'  = max_q (w_q − q T + J)           from the nominal release,
+    over q = 0, 1, ... while w_q > δ⁻(q + 2) (the busy window holds the next activation).
     """
     q = 0
-    worst = 0
+    worst_a = worst_n = 0
     w = item.c
     while True:
         while True:
-            nxt = (q + 1) * item.c + sum(_ceil(w + h.j, h.t) * h.c for h in hp)
+            nxt = (q + 1) * item.c + sum(h.eta(w) * h.c for h in hp)
             if nxt == w:
                 break
             if nxt > horizon:
                 return None
             w = nxt
-        worst = max(worst, w - q * item.t + item.j)
-        if w + item.j <= (q + 1) * item.t:
-            return worst
+        worst_a = max(worst_a, w - item.earliest(q))
+        worst_n = max(worst_n, w - q * item.t + item.j)
+        if w <= item.earliest(q + 1):
+            return Response(worst_a, worst_n, q + 1)
         q += 1
         w = w + item.c
 
 
-def fp_np_response(item: Item, hp: list[Interferer], preemptors: list[Interferer], blocking: int, horizon: int) -> int | None:
-    """Non-preemptive fixed priority (Davis et al. 2007), with ``preemptors`` (ISRs) that still
-    interrupt a running job, in 1 ns discrete time.
+def fp_np_response(
+    item: Item, hp: list[Interferer], preemptors: list[Interferer], blocking: int, horizon: int, last: int | None = None
+) -> Response | None:
+    """Non-preemptive fixed priority and CAN (Davis, Burns, Bril & Lukkien 2007, eq. 10-16), with
+    ``preemptors`` (ISRs) that still interrupt a running job and, for a message of several frames,
+    preemption points between frames (fixed priority with deferred preemption, Bril, Lukkien &
+    Verhaegh 2009): only the ``last`` part (default: all of ``item.c``) runs without preemption.
 
-    s(q) = B + q C + Σ_hp (⌊(s + J_j) / T_j⌋ + 1) C_j + Σ_isr ⌈(s + J) / T⌉ C   (start)
-    f(q) = s + C + ISR work arriving in [s, f)                                  (finish)
-    R = max over the jobs of the level-i busy period of f(q) − q T + J.
+    t   = B + Σ_{i, hp, isr} ⌈(t + J) / T⌉ C                              (level-i busy period)
+    s_q = B + q C + (C − F) + Σ_hp (⌊(s_q + J_j) / T_j⌋ + 1) C_j + Σ_isr ⌈(s_q + J) / T⌉ C
+    f_q = s_q + F + ISR work arriving in [s_q, f_q)
+    R   = max_q (f_q − max(0, q T − J)),   R' = max_q (f_q − q T + J)   for q < ⌈(t + J) / T⌉.
     """
-    # length of the level-i busy period
+    f_last = item.c if last is None else last
     t = blocking + item.c
     while True:
-        nxt = (
-            blocking
-            + _ceil(t + item.j, item.t) * item.c
-            + sum(_ceil(t + h.j, h.t) * h.c for h in hp)
-            + sum(_ceil(t + p.j, p.t) * p.c for p in preemptors)
-        )
+        nxt = blocking + _ceil(t + item.j, item.t) * item.c
+        nxt += sum(h.eta(t) * h.c for h in hp) + sum(p.eta(t) * p.c for p in preemptors)
         if nxt == t:
             break
         if nxt > horizon:
             return None
         t = nxt
     jobs = _ceil(t + item.j, item.t)
-    worst = 0
-    s = blocking
+    worst_a = worst_n = 0
+    s = 0
     for q in range(jobs):
-        s = max(s, blocking + q * item.c)
+        base = blocking + q * item.c + item.c - f_last
+        s = max(s, base)
         while True:
-            nxt = blocking + q * item.c + sum(((s + h.j) // h.t + 1) * h.c for h in hp) + sum(_ceil(s + p.j, p.t) * p.c for p in preemptors)
+            nxt = base + sum(h.eta_closed(s) * h.c for h in hp) + sum(p.eta(s) * p.c for p in preemptors)
             if nxt <= s:
                 break
             if nxt > horizon:
                 return None
             s = nxt
-        f = s + item.c
-        base = sum(_ceil(s + p.j, p.t) * p.c for p in preemptors)
+        f = s + f_last
+        before = sum(p.eta(s) * p.c for p in preemptors)
         while True:
-            nxt = s + item.c + sum(_ceil(f + p.j, p.t) * p.c for p in preemptors) - base
+            nxt = s + f_last + sum(p.eta(f) * p.c for p in preemptors) - before
             if nxt == f:
                 break
             if nxt > horizon:
                 return None
             f = nxt
-        worst = max(worst, f - q * item.t + item.j)
+        worst_a = max(worst_a, f - item.earliest(q))
+        worst_n = max(worst_n, f - q * item.t + item.j)
+    return Response(worst_a, worst_n, jobs)
+
+
+def _fifo_like(item: Item, others: list[Interferer], finish, horizon: int) -> Response | None:
+    """FIFO service of jittered streams: the analysed activation ``k`` queued at ``a`` waits for
+    everything queued in ``[0, a]`` (ties broken against it), its own ``k`` predecessors and
+    itself; ``finish(W)`` is the latest time by which a backlog of work ``W`` present from the
+    start of the busy period is served. R = max_{k, a} finish(W_k(a)) − a over
+    a ∈ [max(0, k T − J), k T], where the maximum is at the lower end or at a jump of another
+    stream (a = m T_j − J_j)."""
+    own = Interferer(item.c, item.t, item.j)
+    every = [own, *others]
+    # busy period: work arriving in [0, L) is served by L
+    length = finish(sum(s.c for s in every))
+    while True:
+        if length is None or length > horizon:
+            return None
+        nxt = finish(sum(s.eta(length) * s.c for s in every))
+        if nxt is None:
+            return None
+        if nxt <= length:
+            break
+        length = nxt
+    worst = 0
+    k = 0
+    while item.earliest(k) < length:
+        lo, hi = item.earliest(k), k * item.t
+        cands = {lo}
+        for o in others:
+            m = max(0, _ceil(lo + o.j, o.t))
+            while m * o.t - o.j <= min(hi, length):
+                cands.add(m * o.t - o.j)
+                m += 1
+        for a in cands:
+            w = (k + 1) * item.c + sum(o.eta_closed(a) * o.c for o in others)
+            f = finish(w)
+            if f is None or f > horizon:
+                return None
+            worst = max(worst, f - a)
+        k += 1
+    return Response(worst, worst + item.j, k)
+
+
+def fifo_response(item: Item, others: list[Interferer], horizon: int) -> Response | None:
+    """A non-preemptive FIFO server (a FIFO-arbitrated shared bus, an Ethernet switch port):
+    finish(W) = W, R = max_{k, a} (k + 1) C + Σ_j (⌊(a + J_j) / T_j⌋ + 1) C_j − a (the FIFO
+    analysis of pyCPA's ``FIFOScheduler``; Le Boudec & Thiran 2001, ch. 1.8 for the fluid form).
+    The nominal-release figure is ``actual + J``."""
+    return _fifo_like(item, others, lambda w: w, horizon)
+
+
+def tdma_supply_delay(work: int, slots: list[tuple[int, int]], cycle: int, longest_frame: int) -> int | None:
+    """The longest time a FIFO TDMA port, backlogged from any phase of the slot table, needs to
+    send ``work`` ns of frames.
+
+    A frame starts only if it fits in what is left of its owner's slot, so a slot [s, e) surely
+    carries frames while backlogged during [s, s + u) with u = e − s − F + 1 (F the longest frame
+    of the port), back to back; the worst phase starts just after such a usable part ends. This
+    is the periodic-resource supply bound of Shin & Lee (2003), with the usable part of each slot
+    as the resource. ``None`` if no slot can hold the longest frame."""
+    usable = [(s, s + (e - s) - longest_frame + 1) for s, e in slots if e - s >= longest_frame]
+    per_cycle = sum(u - s for s, u in usable)
+    if per_cycle <= 0:
+        return None
+    if work <= 0:
+        return 0
+    worst = 0
+    n = len(usable)
+    for i in range(n):
+        phase = usable[i][1]  # the end of usable part i: the rest of that slot is lost
+        full = (work - 1) // per_cycle
+        rem = work - full * per_cycle
+        at = 0
+        for step in range(1, n + 1):
+            s, u = usable[(i + step) % n]
+            base = s + (cycle if (i + step) >= n else 0)
+            if rem <= u - s:
+                at = base + rem
+                break
+            rem -= u - s
+        worst = max(worst, full * cycle + at - phase)
     return worst
 
 
+def tdma_response(
+    item: Item, others: list[Interferer], slots: list[tuple[int, int]], cycle: int, longest_frame: int, horizon: int
+) -> Response | None:
+    """A FIFO port on a TDMA bus (a cyclic slot table; the port transmits only in its owner's
+    slots and a frame only if it fits): the FIFO analysis with finish(W) =
+    ``tdma_supply_delay(W)``. Safe; tight when the longest frame is the one that just fails to
+    fit. The nominal-release figure is ``actual + J``."""
+    return _fifo_like(item, others, lambda w: tdma_supply_delay(w, slots, cycle, longest_frame), horizon)
+
+
+def rr_response(item: Item, others: list[Interferer], isr: list[Interferer], quantum: int, cs: int, horizon: int) -> Response | None:
+    """Round robin over jobs (a FIFO ready queue, the running job goes to the tail when its
+    quantum — context switch included — is used and another job waits), with ISRs.
+
+    A job of cost C needs at most n = ⌈C / (Q − cs)⌉ dispatches, each charged cs: cost' = C + n cs.
+    Every job is served within the CPU's busy period L = Σ_all ⌈(L + J) / T⌉ cost' + ISR(L); and
+    between two dispatches of another job the analysed one is dispatched once, so each other job
+    that runs while it waits takes at most min(cost'_j, n_i Q) (the per-round cap of pyCPA's
+    ``RoundRobinScheduler``, Racu, Li, Henia, Hamann & Ernst 2007, applied per job):
+
+    R = cost'_i + (η_i(L) − 1) cost'_i + Σ_j η_j(L) min(cost'_j, n_i Q) + Σ_isr ⌈(R + J) / T⌉ C,
+    at most L. Safe, not tight in general. The nominal-release figure is ``actual + J``.
+    """
+    slice_work = quantum - cs
+
+    def cost(c: int) -> tuple[int, int]:
+        n = _ceil(c, slice_work)
+        return c + n * cs, n
+
+    ci, ni = cost(item.c)
+    streams = [Interferer(cost(o.c)[0], o.t, o.j) for o in others]
+    own = Interferer(ci, item.t, item.j)
+    length = ci + sum(s.c for s in streams) + sum(p.c for p in isr)
+    while True:
+        nxt = sum(s.eta(length) * s.c for s in [own, *streams]) + sum(p.eta(length) * p.c for p in isr)
+        if nxt == length:
+            break
+        if nxt > horizon:
+            return None
+        length = nxt
+    cap = ni * quantum
+    base = ci + (own.eta(length) - 1) * ci + sum(s.eta(length) * min(s.c, cap) for s in streams)
+    r = base
+    while True:
+        nxt = base + sum(p.eta(r) * p.c for p in isr)
+        if nxt == r or nxt >= length:
+            break
+        r = nxt
+    r = min(r, length)
+    return Response(r, r + item.j, own.eta(length))
+
+
 def edf_schedulable(tasks: list[tuple[int, int, int, int]], isr: list[Interferer], horizon: int) -> bool:
-    """Processor-demand test with QPA; ``tasks`` are (C, T, D, J), ISRs interfere as full load.
+    """Processor-demand test with QPA; ``tasks`` are (C, T, D, J), deadlines from the actual
+    release (Spuri 1996 for jitter), ISRs interfere as full load.
 
     h(t) = Σ max(0, ⌊(t + J_i − D_i) / T_i⌋ + 1) C_i + Σ_isr ⌈(t + J) / T⌉ C  ≤ t  for all t.
     """

@@ -230,6 +230,8 @@ class TaskRT:
         self.sampler = ExecSampler(model.execution_time, model.wcet, speed, rng)
         self.jitter_rng = stream(sim.seed, "jitter", model.name) if model.jitter else None
         self._jbuf: list[int] = []
+        self.jitter_trace = model.jitter_trace  # fixed jitters of successive releases (the last repeats)
+        self._jk = 0
         self.let = model.io == "let"
         self.policy = model.miss_policy
         self.edf = cpu.scheduler == "edf"
@@ -264,6 +266,10 @@ class TaskRT:
                 self.cpu.add_periodic(self, self.index, first)
 
     def _jitter_draw(self) -> int:
+        if self.jitter_trace:
+            k = self._jk
+            self._jk = k + 1
+            return self.jitter_trace[min(k, len(self.jitter_trace) - 1)]
         if self.jitter_rng is None:
             return 0
         if not self._jbuf:
