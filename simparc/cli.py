@@ -19,6 +19,17 @@ from .cosim.cli import cosim as cosim_group
 @click.version_option(package_name="simparc")
 def main() -> None:
     """Simulate multiprocessor controllers: CPUs, interrupts, buses and devices on one virtual clock."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM unwinds like Ctrl-C does, so temporary output folders are removed on the way out
+        signal.signal(signal.SIGTERM, _terminated)
+
+
+def _terminated(signum: int, _frame: Any) -> None:
+    click.echo("terminated: nothing written", err=True)
+    raise SystemExit(128 + signum)
 
 
 @main.command()
@@ -173,6 +184,9 @@ def run(
         write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=[Path(file)])
     except SimparcError as exc:
         fail(exc)
+    except KeyboardInterrupt:
+        click.echo("interrupted: nothing written", err=True)
+        sys.exit(130)
     incomplete = result.extra.get("incomplete")
     if as_json:
         click.echo(summary_json(result), nl=False)
@@ -196,7 +210,10 @@ def run(
 def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides: tuple[str, ...]) -> None:
     """Analytic worst-case response times beside the simulated ones.
 
-    Exit status 1 when a simulated value exceeds its bound (a bug in one of the two).
+    Bounds count from the actual release (a message: its queuing), as the simulator does; the
+    bounds from the nominal release are shown beside them (--json: bound_nominal_ns). Items the
+    analysis cannot handle are marked not analysable, with the reason. Exit status 1 when a
+    simulated value exceeds its bound (a bug in one of the two).
     """
     m = load_model(file, overrides, seed)
     import simparc

@@ -293,3 +293,53 @@ def test_sweep_marks_its_folder_and_resumes_into_it(tmp_path):
     (forced / "keep.txt").write_text("k")
     assert cli("sweep", str(study), "-o", str(forced), "-j", "1", "--force").returncode == 0
     assert (forced / "keep.txt").read_text() == "k"  # a study writes into the folder, it deletes nothing
+
+
+# --------------------------------------------------------------------------- interrupted writes
+
+
+def _wait_for(cond, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.005)
+    return False
+
+
+@pytest.mark.parametrize("sig, status", [("TERM", 143), ("INT", 130)])
+def test_a_signal_while_writing_leaves_no_folder(tmp_path, sig, status):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "o"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "simparc.cli", "run", str(MINIMAL), "-o", str(out), "--set", "duration=300 s", "--no-plots"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert _wait_for(lambda: any(x.name.startswith(".o.tmp-") for x in tmp_path.iterdir()), 60), "the run never started writing"
+    p.send_signal(getattr(signal, f"SIG{sig}"))
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == status, err
+    assert "nothing written" in err and "Traceback" not in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == []
+
+
+def test_temporary_folders_of_dead_runs_are_removed_by_the_next_run(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".o.tmp-{dead.pid}-abcd"
+    stale.mkdir()
+    (stale / "jobs.csv").write_text("partial")
+    other = tmp_path / f".o.tmp-{os.getpid()}-live"  # a live process's: kept
+    other.mkdir()
+    users = tmp_path / ".o.tmp-notapid"  # not simparc's pattern: kept
+    users.mkdir()
+    assert cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), "--no-plots").returncode == 0
+    assert sorted(x.name for x in tmp_path.iterdir()) == sorted(["o", other.name, users.name])

@@ -8,13 +8,17 @@ unless ``force`` is given. Even with ``force`` a folder that holds the current d
 the input files is refused: replacing it would delete them.
 
 A run's folder is written whole or not at all: ``atomic_folder`` yields a temporary folder beside
-the target and renames it into place once everything is written.
+the target (``.NAME.tmp-PID-XXXX``) and renames it into place once everything is written. The
+temporary folder is removed on every exit path Python sees (an error, Ctrl-C, SIGTERM through
+the CLI's handler); one left by a process that was killed outright is removed by the next run
+into the same parent folder, once its process is gone.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -47,6 +51,32 @@ def _version() -> str:
 def is_simparc_folder(path: Path) -> bool:
     """True when ``path`` is a folder carrying simparc's marker."""
     return (Path(path) / MARKER).is_file()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale(parent: Path, name: str) -> list[Path]:
+    """Remove the temporary folders of ``name`` under ``parent`` left by dead processes."""
+    removed = []
+    for p in Path(parent).glob(f".{name}.tmp-*-*"):
+        m = re.fullmatch(rf"\.{re.escape(name)}\.tmp-(\d+)-.*", p.name)
+        if m and p.is_dir() and not p.is_symlink() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    for p in Path(parent).glob(f".{name}.old-*"):
+        m = re.fullmatch(rf"\.{re.escape(name)}\.old-(\d+)", p.name)
+        if m and p.is_dir() and not p.is_symlink() and not _alive(int(m.group(1))) and is_simparc_folder(p):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
 
 
 def _contains(folder: Path, path: Path) -> bool:
@@ -116,7 +146,8 @@ def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: 
     inputs = list(inputs)
     check_target(target, force, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    remove_stale(target.parent, target.name)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once in place, not mkdtemp's 0700
