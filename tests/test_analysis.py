@@ -567,3 +567,28 @@ def test_isr_triggered_task_inherits_the_isr_response_minus_its_handler():
     assert (rx.bound, rx.bound_nominal, rx.jitter) == (100 * US, 2100 * US, 2 * MS)
     assert (h.bound, h.jitter) == (1100 * US, 2 * MS)
     assert simulate(text).worst_response("h") == 1 * MS
+
+
+def test_overloaded_cycle_and_cycle_without_periodic_source_say_why():
+    # the CYCLE system with c made heavy enough to overload c0 (2/10 + 9/10 > 1)
+    rep = analyze(model(CYCLE.replace("wcet: 1.5 ms", "wcet: 9 ms")))
+    a = rep.get("task", "a")
+    assert a.bound is None and "overload" in a.note
+    assert rep.get("message", "m1").bound is None and "'a'" in rep.get("message", "m1").note
+    # two tasks that only trigger each other through messages: never activated
+    rep = analyze(
+        model(
+            """
+            duration: 10 ms
+            cpus: [{name: c0, scheduler: fixed_priority}, {name: c1, scheduler: fixed_priority}]
+            tasks:
+              - {name: x, cpu: c0, trigger: my, wcet: 1 ms, deadline: 10 ms}
+              - {name: y, cpu: c1, trigger: mx, wcet: 1 ms, deadline: 10 ms}
+            messages:
+              - {name: mx, from: x, to: y}
+              - {name: my, from: y, to: x}
+            """
+        )
+    )
+    assert "activation cycle without a periodic source" in rep.get("task", "x").note
+    assert rep.converged

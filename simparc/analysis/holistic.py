@@ -327,6 +327,9 @@ class _Holistic:
         for bus in m.buses:
             on = [x for x in m.messages if x.bus == bus.name]
             out.update(_BUS_SOLVERS[bus.kind](self, bus, on))
+        for k, o in self.out.items():
+            if isinstance(o, str):
+                out[k] = o  # jitters only grow: the first reason (the root cause) stands
         self.out = out
 
     # ------------------------------------------------------------------ helpers for solvers
