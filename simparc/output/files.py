@@ -15,6 +15,7 @@ from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, M
 from ..kernel.sim import NO_DEADLINE
 from ..result import Result
 from ..units import format_ns
+from .columns import chunks
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
@@ -25,13 +26,6 @@ JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_tim
 
 def _s(ns: int) -> str:
     return format_ns(ns) if ns >= 0 else ""
-
-
-def chunks(columns: dict[str, np.ndarray], names: tuple[str, ...], size: int = 65536) -> Iterator[tuple[list[int], ...]]:
-    """The named columns as Python lists, ``size`` rows at a time (bounded memory)."""
-    n = len(columns[names[0]])
-    for a in range(0, n, size):
-        yield tuple(columns[c][a : a + size].tolist() for c in names)
 
 
 def write_jobs_csv(r: Result, path: Path) -> None:

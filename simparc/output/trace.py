@@ -10,6 +10,7 @@ from typing import Any
 
 from ..kernel.record import JOB_MISSED
 from ..result import Result
+from .columns import chunks
 
 __all__ = ["MAX_EVENTS", "chrome_trace"]
 
@@ -44,7 +45,6 @@ def write_chrome_trace(r: Result, path: Path, max_events: int = MAX_EVENTS) -> N
 
 def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[dict[str, Any]]:
     """The trace's events in order; ``meta`` receives the document's ``otherData``."""
-    from .files import chunks
 
     m = r.model
     tasks = r.task_names
