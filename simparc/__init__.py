@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
-__all__ = ["ConfigError", "__version__", "load", "loads", "simulate"]
+__all__ = ["ConfigError", "Result", "__version__", "load", "loads", "simulate"]
 
 from .errors import ConfigError
 
@@ -59,3 +59,12 @@ def simulate(
     result = Simulator(model, seed=seed).run(progress=progress)
     result.warnings = warnings_for(model)
     return result
+
+
+def __getattr__(name: str) -> object:
+    """``simparc.Result``, imported on first use (it pulls in numpy)."""
+    if name == "Result":
+        from .result import Result
+
+        return Result
+    raise AttributeError(f"module 'simparc' has no attribute {name!r}")

@@ -310,7 +310,7 @@ class Integrator(_Model):
 
 
 class PlantSpec(_Model):
-    """A continuous plant coupled to the devices (DESIGN decision 5: lazy integration)."""
+    """A continuous plant coupled to the devices, integrated lazily between I/O instants."""
 
     model: CodeRef
     params: dict[str, Any] = Field(default_factory=dict, description="the model's parameters (its own schema)")

@@ -3,8 +3,8 @@ virtual-time lockstep with the kernel (the protocol: ``docs/cosim-protocol.md``)
 
 - ``protocol``: version, key expressions, payload encoding and checks (no zenoh import).
 - ``link``: a zenoh session, the master's request with retries, a node's serving loop.
-- ``plant``: ``RemotePlant`` (the kernel's plant host, remote) and ``serve_plant``.
-- ``task``: ``RemoteCode`` (a task's code, remote) and ``serve_task``.
+- ``plant``: ``RemotePlant`` (the kernel's plant host, remote) and ``PlantNode`` (serves one).
+- ``task``: ``RemoteCode`` (a task's code, remote) and ``TaskNode`` (serves one).
 - ``telemetry``: live samples, job events and metrics published while a run goes on.
 - ``run``: ``simulate_cosim``, the kernel with remote peers.
 

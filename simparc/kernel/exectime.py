@@ -1,4 +1,4 @@
-"""Execution-time models: what one job of a task costs on its CPU (DESIGN decision 4).
+"""Execution-time models: what one job of a task costs on its CPU.
 
 Draws are made in batches from the task's own stream (fast, and independent of other sources).
 Every value is scaled by the CPU's speed with ``scale`` so that the kernel and the analysis agree.

@@ -1,4 +1,4 @@
-"""The continuous plant on the kernel's clock (DESIGN decision 5).
+"""The continuous plant on the kernel's clock, integrated lazily between I/O instants.
 
 The plant state is integrated lazily: only when a sensor samples, an actuator changes an input,
 or a timeseries row is due, from the last such instant to the current one, with every input held
