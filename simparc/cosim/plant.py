@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from typing import Any
 
 from simpy.events import Timeout
@@ -20,6 +21,7 @@ from simpy.events import Timeout
 from ..config import Architecture, build_plant
 from ..errors import PeerError
 from ..kernel.plantrt import PlantRT, build_plant_rt
+from ..plant_contracts import PlantModel
 from .link import Link
 
 __all__ = ["PlantNode", "RemotePlant", "plant_digest"]
@@ -35,18 +37,19 @@ def plant_digest(model: Architecture) -> str:
 
 
 class RemotePlant:
-    """The kernel's plant host, served by a plant node over ``link``."""
+    """The kernel's plant host (a ``PlantHost``), served by a plant node over ``link``."""
 
     def __init__(self, env: Any, model: Architecture, seed: int, end: int, link: Link, run_id: str):
         assert model.plant is not None
         self.env = env
         self.spec = model.plant
+        self.model: PlantModel
         self.model, _ = build_plant(model.plant)  # for the metrics and the plots only
         self.end = end
         self.link = link
         self.rows: list[dict[str, Any]] = []
-        self.probes: list[Any] = []
-        self.listeners: list[Any] = []
+        self.probes: list[Callable[[], dict[str, Any]]] = []
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self.collided_at: int | None = None
         self.min_clearance = math.inf
         self.integration_steps = 0

@@ -8,12 +8,12 @@ sub-steps no longer than ``integrator.step`` (the default, fast) and scipy's ada
 commands, solved exactly inside each segment. The collision event (the model's ``clearance`` crossing zero) is located inside the
 segment by bisection.
 
-A plant model (see ``plant/auv.py``) provides ``STATE``, ``INPUTS``, ``initial_state()``,
+A plant model (``simparc.plant_contracts.PlantModel``; see ``plant/auv.py``) provides ``STATE``, ``INPUTS``, ``initial_state()``,
 ``derivatives(t, state, inputs)`` and optionally ``clearance(state)`` and ``outputs(state)``.
 
 The kernel reaches the plant through a *plant host*: ``sample(device, t)``, ``apply(device, t,
-value)``, ``start_recording()`` and, at the end, ``advance(end)``. ``PlantRT`` is the in-process
-host; ``simparc.cosim.plant.RemotePlant`` is a host whose plant runs in another process and
+value)``, ``start_recording()`` and, at the end, ``advance(end)`` (``simparc.plant_contracts.PlantHost``).
+``PlantRT`` is the in-process host; ``simparc.cosim.plant.RemotePlant`` is a host whose plant runs in another process and
 performs the very same calls there, in the same order.
 """
 
@@ -27,6 +27,7 @@ from simpy.events import Timeout
 
 from ..config import Architecture, PlantSpec
 from ..errors import PlantError
+from ..plant_contracts import PlantHost, PlantModel
 
 __all__ = ["CLOSING_SPEED", "DeviceActuator", "DeviceSensor", "PlantActuator", "PlantRT", "build_plant_rt"]
 
@@ -35,9 +36,9 @@ CLOSING_SPEED = 20.0
 
 
 class PlantRT:
-    """The plant's state on the virtual clock."""
+    """The plant's state on the virtual clock: the in-process ``PlantHost``."""
 
-    def __init__(self, env: Any, spec: PlantSpec, model: Any, end: int, allow_nonfinite: bool = False):
+    def __init__(self, env: Any, spec: PlantSpec, model: PlantModel, end: int, allow_nonfinite: bool = False):
         self.env = env
         #: let NaN/inf through (else a non-finite state is a ``PlantError`` at the instant it appears)
         self.allow_nonfinite = allow_nonfinite
@@ -238,7 +239,7 @@ class DeviceSensor:
 
     __slots__ = ("host", "name")
 
-    def __init__(self, host: Any, name: str):
+    def __init__(self, host: PlantHost, name: str):
         self.host = host
         self.name = name
 
@@ -251,7 +252,7 @@ class DeviceActuator:
 
     __slots__ = ("host", "name")
 
-    def __init__(self, host: Any, name: str):
+    def __init__(self, host: PlantHost, name: str):
         self.host = host
         self.name = name
 

@@ -26,7 +26,7 @@ from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator,
 from .exectime import ExecSampler, scale
 
 if TYPE_CHECKING:
-    from .plantrt import PlantRT
+    from ..plant_contracts import PlantHost
 from .record import JOB_ABORTED, JOB_SPLIT, MSG_LOST, MSG_OVERFLOW, Table
 from .streams import stream
 
@@ -458,7 +458,7 @@ class Simulator:
         sensors: Mapping[str, SensorModel] | None = None,
         actuators: Mapping[str, ActuatorModel] | None = None,
         end: int | None = None,
-        plant: Callable[[Any, Architecture, int, int], Any] | None = None,
+        plant: Callable[[Any, Architecture, int, int], PlantHost] | None = None,
         codes: Mapping[str, Callable[..., Any]] | None = None,
     ):
         """``plant`` builds the plant host (default: in-process, ``build_plant_rt``) from
@@ -510,7 +510,7 @@ class Simulator:
         cpu_names = [c.name for c in m.cpus]
         self.buses = [BusRT(self, i, b, cpu_names) for i, b in enumerate(m.buses)]
         bus_by = {b.name: b for b in self.buses}
-        self.plant: PlantRT | None = None
+        self.plant: PlantHost | None = None
         if m.plant is not None:
             from .plantrt import DeviceActuator, DeviceSensor, build_plant_rt
 
