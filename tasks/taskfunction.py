@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
-from .features import AltimeterFeature
+from .features import Feature, Row, stack
 
 __all__ = [
     "ContourFollowing",
@@ -44,9 +45,14 @@ class TaskValue:
     dedt: Vec = (0.0, 0.0)
 
 
-def _wq(row: tuple[float, float, float]) -> Vec:
+def _wq(row: Row) -> Vec:
     """The (w, q) part of an interaction row over (u, w, q)."""
     return row[1], row[2]
+
+
+def _combine(cols: Sequence[Vec], v: Sequence[float]) -> Vec:
+    """L v for the 2 x p matrix L of columns ``cols``."""
+    return sum(c[0] * x for c, x in zip(cols, v)), sum(c[1] * x for c, x in zip(cols, v))
 
 
 def _solve(J: Mat, b: Vec) -> Vec:
@@ -67,41 +73,62 @@ def control_law(task: TaskValue, k_e: float) -> Vec:
 
 @dataclass(frozen=True)
 class ContourFollowing:
-    """Contour following on two rays (eq. 17, 38-39): e_p = k2 (δ − y_d / cos β).
+    """Contour following on stacked features (eq. 17, 38-39): e_p = k2 (s − s*), one row per
+    feature, each feature's signal, reference and interaction row its own (``Feature``).
 
-    With n = m = p = 2 the combination matrix and W are the identity (section 7.1), so
-    e = e_p and J = k2 Lᵀ.
+    With two altimeter rays this is the paper's task: e_p = k2 (δ − y_d / cos β) and, as
+    n = m = p = 2, the combination matrix and W are the identity (section 7.1), so e = e_p and
+    J = k2 Lᵀ (the (w, q) columns of the stacked rows). Any two features do the same (a ray and
+    a ``DepthFeature``, say). With p > 2 features, the combination matrix is C = W L with
+    W = I₂ (eq. 8-9): e = L e_p and J = k2 L Lᵀ (L held constant, as the paper assumes), the
+    least-squares combination of redundant sensors.
+
+    ``surge_feedforward``: ∂e_p/∂t = k2 L_u u0, the share of the held surge u0 in ė_p.
     """
 
-    features: tuple[AltimeterFeature, AltimeterFeature]
+    features: Sequence[Feature]
     y_d: float
     k2: float = 1.0
     u0: float = 0.0
     surge_feedforward: bool = False
 
-    def value(self, deltas: Sequence[float]) -> TaskValue:
-        rows = [f.interaction(d) for f, d in zip(self.features, deltas)]
-        e = tuple(self.k2 * (d - f.reference(self.y_d)) for f, d in zip(self.features, deltas))
-        J = tuple(tuple(self.k2 * x for x in _wq(r)) for r in rows)
-        dedt = tuple(self.k2 * r[0] * self.u0 for r in rows) if self.surge_feedforward else (0.0, 0.0)
-        return TaskValue(e, J, dedt)  # type: ignore[arg-type]
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "features", tuple(self.features))
+        if len(self.features) < 2:
+            raise ValueError(f"contour following needs at least two features to constrain (w, q); got {len(self.features)}")
 
-    def error(self, deltas: Sequence[float]) -> Vec:
-        """δ − δ* per ray (for the secondary cost h_s)."""
-        return tuple(d - f.reference(self.y_d) for f, d in zip(self.features, deltas))  # type: ignore[return-value]
+    def value(self, measurements: Sequence[Any]) -> TaskValue:
+        """e, J and ∂e/∂t for the features' measurements (in the order of ``features``)."""
+        errors, rows = stack(self.features, measurements, self.y_d)
+        e = tuple(self.k2 * x for x in errors)
+        J = tuple(tuple(self.k2 * x for x in _wq(r)) for r in rows)
+        dedt = tuple(self.k2 * r[0] * self.u0 for r in rows) if self.surge_feedforward else (0.0,) * len(rows)
+        if len(rows) == 2:
+            return TaskValue(e, J, dedt)  # type: ignore[arg-type]
+        # C = L (2 x p, the stacked (w, q) rows as columns): e = L e_p, J = L (k2 Lᵀ), ∂e/∂t = L ∂e_p/∂t
+        cols = [_wq(r) for r in rows]
+        Jm = tuple(tuple(sum(c[i] * j[k] for c, j in zip(cols, J)) for k in range(2)) for i in range(2))
+        return TaskValue(_combine(cols, e), Jm, _combine(cols, dedt))  # type: ignore[arg-type]
+
+    def error(self, measurements: Sequence[Any]) -> tuple[float, ...]:
+        """s − s* per feature (for the secondary cost h_s and the junction's abort test)."""
+        return tuple(stack(self.features, measurements, self.y_d)[0])
 
 
 @dataclass(frozen=True)
 class ObstacleAvoidance:
-    """Obstacle avoidance on one front ray (eq. 16, 48): e_p = −k1 (δ_m / δ − 1) for δ ≤ δ_m,
-    0 beyond. Returns (e_p, ∂e_p/∂δ, interaction row over (w, q))."""
+    """Obstacle avoidance on one front distance feature (eq. 16, 48): with δ its signal,
+    e_p = −k1 (δ_m / δ − 1) for δ ≤ δ_m, 0 beyond. Returns (e_p, ∂e_p/∂δ, the feature's
+    interaction row over (w, q))."""
 
-    feature: AltimeterFeature
+    feature: Feature
     delta_m: float
     k1: float = 1.0
 
-    def value(self, delta: float) -> tuple[float, float, Vec]:
-        row = _wq(self.feature.interaction(delta))
+    def value(self, measurement: Any) -> tuple[float, float, Vec]:
+        """(e_p, ∂e_p/∂δ, row over (w, q)) at the feature's ``measurement``."""
+        delta = self.feature.signal(measurement)
+        row = _wq(self.feature.interaction(measurement))
         if delta > self.delta_m:
             return 0.0, 0.0, row
         # the repulsion is bounded at 20 δ_m / δ_m: a noisy echo near zero must not blow up e
