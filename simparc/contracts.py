@@ -2,7 +2,8 @@
 
 The kernel (``kernel/sim.py``), the ideal loop (``ideal.py``) and remote code (``cosim``) all
 check a job's result with the functions below; a breach is a ``ContractError`` that the caller
-turns into a ``TaskCodeError`` naming the task, the job and the virtual time.
+turns into a ``TaskCodeError`` naming the task, the job and the virtual time. The plant's
+contracts (models and hosts) are in ``plant_contracts``.
 """
 
 from __future__ import annotations
