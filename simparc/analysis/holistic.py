@@ -577,9 +577,9 @@ def _bus_tdma(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
         if r is None and not any(e - s >= longest for s, e in own.get(src, [])):
             out[key] = f"no slot of cpu {src!r} holds the longest frame of its port ({longest} ns)"
             continue
-        share = Fraction(sum(e - s for s, e in own.get(src, [])), cycle)
+        share = Fraction(sum(e - s - longest + 1 for s, e in own.get(src, []) if e - s >= longest), cycle)
         out[key] = _add(r, bus.propagation) or (
-            f"overload: the port of cpu {src!r} needs {float(_util([(i.c, i.t) for i in others] + [(item.c, item.t)])):.3f} of the bus, its slots give {float(share):.3f}"
+            f"overload: the port of cpu {src!r} needs {float(_util([(i.c, i.t) for i in others] + [(item.c, item.t)])):.3f} of the bus, its slots surely give {float(share):.3f} (each slot less the longest frame)"
         )
     return out
 

@@ -23,6 +23,7 @@ higher-priority activation at exactly the start instant wins.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 __all__ = [
     "Interferer",
@@ -72,6 +73,11 @@ class Item:
         return max(0, q * self.t - self.j)
 
 
+def _over(item: Item, others: list[Interferer], capacity: Fraction = Fraction(1)) -> bool:
+    """More work per unit of time than the server gives (the busy window never closes)."""
+    return Fraction(item.c, item.t) + sum((Fraction(o.c, o.t) for o in others), Fraction(0)) > capacity
+
+
 @dataclass(frozen=True)
 class Response:
     """Worst-case response from the actual release (``actual``) and from the nominal release
@@ -90,6 +96,8 @@ def fp_response(item: Item, hp: list[Interferer], horizon: int) -> Response | No
     R'  = max_q (w_q − q T + J)           from the nominal release,
     over q = 0, 1, ... while w_q > δ⁻(q + 2) (the busy window holds the next activation).
     """
+    if _over(item, hp):
+        return None
     q = 0
     worst_a = worst_n = 0
     w = item.c
@@ -122,6 +130,8 @@ def fp_np_response(
     f_q = s_q + F + ISR work arriving in [s_q, f_q)
     R   = max_q (f_q − max(0, q T − J)),   R' = max_q (f_q − q T + J)   for q < ⌈(t + J) / T⌉.
     """
+    if _over(item, hp + preemptors):
+        return None
     f_last = item.c if last is None else last
     t = blocking + item.c
     while True:
@@ -159,7 +169,7 @@ def fp_np_response(
     return Response(worst_a, worst_n, jobs)
 
 
-def _fifo_like(item: Item, others: list[Interferer], finish, horizon: int) -> Response | None:
+def _fifo_like(item: Item, others: list[Interferer], finish, horizon: int, capacity: Fraction = Fraction(1)) -> Response | None:
     """FIFO service of jittered streams: the analysed activation ``k`` queued at ``a`` waits for
     everything queued in ``[0, a]`` (ties broken against it), its own ``k`` predecessors and
     itself; ``finish(W)`` is the latest time by which a backlog of work ``W`` present from the
@@ -168,6 +178,8 @@ def _fifo_like(item: Item, others: list[Interferer], finish, horizon: int) -> Re
     stream (a = m T_j − J_j)."""
     own = Interferer(item.c, item.t, item.j)
     every = [own, *others]
+    if _over(item, others, capacity):
+        return None
     # busy period: work arriving in [0, L) is served by L
     length = finish(sum(s.c for s in every))
     while True:
@@ -247,7 +259,8 @@ def tdma_response(
     slots and a frame only if it fits): the FIFO analysis with finish(W) =
     ``tdma_supply_delay(W)``. Safe; tight when the longest frame is the one that just fails to
     fit. The nominal-release figure is ``actual + J``."""
-    return _fifo_like(item, others, lambda w: tdma_supply_delay(w, slots, cycle, longest_frame), horizon)
+    usable = sum(e - s - longest_frame + 1 for s, e in slots if e - s >= longest_frame)
+    return _fifo_like(item, others, lambda w: tdma_supply_delay(w, slots, cycle, longest_frame), horizon, Fraction(usable, cycle))
 
 
 def rr_response(item: Item, others: list[Interferer], isr: list[Interferer], quantum: int, cs: int, horizon: int) -> Response | None:
@@ -272,6 +285,8 @@ def rr_response(item: Item, others: list[Interferer], isr: list[Interferer], qua
     ci, ni = cost(item.c)
     streams = [Interferer(cost(o.c)[0], o.t, o.j) for o in others]
     own = Interferer(ci, item.t, item.j)
+    if _over(Item(ci, item.t), streams + isr):
+        return None
     length = ci + sum(s.c for s in streams) + sum(p.c for p in isr)
     while True:
         nxt = sum(s.eta(length) * s.c for s in [own, *streams]) + sum(p.eta(length) * p.c for p in isr)
