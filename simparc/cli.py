@@ -141,7 +141,10 @@ def run(
 
     folder = Path(out) if out else Path("out") / m.name
     try:
-        check_target(folder, force, [Path(file)])  # refused before the run, not after it
+        from .digest import code_files, code_refs
+
+        inputs = [Path(file), *code_files(code_refs(m)).values()]  # never replaced, even with --force
+        check_target(folder, force, inputs)  # refused before the run, not after it
     except SimparcError as exc:
         fail(exc)
 
@@ -181,7 +184,7 @@ def run(
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
     try:
-        write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=[Path(file)])
+        write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=inputs)
     except SimparcError as exc:
         fail(exc)
     except KeyboardInterrupt:

@@ -69,10 +69,10 @@ def test_same_seed_gives_byte_identical_outputs_and_another_seed_changes_only_th
 
 def test_rerun_replaces_the_folder(tmp_path):
     out = tmp_path / "o"
+    assert cli("run", str(MINIMAL), "-o", str(out)).returncode == 0
+    assert (out / "gantt.png").exists()
     assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
-    (out / "stale.txt").write_text("old")  # a leftover in simparc's own folder
-    assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
-    assert not (out / "stale.txt").exists() and (out / "jobs.csv").exists()
+    assert not (out / "gantt.png").exists() and (out / "jobs.csv").exists()  # the old outputs are gone
     assert [x.name for x in tmp_path.iterdir()] == ["o"]
 
 

@@ -336,6 +336,7 @@ def test_temporary_folders_of_dead_runs_are_removed_by_the_next_run(tmp_path):
     dead.wait()
     stale = tmp_path / f".o.tmp-{dead.pid}-abcd"
     stale.mkdir()
+    (stale / MARKER).write_text('{"kind": "run"}')  # simparc writes its marker first
     (stale / "jobs.csv").write_text("partial")
     other = tmp_path / f".o.tmp-{os.getpid()}-live"  # a live process's: kept
     other.mkdir()
@@ -343,3 +344,78 @@ def test_temporary_folders_of_dead_runs_are_removed_by_the_next_run(tmp_path):
     users.mkdir()
     assert cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), "--no-plots").returncode == 0
     assert sorted(x.name for x in tmp_path.iterdir()) == sorted(["o", other.name, users.name])
+
+
+# --------------------------------------------------------------------------- folders of another kind
+
+
+def test_a_run_never_replaces_a_study_folder_nor_a_study_a_run_folder(tmp_path):
+    study = _study_file(tmp_path)
+    sw = tmp_path / "sw"
+    assert cli("sweep", str(study), "-o", str(sw), "-j", "1").returncode == 0
+    before = _tree(sw)
+    p = cli("run", str(MINIMAL), "-o", str(sw), "--no-plots")
+    assert p.returncode == 2 and "holds simparc's study outputs, not a run's" in p.stderr
+    assert _tree(sw) == before
+    run_dir = tmp_path / "r"
+    assert cli("run", str(MINIMAL), "-o", str(run_dir), "--no-plots").returncode == 0
+    before = _tree(run_dir)
+    p = cli("sweep", str(study), "-o", str(run_dir), "-j", "1")
+    assert p.returncode == 2 and "holds simparc's run outputs, not a study's" in p.stderr
+    assert _tree(run_dir) == before
+
+
+def test_files_added_to_a_run_folder_are_never_deleted(tmp_path):
+    out = tmp_path / "o"
+    assert cli("run", str(MINIMAL), "-o", str(out), "--no-plots").returncode == 0
+    (out / "my_notes.txt").write_text("notes")
+    (out / "sub").mkdir()
+    (out / "sub" / "x.csv").write_text("1")
+    p = cli("run", str(MINIMAL), "-o", str(out), "--no-plots")
+    assert p.returncode == 2 and "holds files simparc did not write (my_notes.txt, sub/x.csv)" in p.stderr
+    assert (out / "my_notes.txt").read_text() == "notes"
+    assert json.loads((out / MARKER).read_text())["files"] == ["jobs.csv", "messages.csv", "summary.json", "trace.json"]
+
+
+def test_force_never_deletes_the_code_a_run_loads(tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "myctl.py").write_text("from helper import gain\n\nclass P:\n    def step(self, t, inputs):\n        return {'motor': gain()}\n")
+    (lib / "helper.py").write_text("def gain():\n    return 1.0\n")
+    arch = tmp_path / "a.yaml"
+    arch.write_text(
+        "duration: 50 ms\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: motor, kind: actuator, inputs: [u]}]\n"
+        "tasks: [{name: ctl, cpu: c, period: 10 ms, wcet: 1 ms, writes: [motor], code: 'myctl:P'}]\n"
+        "plant: {model: 'plant.reference:Integrator'}\n"
+    )
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(lib)}
+    p = subprocess.run(
+        [sys.executable, "-m", "simparc.cli", "run", str(arch), "-o", str(lib), "--force", "--no-plots"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert p.returncode == 2 and "holds an input" in p.stderr and ("helper.py" in p.stderr or "myctl.py" in p.stderr), p.stderr
+    assert sorted(x.name for x in lib.iterdir()) == ["helper.py", "myctl.py"]
+
+
+def test_stale_cleanup_keeps_a_folder_without_the_marker(tmp_path):
+    mine = tmp_path / ".o.tmp-999999-notes"
+    mine.mkdir()
+    (mine / "n.txt").write_text("x")
+    assert cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), "--no-plots").returncode == 0
+    assert (mine / "n.txt").read_text() == "x"
+
+
+def test_a_symlinked_output_folder_is_refused_with_its_reason(tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    p = cli("run", str(MINIMAL), "-o", str(tmp_path / "link"), "--no-plots")
+    assert p.returncode == 2 and "is a symbolic link" in p.stderr
+    assert list(real.iterdir()) == []

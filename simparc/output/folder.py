@@ -1,11 +1,13 @@
 """Output folders that simparc owns, and only those.
 
 Every folder simparc writes (a run's outputs, a study's) carries a marker file, ``.simparc-run``,
-holding the simparc version, the kind of folder and the command that made it. A folder is
-replaced (a run) or written into (a study) only when it does not exist, is empty, or carries the
-marker; any other folder is the user's and is refused (``OutputFolderError``, exit status 2)
-unless ``force`` is given. Even with ``force`` a folder that holds the current directory or one of
-the input files is refused: replacing it would delete them.
+holding the simparc version, the kind of folder (``run`` or ``study``), the command that made it
+and, for a run, the files it wrote. A folder is replaced (a run) or written into (a study) only
+when it does not exist, is empty, or carries the marker of the same kind and, for a run, holds
+nothing but the files simparc wrote there; any other folder is refused (``OutputFolderError``,
+exit status 2) unless ``force`` is given. Even with ``force`` a folder that holds the current
+directory or one of the inputs (the architecture file, the code it loads) is refused: replacing
+it would delete them.
 
 A run's folder is written whole or not at all: ``atomic_folder`` yields a temporary folder beside
 the target (``.NAME.tmp-PID-XXXX``) and renames it into place once everything is written. The
@@ -22,10 +24,11 @@ import re
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from ..errors import SimparcError
 
@@ -53,6 +56,19 @@ def is_simparc_folder(path: Path) -> bool:
     return (Path(path) / MARKER).is_file()
 
 
+def read_marker(path: Path) -> dict[str, Any] | None:
+    """The marker of the folder ``path`` (``None``: none, or unreadable)."""
+    try:
+        doc = json.loads((Path(path) / MARKER).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _files_under(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir() and p.name != MARKER)
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -68,7 +84,8 @@ def remove_stale(parent: Path, name: str) -> list[Path]:
     removed = []
     for p in Path(parent).glob(f".{name}.tmp-*-*"):
         m = re.fullmatch(rf"\.{re.escape(name)}\.tmp-(\d+)-.*", p.name)
-        if m and p.is_dir() and not p.is_symlink() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+        ours = m is not None and p.is_dir() and not p.is_symlink() and (is_simparc_folder(p) or not any(p.iterdir()))
+        if ours and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     for p in Path(parent).glob(f".{name}.old-*"):
@@ -87,38 +104,58 @@ def _contains(folder: Path, path: Path) -> bool:
     return True
 
 
-def check_target(target: Path, force: bool = False, inputs: Iterable[Path] = ()) -> None:
-    """Raise ``OutputFolderError`` unless simparc may write ``target``; touches nothing.
+def check_target(target: Path, force: bool = False, inputs: Iterable[Path] = (), kind: str = "run") -> None:
+    """Raise ``OutputFolderError`` unless simparc may write a folder of ``kind`` at ``target``;
+    touches nothing.
 
-    Allowed: a path that does not exist, an empty folder, a folder with simparc's marker, or
-    (with ``force``) any other folder that holds neither the current directory nor an input.
+    Allowed: a path that does not exist, an empty folder, a folder with simparc's marker of the
+    same kind (for a run: holding only the files simparc wrote), or (with ``force``) any other
+    folder that holds neither the current directory nor an input.
     """
     target = Path(target)
-    if not target.exists() and not target.is_symlink():
+    verb = "replace it" if kind == "run" else "write into it"
+    if target.is_symlink():
+        raise OutputFolderError(f"output folder {target}: is a symbolic link; give the folder it points to")
+    if not target.exists():
         return
-    if target.is_symlink() or not target.is_dir():
+    if not target.is_dir():
         raise OutputFolderError(f"output folder {target}: exists and is not a folder; choose another -o")
-    cwd = Path.cwd()
-    if _contains(target, cwd):
+    if _contains(target, Path.cwd()):
         raise OutputFolderError(f"output folder {target}: holds the current directory; choose another -o")
     for p in inputs:
         if _contains(target, Path(p)):
-            raise OutputFolderError(f"output folder {target}: holds the input file {p}; choose another -o")
-    if is_simparc_folder(target) or force or not any(target.iterdir()):
+            raise OutputFolderError(f"output folder {target}: holds an input, {p}; choose another -o")
+    if force or not any(target.iterdir()):
         return
-    raise OutputFolderError(
-        f"output folder {target}: exists and was not made by simparc (no {MARKER} in it); choose another -o, or pass --force to replace it"
-    )
+    marker = read_marker(target)
+    if marker is None:
+        raise OutputFolderError(
+            f"output folder {target}: exists and was not made by simparc (no {MARKER} in it); choose another -o, or pass --force to {verb}"
+        )
+    if marker.get("kind", "run") != kind:
+        raise OutputFolderError(
+            f"output folder {target}: holds simparc's {marker.get('kind')} outputs, not a {kind}'s; choose another -o, or pass --force to {verb}"
+        )
+    if kind == "run" and isinstance(marker.get("files"), list):
+        extra = sorted(set(_files_under(target)) - set(marker["files"]))
+        if extra:
+            shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more" if len(extra) > 3 else "")
+            raise OutputFolderError(
+                f"output folder {target}: holds files simparc did not write ({shown}); move them, choose another -o, or pass --force to {verb}"
+            )
 
 
-def write_marker(folder: Path, kind: str) -> None:
-    """Write simparc's marker into ``folder`` (version, kind of folder, command, time)."""
-    doc = {
+def write_marker(folder: Path, kind: str, files: Sequence[str] | None = None) -> None:
+    """Write simparc's marker into ``folder`` (version, kind of folder, command, time and, when
+    given, the files simparc wrote there)."""
+    doc: dict[str, Any] = {
         "simparc": _version(),
         "kind": kind,
         "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+    if files is not None:
+        doc["files"] = list(files)
     (Path(folder) / MARKER).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
 
 
@@ -128,7 +165,7 @@ def ensure_folder(target: Path, kind: str, force: bool = False, inputs: Iterable
     Checked by ``check_target``; the marker is written when it is missing. Nothing is deleted.
     """
     target = Path(target)
-    check_target(target, force, inputs)
+    check_target(target, force, inputs, kind)
     target.mkdir(parents=True, exist_ok=True)
     if not is_simparc_folder(target):
         write_marker(target, kind)
@@ -144,7 +181,7 @@ def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: 
     """
     target = Path(target)
     inputs = list(inputs)
-    check_target(target, force, inputs)
+    check_target(target, force, inputs, kind)
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(target.parent, target.name)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
@@ -154,7 +191,8 @@ def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: 
     try:
         write_marker(tmp, kind)
         yield tmp
-        check_target(target, force, inputs)  # the target may have appeared while we wrote
+        write_marker(tmp, kind, _files_under(tmp))
+        check_target(target, force, inputs, kind)  # the target may have changed while we wrote
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
