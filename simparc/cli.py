@@ -3,6 +3,7 @@ inside the commands that need them, so ``simparc --help`` and ``simparc validate
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -11,7 +12,7 @@ from typing import Any
 
 import click
 
-from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, parse_window, set_option
+from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, parse_window, set_option, stopped
 from .cosim.cli import cosim as cosim_group
 
 
@@ -23,13 +24,18 @@ def main() -> None:
     import threading
 
     if threading.current_thread() is threading.main_thread():
-        # SIGTERM unwinds like Ctrl-C does, so temporary output folders are removed on the way out
-        signal.signal(signal.SIGTERM, _terminated)
+        # Ctrl-C and SIGTERM unwind as a UserInterrupt, so temporary output folders are removed
+        # on the way out, and a KeyboardInterrupt raised by task code is told apart (a fault)
+        signal.signal(signal.SIGINT, _interrupt)
+        signal.signal(signal.SIGTERM, _interrupt)
 
 
-def _terminated(signum: int, _frame: Any) -> None:
-    click.echo("terminated: nothing written", err=True)
-    raise SystemExit(128 + signum)
+def _interrupt(signum: int, _frame: Any) -> None:
+    from .errors import UserInterrupt
+
+    raise UserInterrupt(signum)
+
+
 
 
 @main.command()
@@ -160,11 +166,13 @@ def run(
             fail(exc)
     stderr_tty = sys.stderr.isatty()
     t0 = time.perf_counter()
+    # with --json, stdout holds only the summary: what task code prints goes to stderr
+    quiet = contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext()
     try:
-        result = _simulate(m, show_progress=stderr_tty, cosim=options)
-    except KeyboardInterrupt:
-        click.echo("interrupted: nothing written", err=True)
-        sys.exit(130)
+        with quiet:
+            result = _simulate(m, show_progress=stderr_tty, cosim=options)
+    except KeyboardInterrupt as exc:
+        stopped(exc)
     except PeerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_PEER)
@@ -177,9 +185,12 @@ def run(
         from .ideal import simulate_ideal
 
         try:
-            ir = simulate_ideal(m, seed)
+            with contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext():
+                ir = simulate_ideal(m, seed)
         except SimparcError as exc:
             fail(exc)
+        except KeyboardInterrupt as exc:
+            stopped(exc)
         result.extra["ideal"] = ir.control
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
@@ -187,9 +198,8 @@ def run(
         write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=inputs)
     except SimparcError as exc:
         fail(exc)
-    except KeyboardInterrupt:
-        click.echo("interrupted: nothing written", err=True)
-        sys.exit(130)
+    except KeyboardInterrupt as exc:
+        stopped(exc)
     incomplete = result.extra.get("incomplete")
     if as_json:
         click.echo(summary_json(result), nl=False)

@@ -22,6 +22,14 @@ def fail(exc: Exception) -> NoReturn:
     sys.exit(EXIT_USER)
 
 
+def stopped(exc: KeyboardInterrupt, what: str = "nothing written") -> NoReturn:
+    """Exit after the user stopped a command: one line, the signal's exit status (130 for
+    Ctrl-C, 143 for SIGTERM)."""
+    status = getattr(exc, "exit_status", 130)
+    click.echo(f"{'terminated' if status == 143 else 'interrupted'}: {what}", err=True)
+    sys.exit(status)
+
+
 def load_model(file: str, overrides: tuple[str, ...], seed: int | None = None) -> Any:
     from .config import load
 

@@ -14,7 +14,7 @@ import traceback
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
-from .errors import PeerError
+from .errors import PeerError, UserInterrupt
 
 __all__ = [
     "ContractError",
@@ -91,14 +91,17 @@ def describe(value: Any, limit: int = 60) -> str:
 
 
 def call_code(code: Callable[..., Any], t: float, inputs: dict[str, Any]) -> Any:
-    """``code(t, inputs)``; an exception raised inside it (``SystemExit`` included, not
-    ``KeyboardInterrupt``) becomes a ``ContractError`` with its type, message and place. A
+    """``code(t, inputs)``; an exception raised inside it (``SystemExit`` and ``KeyboardInterrupt``
+    included, not the user's own Ctrl-C, a ``UserInterrupt``) becomes a ``ContractError`` with its
+    type, message and place. A
     ``PeerError`` of remote code passes through (the peer, not the code, failed), and so does
     the ``ContractError`` a task node reports for its code."""
     try:
         return code(t, inputs)
-    except (PeerError, ContractError):  # remote code: the peer failed, or reported its code's fault
+    except (PeerError, ContractError, UserInterrupt):  # the peer failed or reported a fault; the user stopped
         raise
+    except KeyboardInterrupt:
+        raise ContractError("step() raised KeyboardInterrupt: task code must return its outputs, not interrupt the run") from None
     except SystemExit as exc:
         raise ContractError(f"step() called sys.exit({exc.code!r}): task code must return its outputs, not exit") from None
     except Exception as exc:  # the user's code: anything

@@ -33,6 +33,20 @@ class ConfigError(SimparcError):
         super().__init__("\n".join(str(i) for i in self.issues))
 
 
+class UserInterrupt(KeyboardInterrupt):
+    """The user stopped the program: Ctrl-C (SIGINT) or SIGTERM, as raised by the CLI's signal
+    handlers. A plain ``KeyboardInterrupt`` raised by task code is a fault of that code instead."""
+
+    def __init__(self, signum: int = 2):
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def exit_status(self) -> int:
+        """The shell's status for a process ended by this signal (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + self.signum
+
+
 class PeerError(SimparcError):
     """A co-simulation peer is missing, stopped answering or answered nonsense (exit status 3)."""
 

@@ -419,3 +419,56 @@ def test_a_symlinked_output_folder_is_refused_with_its_reason(tmp_path):
     p = cli("run", str(MINIMAL), "-o", str(tmp_path / "link"), "--no-plots")
     assert p.returncode == 2 and "is a symbolic link" in p.stderr
     assert list(real.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- task code and the terminal
+
+NOISY = """
+class Interrupts:
+    def step(self, t, inputs):
+        if t > 0.02:
+            raise KeyboardInterrupt
+        return {"motor": 1.0}
+
+
+class Prints:
+    def step(self, t, inputs):
+        print("debug: t =", t)
+        return {"motor": 1.0}
+"""
+
+
+def _noisy_loop(tmp_path: Path, cls: str) -> Path:
+    (tmp_path / "noisy.py").write_text(NOISY)
+    f = tmp_path / "loop.yaml"
+    f.write_text(
+        "duration: 50 ms\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: motor, kind: actuator, inputs: [u]}]\n"
+        f"tasks: [{{name: ctl, cpu: c, period: 10 ms, wcet: 1 ms, writes: [motor], code: 'noisy:{cls}'}}]\n"
+        "plant: {model: 'plant.reference:Integrator'}\n"
+    )
+    return f
+
+
+def _cli_with_path(tmp_path: Path, *args: str):
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    return subprocess.run([sys.executable, "-m", "simparc.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path)
+
+
+def test_keyboard_interrupt_raised_by_task_code_is_a_fault_not_ctrl_c(tmp_path):
+    f = _noisy_loop(tmp_path, "Interrupts")
+    p = _cli_with_path(tmp_path, "run", str(f), "-o", str(tmp_path / "o"), "--no-plots")
+    assert p.returncode == 2, p.stderr
+    assert "task 'ctl' job 3" in p.stderr and "KeyboardInterrupt" in p.stderr and "interrupted" not in p.stderr
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["complete"] is False
+
+
+def test_what_task_code_prints_does_not_corrupt_json(tmp_path):
+    f = _noisy_loop(tmp_path, "Prints")
+    p = _cli_with_path(tmp_path, "run", str(f), "-o", str(tmp_path / "o"), "--no-plots", "--json", "--ideal")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["tasks"]["ctl"]["jobs"] == 5
+    assert "debug: t = 0.0" in p.stderr
