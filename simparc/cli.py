@@ -36,8 +36,6 @@ def _interrupt(signum: int, _frame: Any) -> None:
     raise UserInterrupt(signum)
 
 
-
-
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @set_option
