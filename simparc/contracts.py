@@ -82,7 +82,10 @@ class ContractError(ValueError):
 
 def describe(value: Any, limit: int = 60) -> str:
     """A short description of a value for an error message: its type and a truncated repr."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's digit limit for str()
+        text = "<too many digits>"
     if len(text) > limit:
         text = text[: limit - 3] + "..."
     kind = type(value).__name__
@@ -119,7 +122,10 @@ def split_timed(result: Any) -> tuple[Any, float]:
     outputs, seconds = result
     if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real):
         raise ContractError(f"step() returned the execution time {describe(seconds)}; expected a number of seconds")
-    s = float(seconds)
+    try:
+        s = float(seconds)
+    except OverflowError:
+        raise ContractError("step() returned an execution time too large for a float; expected a finite number of seconds >= 0") from None
     if not math.isfinite(s) or s < 0:
         raise ContractError(f"step() returned the execution time {s!r} s; expected a finite number >= 0")
     return outputs, s
@@ -133,6 +139,9 @@ def route(outputs: Any, names: Sequence[str]) -> list[Any] | None:
     if not isinstance(outputs, dict):
         want = f" with the keys {', '.join(map(repr, names))}" if names else ""
         raise ContractError(f"step() returned {describe(outputs)}; it must return a dict{want} or None")
+    odd = next((k for k in outputs if not isinstance(k, str)), None)
+    if odd is not None:
+        raise ContractError(f"step() returned a dict with the key {describe(odd)}; keys are output and signal names (strings)")
     values = []
     for n in names:
         if n not in outputs:
@@ -147,7 +156,10 @@ def route(outputs: Any, names: Sequence[str]) -> list[Any] | None:
 def _number(value: Any, what: str, allow_nonfinite: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ContractError(f"{what} is {describe(value)}; expected a number")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ContractError(f"{what} is an integer too large for a float (about 10^{int(int(value).bit_length() * 0.30103)})") from None
     if not allow_nonfinite and not math.isfinite(v):
         raise ContractError(f"{what} is {v!r} (set allow_nonfinite: true to let non-finite values through)")
     return v

@@ -52,6 +52,7 @@ def summarize(r: Result) -> dict[str, Any]:
         "messages": {},
         "chains": {},
     }
+    overruns: list[str] = []
     for i, t in enumerate(m.tasks):
         mask = jobs["task"] == i
         f = flags[mask]
@@ -71,6 +72,13 @@ def summarize(r: Result) -> dict[str, Any]:
             "aborted": int(((f & JOB_ABORTED) != 0).sum()),
             "skipped": st["skipped"],
         }
+        if "wcet_overruns" in st:  # execution times reported by the code, capped at the wcet
+            out["tasks"][t.name]["wcet_overruns"] = st["wcet_overruns"]
+            if st["wcet_overruns"]:
+                overruns.append(
+                    f"task {t.name!r}: {st['wcet_overruns']} job(s) reported execution times above the wcet "
+                    f"({t.wcet / 1e9:g} s; up to {st['worst_overrun']:g} s), simulated as the wcet"
+                )
     for i, c in enumerate(m.cpus):
         s = r.cpu_stats[i]
         out["cpus"][c.name] = {
@@ -119,7 +127,7 @@ def summarize(r: Result) -> dict[str, Any]:
         out["ideal"] = r.extra["ideal"]
     notes: list[str] = []
     out = finite_document(out, "", notes)
-    out["warnings"] = list(r.warnings) + notes
+    out["warnings"] = list(r.warnings) + overruns + notes
     return out
 
 

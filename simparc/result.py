@@ -199,7 +199,11 @@ class Result:
             actuations=_columns(sim.actuations),
             chains=_columns(sim.chain_log),
             cpu_stats=cpu_stats,
-            task_stats=[{"released": t.count, "skipped": t.skipped} for t in sim.tasks],
+            task_stats=[
+                {"released": t.count, "skipped": t.skipped}
+                | ({"wcet_overruns": t.sampler.overruns, "worst_overrun": t.sampler.worst_overrun} if t.sampler.from_code else {})
+                for t in sim.tasks
+            ],
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],
             bus_ports=[[(p.name, p.busy_ns, p.frames) for p in b.ports] for b in sim.buses],
             irq_counts=[q.count for q in sim.irqs],

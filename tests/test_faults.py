@@ -406,3 +406,27 @@ def test_margin_stops_at_a_run_that_faulted(tmp_path, monkeypatch):
     f.write_text(loop("Raises", after=3))
     with pytest.raises(ValueError, match=r"stopped early: task 'ctl' job 3 .*ZeroDivisionError"):
         find_margin(f, "tasks.ctl.wcet", parse_criterion("control.final_error", ">= 1"), "1 ms", "9 ms")
+
+
+def test_execution_times_above_the_wcet_are_counted_and_warned(run, tmp_path):
+    # jobs 0-1 report 1 ms (the wcet), jobs 2-9 report 100 s: simulated as the wcet, counted
+    text = loop("Timed", seconds=100.0, after=2).replace("wcet: 1 ms,", "wcet: 1 ms, execution_time: {distribution: code},")
+    code, _o, err, s = run(text)
+    assert code == 0, err
+    assert s["tasks"]["ctl"]["wcet_overruns"] == 8
+    assert s["tasks"]["ctl"]["response_time"]["max"] == 0.001
+    assert any("8 job(s) reported execution times above the wcet (0.001 s; up to 100 s)" in w for w in s["warnings"])
+
+
+def test_huge_integers_from_task_code_are_faults_not_tracebacks(run):
+    assert_fault(run(loop("Returns", value={"motor": 10**400}, after=1)), "ctl", 1, "0.01", "too large for a float")
+    text = loop("Timed", seconds=10**400, after=2).replace("wcet: 1 ms,", "wcet: 1 ms, execution_time: {distribution: code},")
+    assert_fault(run(text), "ctl", 2, "0.02", "too large for a float")
+
+
+def test_keys_of_the_outputs_are_strings():
+    from simparc.contracts import ContractError, route
+
+    assert route({"motor": 1.0, "gain": 2}, ["motor"]) == [1.0]
+    with pytest.raises(ContractError, match=r"the key an int \(1\)"):
+        route({"motor": 1.0, 1: 2}, ["motor"])

@@ -59,6 +59,9 @@ class ExecSampler:
         self.rng = rng
         self.fixed = scale(wcet, speed) if model is None or model.distribution == "fixed" else None
         self.from_code = isinstance(model, ExecCode)
+        #: code-reported execution times above the wcet (capped), and the largest of them (s)
+        self.overruns = 0
+        self.worst_overrun = 0.0
         self._buf: list[int] = []
         self._i = 0
 
@@ -88,7 +91,11 @@ class ExecSampler:
         return v
 
     def from_seconds(self, seconds: float) -> int:
-        """An execution time reported by the task's code (finite, >= 0), capped to [1 ns, wcet]."""
+        """An execution time reported by the task's code (finite, >= 0), capped to [1 ns, wcet];
+        the times above the wcet are counted (``overruns``)."""
+        if seconds * 1e9 > self.wcet:
+            self.overruns += 1
+            self.worst_overrun = max(self.worst_overrun, seconds)
         ns = min(max(1, round(min(seconds, self.wcet / 1e9) * 1e9)), self.wcet)
         return scale(ns, self.speed)
 
