@@ -24,7 +24,14 @@ Path_ = tuple[str | int, ...]
 #: deepest nesting of mappings and lists accepted
 MAX_DEPTH = 64
 #: most values (scalars, mappings and lists, aliases counted as expanded) in one document
-MAX_VALUES = 5_000_000
+MAX_VALUES = 2_000_000
+#: a text longer than this (characters) has its values counted on the event stream first, so a
+#: huge document is refused before its node tree is built
+_PRECOUNT = 1_000_000
+#: longest literal read as a number (a longer one is an error, not a number)
+_MAX_NUMBER = 64
+_DEFAULT_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
@@ -76,6 +83,10 @@ def _expanded_size(node: yaml.Node, file: str, memo: dict[int, int], depth: int 
 
 def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str, scalar: Any) -> Any:
     lines.by_path.setdefault(path, node.start_mark.line + 1)
+    if not isinstance(node, yaml.ScalarNode) and node.tag not in _DEFAULT_TAGS:
+        raise ConfigError(
+            [Issue(file, node.start_mark.line + 1, display_path(path, None), f"YAML tag {_tag(node.tag)!r} is not supported")]
+        )
     if isinstance(node, yaml.MappingNode):
         out: dict[Any, Any] = {}
         for key_node, value_node in node.value:
@@ -96,17 +107,45 @@ def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str, scalar: An
     return scalar(node)
 
 
-def _scalar_reader() -> Any:
+def _scalar_reader(file: str) -> Any:
     """A fresh scalar constructor (YAML 1.1 safe tags), for one read only."""
     constructor = yaml.constructor.SafeConstructor()
 
     def scalar(node: yaml.ScalarNode) -> Any:
+        if node.tag in _NUMBER_TAGS and len(node.value) > _MAX_NUMBER:
+            raise ConfigError(
+                [
+                    Issue(
+                        file, node.start_mark.line + 1, "", f"number literal too long ({len(node.value)} characters; at most {_MAX_NUMBER})"
+                    )
+                ]
+            )
         try:
             return constructor.construct_object(node)
         finally:
             constructor.constructed_objects.clear()
 
     return scalar
+
+
+def _codepoint(c: Any) -> str:
+    code = c if isinstance(c, int) else ord(c) if isinstance(c, str) and len(c) == 1 else None
+    return f"U+{code:04X}" if code is not None else repr(c)
+
+
+def _tag(tag: str) -> str:
+    return "!!" + tag[len("tag:yaml.org,2002:") :] if tag.startswith("tag:yaml.org,2002:") else tag
+
+
+def _precount(text: str, name: str) -> None:
+    """Refuse a long document with more than ``MAX_VALUES`` values from its event stream (no
+    node tree is built; aliases are counted once here and in full later)."""
+    n = 0
+    for ev in yaml.parse(text, Loader=_Loader):
+        if isinstance(ev, (yaml.ScalarEvent, yaml.CollectionStartEvent, yaml.AliasEvent)):
+            n += 1
+            if n > MAX_VALUES:
+                raise ConfigError([Issue(name, ev.start_mark.line + 1, "", f"the document holds more than {MAX_VALUES:,} values")])
 
 
 def read_yaml(path: str | Path) -> tuple[Any, Lines]:
@@ -131,6 +170,8 @@ def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
     """Parse YAML text (``name`` is used in error messages)."""
     lines = Lines(name)
     try:
+        if len(text) > _PRECOUNT:
+            _precount(text, name)
         node = yaml.compose(text, Loader=_Loader)
     except RecursionError:
         raise ConfigError([Issue(name, None, "", f"nesting deeper than {MAX_DEPTH} levels")]) from None
@@ -139,21 +180,26 @@ def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
         line = mark.line + 1 if mark else None
         what = exc.problem or "invalid YAML"
         raise ConfigError([Issue(name, line, "", f"YAML syntax error: {what}")]) from None
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else None
+        raise ConfigError(
+            [Issue(name, line, "", f"YAML cannot hold the character {_codepoint(exc.character)} (at offset {exc.position})")]
+        ) from None
     except yaml.YAMLError as exc:
-        raise ConfigError([Issue(name, None, "", f"YAML syntax error: {exc}")]) from None
+        raise ConfigError([Issue(name, None, "", f"YAML syntax error: {' '.join(str(exc).split())}")]) from None
     if node is None:
         raise ConfigError([Issue(name, 1, "", "the file is empty")])
     size = _expanded_size(node, name, {})
     if size > MAX_VALUES:
         raise ConfigError([Issue(name, 1, "", f"the document expands to {size:,} values (aliases?); at most {MAX_VALUES:,}")])
     try:
-        data = _construct(node, (), lines, name, _scalar_reader())
+        data = _construct(node, (), lines, name, _scalar_reader(name))
     except yaml.constructor.ConstructorError as exc:
         mark = exc.problem_mark
         raise ConfigError([Issue(name, mark.line + 1 if mark else None, "", f"YAML error: {exc.problem}")]) from None
-    except ValueError as exc:  # e.g. an integer literal longer than Python's digit limit
+    except ValueError as exc:  # a value the constructor cannot build
         line = node.start_mark.line + 1
-        raise ConfigError([Issue(name, line, "", f"YAML error: {exc}")]) from None
+        raise ConfigError([Issue(name, line, "", f"YAML error: {' '.join(str(exc).split())[:200]}")]) from None
     return data, lines
 
 

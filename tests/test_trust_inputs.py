@@ -472,3 +472,37 @@ def test_what_task_code_prints_does_not_corrupt_json(tmp_path):
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["tasks"]["ctl"]["jobs"] == 5
     assert "debug: t = 0.0" in p.stderr
+
+
+@pytest.mark.parametrize(
+    "text, line, message",
+    [
+        ('x: "a\x00b"\n', 3, "YAML cannot hold the character U+0000"),
+        ('tasks: !!python/object/apply:os.system ["true"]\n', 3, "YAML tag '!!python/object/apply:os.system' is not supported"),
+        ("params: !!omap [{a: 1}]\n", 3, "YAML tag '!!omap' is not supported"),
+        ("seed: " + "9" * 5000 + "\n", 3, "number literal too long (5000 characters; at most 64)"),
+        ("x: 5." + "0" * 1000 + "\n", 3, "number literal too long"),
+    ],
+)
+def test_yaml_oddities_are_located_errors(text, line, message):
+    head = "duration: 1 s\ncpus: [{name: c, scheduler: edf}]\n"
+    with pytest.raises(ConfigError) as exc:
+        simparc.loads(head + text, "odd.yaml")
+    assert str(exc.value).startswith(f"odd.yaml:{line}: ") and message in str(exc.value)
+
+
+def test_a_huge_document_is_refused_before_its_tree_is_built(tmp_path):
+    import subprocess
+    import sys
+
+    f = tmp_path / "big.yaml"
+    f.write_text("duration: 1 s\ncpus: [{name: c, scheduler: edf}]\nx: [" + ",".join(["1"] * 2_100_000) + "]\n")
+    code = (
+        "import resource, sys\nfrom simparc.cli import main\n"
+        "try:\n    main(['validate', sys.argv[1]])\nexcept SystemExit as e:\n    code = e.code\n"
+        "print(code, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)"
+    )
+    p = subprocess.run([sys.executable, "-c", code, str(f)], capture_output=True, text=True, timeout=120)
+    status, rss_mb = p.stdout.split()
+    assert status == "2" and "holds more than 2,000,000 values" in p.stderr
+    assert int(rss_mb) < 400  # the event stream is counted, no node tree of millions of values
