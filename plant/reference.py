@@ -27,6 +27,9 @@ class _Linear:
     STATE: tuple[str, ...] = ()
     INPUTS = ("u",)
     PARAMS: dict[str, tuple[str | None, float]] = {}
+    #: parameters that must be > 0 (a physical inertia, a time constant) or >= 0 (a friction)
+    POSITIVE: frozenset[str] = frozenset()
+    NON_NEGATIVE: frozenset[str] = frozenset()
 
     def __init__(self, params: Mapping[str, float], initial: Mapping[str, float]):
         self.p = {k: v for k, (_, v) in self.PARAMS.items()}
@@ -41,6 +44,10 @@ class _Linear:
                 raise ValueError((k,), f"unknown parameter {k!r}; known: {', '.join(cls.PARAMS)}")
             dim = cls.PARAMS[k][0]
             p[k] = _q(quantity, v, dim, (k,)) if dim else _q(_plain, v, "number", (k,))
+            if k in cls.POSITIVE and not p[k] > 0:
+                raise ValueError((k,), "must be positive")
+            if k in cls.NON_NEGATIVE and not p[k] >= 0:
+                raise ValueError((k,), "must not be negative")
         init = {}
         for k, v in initial.items():
             if k not in cls.STATE:
@@ -99,6 +106,7 @@ class FirstOrderLag(_Linear):
 
     STATE = ("x",)
     PARAMS = {"gain": (None, 1.0), "time_constant": ("duration", 1.0)}
+    POSITIVE = frozenset({"time_constant"})
 
     def derivatives(self, t: float, s: list[float], u: list[float]) -> list[float]:
         return [(-s[0] + self.p["gain"] * u[0]) / self.p["time_constant"]]
@@ -109,6 +117,8 @@ class DCServo(_Linear):
 
     STATE = ("theta", "omega")
     PARAMS = {"inertia": (None, 0.01), "friction": (None, 0.1), "torque_constant": (None, 0.05)}
+    POSITIVE = frozenset({"inertia"})
+    NON_NEGATIVE = frozenset({"friction"})
 
     def derivatives(self, t: float, s: list[float], u: list[float]) -> list[float]:
         p = self.p

@@ -31,7 +31,13 @@ Quantity = Callable[[Any, str], float]
 
 
 def _plain(value: Any, dimension: str) -> float:
-    """Fallback quantity reader: plain numbers only (SI), angles in radians."""
+    """Fallback quantity reader: plain numbers only (SI), angles in radians; a number written
+    as a string (YAML 1.1 reads ``1e-3`` as one) is read too."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            raise ValueError(f"expected a number ({dimension}), not {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"expected a number ({dimension})")
     return float(value)

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import simparc
 from plant.auv import TorpedoAUV3DOF, allocate, thrust_to_tau
 from plant.seabed import Seabed
+from simparc.errors import ConfigError
 from tasks.features import AltimeterFeature
 from tasks.taskfunction import CusumDetector, JunctionPath, lam
 
@@ -259,3 +261,40 @@ def test_random_profiles_are_seeded_and_bounded():
     assert a.x_range[1] - a.x_range[0] > 1000
     slopes = np.degrees(np.arctan2(-np.diff(a.points[:, 1]), np.diff(a.points[:, 0])))
     assert np.all(np.abs(slopes) <= 60.0 + 1e-6)
+
+
+@pytest.mark.parametrize(
+    "params, path, message",
+    [
+        ("{inertia: -0.01}", "plant.params.inertia", "must be positive"),
+        ("{inertia: 0}", "plant.params.inertia", "must be positive"),
+        ("{friction: -1}", "plant.params.friction", "must not be negative"),
+        ("{inertia: abc}", "plant.params.inertia", "expected a number"),
+    ],
+)
+def test_reference_plant_parameters_are_physical(params, path, message):
+    text = (
+        "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: m, kind: actuator, inputs: [u]}]\n"
+        "tasks: [{name: t, cpu: c, period: 10 ms, wcet: 1 ms, writes: [m]}]\n"
+        f"plant: {{model: 'plant.reference:DCServo', params: {params}}}\n"
+    )
+    with pytest.raises(ConfigError) as exc:
+        simparc.loads(text, "servo.yaml")
+    assert f": {path}: " in str(exc.value) and message in str(exc.value)
+
+
+def test_a_number_written_as_a_string_is_a_number():
+    # YAML 1.1 reads 1e-3 (no dot) as a string
+    text = (
+        "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: m, kind: actuator, inputs: [u]}]\n"
+        "tasks: [{name: t, cpu: c, period: 10 ms, wcet: 1 ms, writes: [m]}]\n"
+        "plant: {model: 'plant.reference:DCServo', params: {inertia: 1e-3}}\n"
+    )
+    m = simparc.loads(text, "servo.yaml")
+    assert m.plant.params["inertia"] == "1e-3"
+    from simparc.config import build_plant
+
+    model, _ = build_plant(m.plant)
+    assert model.p["inertia"] == 0.001
