@@ -53,12 +53,14 @@ def parse_window(text: str | None) -> tuple[int, int] | None:
 
     a, sep, b = text.partition(":")
     try:
-        if not sep:
-            raise ValueError("expected START:END, e.g. 0:100ms")
+        if not sep or not b.strip():
+            raise ValueError("expected START:END with an end, e.g. 0:100ms")
         lo = duration_ns(a.strip() or 0)
         hi = duration_ns(b.strip())
     except ValueError as exc:
         fail(ValueError(f"--window {text!r}: {exc}"))
+    if lo < 0:
+        fail(ValueError(f"--window {text!r}: the start must not be negative"))
     if hi <= lo:
         fail(ValueError(f"--window {text!r}: the end must come after the start"))
     return lo, hi
