@@ -506,3 +506,9 @@ def test_a_huge_document_is_refused_before_its_tree_is_built(tmp_path):
     status, rss_mb = p.stdout.split()
     assert status == "2" and "holds more than 2,000,000 values" in p.stderr
     assert int(rss_mb) < 400  # the event stream is counted, no node tree of millions of values
+
+
+@pytest.mark.parametrize("window, message", [("-1:1", "must not be negative"), ("0:", "with an end"), ("5:1", "after the start")])
+def test_bad_windows_are_errors(tmp_path, window, message):
+    p = cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), f"--window={window}")
+    assert p.returncode == 2 and message in p.stderr and not (tmp_path / "o").exists()
