@@ -252,16 +252,28 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
 @main.command()
 @click.argument("study_file", metavar="STUDY", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<study name>).")
-@click.option("-j", "--jobs", type=int, default=None, help="Worker processes (default: the core count).")
+@click.option(
+    "-j",
+    "--jobs",
+    type=int,
+    default=None,
+    help="Worker processes, at least 1 (default: the core count; at most 4 per core and one per run).",
+)
 @click.option("--dask", "dask_address", default=None, metavar="ADDRESS", help="Run on an existing Dask cluster, e.g. tcp://host:8786.")
 @click.option("--force", is_flag=True, help="Write into the output folder even if simparc did not make it.")
 def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str | None, force: bool) -> None:
-    """Run a study: every grid point and seed; resumes where an interrupted run stopped."""
-    import os
+    """Run a study: every grid point and seed; resumes where an interrupted run stopped.
 
+    Exit status 0 when every run succeeded, 1 when any run failed (its error is in results.csv
+    and its run file), 2 for a mistake in the input, 130 when interrupted. The first Ctrl-C
+    stops submitting and waits for the running runs (within one run's time per worker); a
+    second one stops the workers at once. Finished runs are always kept.
+    """
     from .errors import SimparcError
-    from .study import load_study, run_study, worker_init, write_results
+    from .study import WorkerPool, load_study, run_study, worker_count, write_results
 
+    if jobs is not None and jobs < 1:
+        fail(ValueError(f"-j/--jobs must be at least 1, not {jobs}"))
     try:
         study = load_study(study_file)
     except SimparcError as exc:
@@ -300,40 +312,47 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         executor = client.get_executor()
         window = max(1, sum(client.nthreads().values()))
     else:
-        from concurrent.futures import ProcessPoolExecutor
-
         client = None
-        window = jobs or os.cpu_count() or 1
-        executor = ProcessPoolExecutor(max_workers=window, initializer=worker_init)
+        window = worker_count(jobs, len(study.runs))
+        executor = WorkerPool(window)
     t0 = time.perf_counter()
     try:
         with bar:
             outcome = run_study(study, folder, executor, progress, window=window)
-    except KeyboardInterrupt:  # a second Ctrl-C while the running runs finish
+    except KeyboardInterrupt as exc:  # before the runs started, or a third interrupt
         click.echo(f"interrupted: finished runs are kept in {folder}/runs; the same command resumes", err=True)
-        sys.exit(130)
+        sys.exit(128 + int(getattr(exc, "signum", 2)))
     except SimparcError as exc:
         fail(exc)
     finally:
         if client is not None:
             executor.shutdown(wait=False)
             client.close()
-        else:  # the workers are idle or finishing their one run; waiting avoids a race at exit
+        else:  # the workers are idle, finishing their one run, or killed; waiting avoids a race at exit
             executor.shutdown(wait=True, cancel_futures=True)
     if outcome.report.restarted:
         click.echo(f"restart: {outcome.report}", err=True)
     records = outcome.records
     if outcome.interrupted:
         click.echo(f"interrupted: {len(records)} finished runs are kept in {folder}/runs; the same command resumes", err=True)
-        sys.exit(130)
-    files = write_results(study, records, folder)
-    from .output.study_plots import study_report
+        sys.exit(128 + outcome.signum)
+    try:
+        files = write_results(study, records, folder)
+        from .output.study_plots import study_report
 
-    files += study_report(study, records, folder)
+        files += study_report(study, records, folder)
+    except KeyboardInterrupt as exc:
+        click.echo(f"interrupted while writing the results: the runs are kept in {folder}/runs; the same command writes them", err=True)
+        sys.exit(128 + int(getattr(exc, "signum", 2)))
     failed = sum(1 for r in records if r["error"])
-    click.echo(
-        f"{len(records)} runs ({failed} failed) in {time.perf_counter() - t0:.1f} s; results.csv, results.parquet, {len(files) - 3} plots and report.md in {folder}/"
-    )
+    tables = "results.csv, results.parquet" if any(f.name == "results.parquet" for f in files) else "results.csv"
+    plots = sum(1 for f in files if f.suffix == ".png")
+    where = f"{tables}, {plots} plots and report.md in {folder}/"
+    took = f"{time.perf_counter() - t0:.1f} s"
+    if failed:
+        click.echo(f"{len(records)} runs, {failed} failed (errors in the error column of results.csv and in runs/) in {took}; {where}")
+        sys.exit(1)
+    click.echo(f"{len(records)} runs (0 failed) in {took}; {where}")
 
 
 @main.command()

@@ -6,7 +6,10 @@ narrower than the tolerance (relative to the larger bound). The parameter is any
 path ``--set`` accepts (a latency, a period, an execution time, a gain); the criterion is a
 summary metric compared to a threshold (``control.growth >= 1``: the loop diverges), checked
 over ``seeds`` runs (it fails if it fails for any seed). The metric's name is checked against
-the first run's summary; the bracket is checked before bisecting.
+the first run's summary (it must name a number or a boolean); a run in which the metric is null
+(no value, e.g. ``control.collision_time`` when nothing collided) cannot be judged and stops the
+search. The threshold may carry a unit (``> 5 ms``): durations are compared in seconds, the
+summary's unit of time. The bracket is checked before bisecting.
 """
 
 from __future__ import annotations
@@ -37,31 +40,61 @@ _OPS: dict[str, Callable[[Any, Any], bool]] = {
 
 @dataclass(frozen=True)
 class Criterion:
-    """``metric OP threshold``: the run *fails* when it holds (or when the metric is missing)."""
+    """``metric OP threshold``: the run *fails* when it holds. ``shown`` is the threshold as
+    written (``5 ms`` for a threshold of 0.005 s)."""
 
     metric: str
     op: str
     threshold: Any
+    shown: str | None = None
 
     def fails(self, summary: dict[str, Any]) -> bool:
+        """Whether the run of ``summary`` fails; ``ValueError`` when the metric is null (no
+        value: the criterion cannot be evaluated) or not a number or a boolean."""
         v = _dig(summary, self.metric)
         if v is None:
-            return True
+            raise ValueError(f"{self.metric} is null (no value) in this run: the criterion {self} cannot be evaluated")
+        if not isinstance(v, (bool, int, float)):
+            raise ValueError(f"{self.metric} is {type(v).__name__}, not a number: the criterion {self} cannot be evaluated")
         return bool(_OPS[self.op](v, self.threshold))
 
     def __str__(self) -> str:
-        return f"{self.metric} {self.op} {self.threshold}"
+        return f"{self.metric} {self.op} {self.shown or self.threshold}"
 
 
 def parse_criterion(metric: str, until: str) -> Criterion:
-    """``until`` is ``OP VALUE`` (``>= 1``, ``== true``); ValueError when malformed."""
+    """``until`` is ``OP VALUE`` (``>= 1``, ``== true``, ``> 5 ms``: a duration is compared in
+    seconds, the summary's unit of time); ValueError (one line) when malformed."""
     m = re.fullmatch(r"\s*(>=|<=|==|!=|>|<)\s*(.+?)\s*", until)
     if not m:
         raise ValueError(f"--until {until!r}: expected an operator and a value, e.g. '>= 1' or '== true'")
     op, raw = m.groups()
     low = raw.lower()
-    value: Any = True if low == "true" else False if low == "false" else float(raw)
-    return Criterion(metric, op, value)
+    if low in ("true", "false"):
+        return Criterion(metric, op, low == "true")
+    try:
+        value = float(raw)
+    except ValueError:
+        pass
+    else:
+        if not math.isfinite(value):
+            raise ValueError(f"--until {until!r}: the value must be finite")
+        return Criterion(metric, op, value)
+    try:
+        dim = _dimension_of(raw)
+    except ValueError:
+        raise ValueError(
+            f"--until {until!r}: {raw!r} is not a number, true, false or a duration (e.g. '> 5 ms'; times in the summary are in seconds)"
+        ) from None
+    if dim != "duration":
+        raise ValueError(
+            f"--until {until!r}: give a {dim} as a plain number in the metric's unit (only durations are converted: to seconds)"
+        )
+    try:
+        seconds = float(parse_quantity(raw, "duration")) / 1e9
+    except ValueError as exc:
+        raise ValueError(f"--until {until!r}: {exc}") from None
+    return Criterion(metric, op, seconds, raw)
 
 
 @dataclass
@@ -137,6 +170,11 @@ def find_margin(
                 problem = metric_problems(summary, [criterion.metric]).get(criterion.metric)
                 if problem:
                     raise ValueError(f"--metric {problem}")
+            if _dig(summary, criterion.metric) is None:
+                raise ValueError(
+                    f"--metric {criterion.metric} is null (no value) in the run with {path} = {value}, seed {base.seed + s}: "
+                    f"the criterion {criterion} cannot be evaluated there; choose a metric that has a value in every run"
+                )
             if criterion.fails(summary):
                 bad = True
                 break

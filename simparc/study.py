@@ -19,9 +19,15 @@ seed of every point; the architecture's own ``seed`` otherwise).
 default, a Dask cluster's executor for studies that outgrow one machine). Every finished run is
 written to ``DIR/runs/<key>.json`` the moment it finishes, with the run's whole summary and the
 digest of its inputs (``simparc.digest``: the validated model, the code it loads, simparc
-itself). The key names the grid point and seed only, so a restart finds the file and keeps it
-only if the digest is unchanged; a failed run is always retried. ``RestartReport`` says what
-was kept, redone (and why), retried and new.
+itself). The key names the grid point's *validated* values and the seed only (``1 ms`` and
+``0.001`` are the same run), so a restart finds the file and keeps it only if the digest is
+unchanged; a failed run is always retried. ``RestartReport`` says what was kept, redone (and
+why), retried and new, and how many run files in ``runs/`` belong to no run of the grid (they
+are left in place and are not in the results).
+
+``WorkerPool`` is the local executor: worker processes that ignore SIGINT, a pool recreated when
+a worker dies (the runs it had in flight are failed runs) and workers that can be stopped at
+once (a second Ctrl-C).
 """
 
 from __future__ import annotations
@@ -32,12 +38,12 @@ import difflib
 import hashlib
 import itertools
 import json
-import math
 import os
 import signal
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -45,27 +51,39 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 
-from .config import _Model, _pydantic_issues, load_data
+from .config import load_data
+from .config.issues import pydantic_issues
+from .config.types import Model
 from .digest import PARTS, Digester, RunDigest
 from .errors import ConfigError, Issue
 from .units import DIMENSIONS, parse_quantity
 from .yamlio import Lines, locate, read_yaml
 
 __all__ = [
+    "MAX_WORKERS_PER_CORE",
+    "WORKER_DIED",
     "RestartReport",
     "Run",
     "Study",
     "StudyRun",
+    "WorkerPool",
     "execute",
     "load_study",
     "metric_problems",
     "run_study",
+    "stray_runs",
+    "worker_count",
     "worker_init",
     "write_results",
 ]
 
+#: a sweep starts at most this many worker processes per core
+MAX_WORKERS_PER_CORE = 4
+#: the error of a run whose worker process died under it
+WORKER_DIED = "the worker process died (os._exit, a crash or out of memory)"
 
-class Range(_Model):
+
+class Range(Model):
     """``num`` values from ``from`` to ``to`` (both included), evenly or logarithmically spaced."""
 
     from_: Any = Field(alias="from")
@@ -74,7 +92,7 @@ class Range(_Model):
     scale: Literal["linear", "log"] = "linear"
 
 
-class StudySpec(_Model):
+class StudySpec(Model):
     """A study file."""
 
     architecture: str
@@ -89,8 +107,9 @@ class StudySpec(_Model):
 class Run:
     """One run of a study: the overrides of its grid point and its seed.
 
-    ``key`` names the run file; it depends on the point's values and the seed only, so the same
-    run keeps its file when anything else changes (the file's digest then tells it is stale).
+    ``key`` names the run file; it depends on the point's validated values (not their spelling)
+    and the seed only, so the same run keeps its file when anything else changes (the file's
+    digest then tells it is stale).
     """
 
     key: str
@@ -182,14 +201,96 @@ def _as_seed(value: Any) -> int:
     return int(value)
 
 
-def _run_key(params: tuple[tuple[str, Any], ...], seed: int) -> str:
-    text = json.dumps([[list(p) for p in params], seed], default=str, separators=(",", ":"))
+def _run_key(values: Any, seed: int) -> str:
+    """The key of a run: a hash of its point's validated values (canonical JSON) and its seed."""
+    text = json.dumps([values, seed], default=str, sort_keys=True, separators=(",", ":"))
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
+def _at(doc: Any, dotted: str) -> Any:
+    """The value at a ``--set`` path in a validated model's JSON (list items by name or index)."""
+    for part in dotted.split("."):
+        if isinstance(doc, dict):
+            doc = doc.get(part)
+        elif isinstance(doc, list):
+            named = [x for x in doc if isinstance(x, dict) and x.get("name") == part]
+            if named:
+                doc = named[0]
+            elif part.isdigit() and int(part) < len(doc):
+                doc = doc[int(part)]
+            else:
+                return None
+        else:
+            return None
+    return doc
+
+
+def _identity(model: Any, names: Sequence[str], point: Sequence[Any]) -> list[Any]:
+    """A point's validated values: for each varied key, the value at each of its paths."""
+    dump = model.model_dump(mode="json", by_alias=True)
+    return [[name, [_at(dump, q.strip()) for q in name.split(",")]] for name in names]
+
+
+def _locate_set_issues(exc: ConfigError, names: Sequence[str], fixed: Sequence[tuple[str, Any]], lines: Lines, data: Any) -> ConfigError:
+    """The issues of a point that does not validate, located at the study file's keys."""
+    issues = []
+    for issue in exc.issues:
+        if issue.file == "--set":
+            name = next(
+                (n for n in names if any(issue.path == q.strip() or issue.path.startswith(q.strip()) for q in n.split(","))),
+                None,
+            )
+            if name is None:
+                set_key = next((k for k, _ in fixed if issue.path.startswith(k)), None)
+                where = ("set", set_key) if set_key else ("vary", names[0])
+                issues.append(locate(lines, data, where, f"{issue.path}: {issue.message}"))
+            else:
+                issues.append(locate(lines, data, ("vary", name), f"{issue.path}: {issue.message}"))
+        else:
+            issues.append(issue)
+    return ConfigError(issues)
+
+
+def _duplicate(
+    spec: StudySpec,
+    names: list[str],
+    points: list[tuple[Any, ...]],
+    values: dict[str, list[Any]],
+    idents: list[str],
+    lines: Lines,
+    data: Any,
+) -> Issue | None:
+    """The first grid point that repeats an earlier one (by validated values), located at the
+    repeated value; ``None`` when every point is distinct."""
+    first: dict[str, int] = {}
+    for j, ident in enumerate(idents):
+        i = first.setdefault(ident, j)
+        if i == j:
+            continue
+        if spec.combine == "zip":
+            pos_i, pos_j = [i] * len(names), [j] * len(names)
+        else:
+            shape = [len(values[n]) for n in names]
+            pos_i = list(next(itertools.islice(itertools.product(*map(range, shape)), i, None)))
+            pos_j = list(next(itertools.islice(itertools.product(*map(range, shape)), j, None)))
+        k = next((n for n in range(len(names)) if pos_i[n] != pos_j[n]), 0)
+        name = names[k]
+        where: tuple[Any, ...] = ("vary", name, pos_j[k]) if isinstance(spec.vary[name], list) else ("vary", name)
+        desc = ", ".join(f"{n} = {v}" for n, v in zip(names, points[j]))
+        same = f" ({points[j][k]!r} is the same value as {points[i][k]!r})" if points[i][k] != points[j][k] else ""
+        return locate(
+            lines,
+            data,
+            where,
+            f"duplicate grid point {desc}: points {i + 1} and {j + 1} are the same run{same}; remove one (for more runs per point use seeds)",
+        )
+    return None
+
+
 def load_study(path: str | Path) -> Study:
-    """Read and validate a study file; the architecture's overrides are checked on the grid's
-    first and last points (``ConfigError`` located in the study file)."""
+    """Read and validate a study file; the architecture's overrides are checked on every point
+    of the grid, and two points with the same validated values are an error (``ConfigError``
+    located in the study file)."""
     path = Path(path)
     data, lines = read_yaml(path)
     if not isinstance(data, dict):
@@ -197,7 +298,7 @@ def load_study(path: str | Path) -> Study:
     try:
         spec = StudySpec.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_pydantic_issues(exc, data, lines)) from None
+        raise ConfigError(pydantic_issues(exc, data, lines)) from None
     arch = (path.parent / spec.architecture).resolve()
     if not arch.is_file():
         raise ConfigError([locate(lines, data, ("architecture",), f"no such file: {spec.architecture}")])
@@ -241,34 +342,25 @@ def load_study(path: str | Path) -> Study:
         base_seed = arch_data.get("seed", 0) if isinstance(arch_data, dict) else 0
         base_seed = base_seed if isinstance(base_seed, int) and not isinstance(base_seed, bool) else 0
     fixed = tuple((k, v) for k, v in spec.set.items() if k != "seed")
-    for probe in {0, len(points) - 1}:
-        overrides = _overrides([*fixed, *zip(names, points[probe])])
+    idents: list[Any] = []
+    for point in points:  # every point validates; its identity is what the model holds
+        overrides = _overrides([*fixed, *zip(names, point)])
         try:
-            load_data(copy.deepcopy(arch_data), arch_lines, overrides)
+            model = load_data(copy.deepcopy(arch_data), copy.deepcopy(arch_lines), overrides)
         except ConfigError as exc:
-            issues = []
-            for issue in exc.issues:
-                if issue.file == "--set":
-                    name = next(
-                        (n for n in names if any(issue.path == q.strip() or issue.path.startswith(q.strip()) for q in n.split(","))),
-                        None,
-                    )
-                    if name is None:
-                        set_key = next((k for k, _ in fixed if issue.path.startswith(k)), None)
-                        where = ("set", set_key) if set_key else ("vary", names[0])
-                        issues.append(locate(lines, data, where, f"{issue.path}: {issue.message}"))
-                    else:
-                        issues.append(locate(lines, data, ("vary", name), f"{issue.path}: {issue.message}"))
-                else:
-                    issues.append(issue)
-            raise ConfigError(issues) from None
+            raise _locate_set_issues(exc, names, fixed, lines, data) from None
+        idents.append(_identity(model, names, point))
+    texts = [json.dumps(v, default=str, sort_keys=True) for v in idents]
+    duplicate = _duplicate(spec, names, points, values, texts, lines, data)
+    if duplicate is not None:
+        raise ConfigError([duplicate])
     runs = []
     for i, point in enumerate(points):
         params = tuple(zip(names, point))
         varied_seed = dict(params).get("seed")
         for s in range(spec.seeds):
             seed = varied_seed if varied_seed is not None else base_seed + s
-            runs.append(Run(_run_key(params, seed), i, params, seed, fixed))
+            runs.append(Run(_run_key(idents[i], seed), i, params, seed, fixed))
     return Study(path, spec, arch, runs, data, lines)
 
 
@@ -296,19 +388,39 @@ def _leaves(doc: Any, prefix: str = "") -> list[str]:
     return out
 
 
+def _is_value(v: Any) -> bool:
+    """Whether a summary entry can be a metric: a number, a boolean or null."""
+    return v is None or isinstance(v, (bool, int, float))
+
+
 def metric_problems(summary: dict[str, Any], metrics: Sequence[str]) -> dict[str, str]:
-    """For each name of ``metrics`` that a run's ``summary`` does not have: what to say about it
-    (with the closest existing name, if any)."""
+    """For each name of ``metrics`` that does not name a number, a boolean or null in a run's
+    ``summary``: what to say about it (the closest existing name for a misspelling, the values
+    under it for a section)."""
     out = {}
     leaves: list[str] | None = None
     for m in metrics:
-        if _has(summary, m):
+        if not _has(summary, m):
+            if leaves is None:
+                leaves = _leaves(summary)
+            close = difflib.get_close_matches(m, leaves, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            out[m] = f"{m!r} is not in a run's summary{hint}"
             continue
-        if leaves is None:
-            leaves = _leaves(summary)
-        close = difflib.get_close_matches(m, leaves, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        out[m] = f"{m!r} is not in a run's summary{hint}"
+        v = _dig(summary, m)
+        if _is_value(v):
+            continue
+        if isinstance(v, dict):
+            under = [q for q in _leaves(v) if _is_value(_dig(v, q))]
+            best = sorted(under, key=lambda q: not q.endswith("max"))  # a worst case first
+            if best:
+                shown = ", ".join(under[:6]) + (f", ... {len(under)} in all" if len(under) > 6 else "")
+                out[m] = f"{m!r} is a section, not a value; did you mean '{m}.{best[0]}'? (values under it: {shown})"
+            else:
+                out[m] = f"{m!r} is a section with no number under it; a metric must name a number, a boolean or null"
+        else:
+            kind = "text" if isinstance(v, str) else "a list" if isinstance(v, list) else type(v).__name__
+            out[m] = f"{m!r} is {kind} ({json.dumps(v, default=str)[:40]}), not a number; a metric must name a number, a boolean or null"
     return out
 
 
@@ -341,8 +453,64 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
 def worker_init() -> None:
     """Initializer of a sweep's worker processes: they ignore SIGINT, so Ctrl-C in a terminal
     (sent to the whole process group) lets each finish its current run, which the parent writes,
-    and the parent alone decides to stop."""
+    and the parent alone decides to stop; SIGTERM ends a worker at once (not the parent's
+    handler, inherited by a forked worker)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def worker_count(requested: int | None, runs: int, cores: int | None = None) -> int:
+    """The number of worker processes for ``runs`` runs: ``requested`` (default: the core count),
+    at most ``MAX_WORKERS_PER_CORE`` per core and one per run. ``ValueError`` when ``requested``
+    is below 1."""
+    if requested is not None and requested < 1:
+        raise ValueError(f"-j/--jobs must be at least 1, not {requested}")
+    if cores is None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(requested or cores, MAX_WORKERS_PER_CORE * cores, runs))
+
+
+class WorkerPool(Executor):
+    """Local worker processes for a study (a ``ProcessPoolExecutor`` started on the first
+    submit, its workers set up by ``worker_init``).
+
+    When a worker dies the pool is broken: ``renew`` starts a new one (``run_study`` does, after
+    recording the runs that were in flight as failed). ``terminate`` kills the workers at once.
+    """
+
+    def __init__(self, max_workers: int) -> None:
+        self.max_workers = max_workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        """Submit a call to a worker (starting the pool if needed)."""
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.max_workers, initializer=worker_init)
+        return self._pool.submit(fn, *args, **kwargs)
+
+    def renew(self) -> None:
+        """Drop a broken pool; the next submit starts a new one."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+    def terminate(self) -> None:
+        """Kill the worker processes now (their runs are lost) and drop the pool."""
+        if self._pool is None:
+            return
+        for proc in list(getattr(self._pool, "_processes", {}).values()):
+            try:
+                proc.kill()
+            except (OSError, ValueError, AttributeError):
+                pass  # already gone
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """Shut the pool down (see ``Executor.shutdown``)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+            self._pool = None
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -368,37 +536,53 @@ def done_runs(study: Study, folder: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
+def stray_runs(study: Study, folder: Path) -> list[Path]:
+    """The run files in ``folder/runs`` that belong to no run of ``study`` (runs of an earlier
+    grid: left in place, never in the results)."""
+    runs_dir = folder / "runs"
+    keys = {r.key for r in study.runs}
+    return sorted(f for f in runs_dir.glob("*.json") if f.stem not in keys) if runs_dir.is_dir() else []
+
+
 @dataclass(frozen=True)
 class RestartReport:
     """What a (re)started study found on disk: runs kept, redone because an input changed (per
     part of the digest: ``model``, ``code``, ``simparc``; a run may count under several),
-    retried after a failure, and new (no file yet)."""
+    retried after a failure, and new (no file yet); ``stray``: run files in ``runs/`` that belong
+    to no run of the grid (left in place, not in the results)."""
 
     kept: int = 0
     redone: int = 0
     changed: tuple[tuple[str, int], ...] = ()
     retried: int = 0
     new: int = 0
+    stray: int = 0
 
     @property
     def restarted(self) -> bool:
-        """Whether any run file of the study was found."""
-        return bool(self.kept or self.redone or self.retried)
+        """Whether any run file was found in the folder."""
+        return bool(self.kept or self.redone or self.retried or self.stray)
 
     def __str__(self) -> str:
         why = ", ".join(f"{part} changed: {n}" for part, n in self.changed)
         redone = f"{self.redone} redone" + (f" ({why})" if why else "")
-        return f"{self.kept} kept, {redone}, {self.retried} retried after a failure, {self.new} new"
+        text = f"{self.kept} kept, {redone}, {self.retried} retried after a failure, {self.new} new"
+        if self.stray:
+            files = "file is" if self.stray == 1 else "files are"
+            text += f"; {self.stray} run {files} not part of this grid (left in runs/, not in results.csv)"
+        return text
 
 
 @dataclass
 class StudyRun:
     """The outcome of ``run_study``: every record (in the study's order), what the restart found,
-    and whether it was interrupted (then only the finished runs are in ``records``)."""
+    whether it was interrupted (then only the finished runs are in ``records``) and, if so, by
+    which signal (``signum``: the interrupt's own when it carries one, else SIGINT)."""
 
     records: list[dict[str, Any]]
     report: RestartReport
     interrupted: bool = False
+    signum: int = int(signal.SIGINT)
 
 
 def _plan(study: Study, folder: Path) -> tuple[dict[str, dict[str, Any]], list[Run], dict[str, RunDigest | None], RestartReport]:
@@ -432,7 +616,8 @@ def _plan(study: Study, folder: Path) -> tuple[dict[str, dict[str, Any]], list[R
             kept[run.key] = rec
             continue
         todo.append(run)
-    report = RestartReport(len(kept), redone, tuple((p, n) for p, n in counts.items() if n), retried, new)
+    stray = len(stray_runs(study, folder))
+    report = RestartReport(len(kept), redone, tuple((p, n) for p, n in counts.items() if n), retried, new, stray)
     return kept, todo, digests, report
 
 
@@ -459,15 +644,22 @@ def run_study(
 
     A run file is kept when its digest matches the run's (``simparc.digest``) and it succeeded;
     anything else is run again. At most ``window`` runs are submitted at a time (default: the
-    executor's worker count), so an interrupt (``KeyboardInterrupt``) stops at once: nothing
-    more is submitted, waiting runs are cancelled, the running ones finish and are written, and
-    the result says ``interrupted``. The metric names are checked against the first successful
-    run's summary (``ConfigError`` located at the study file's metric, after the runs in flight
-    are written).
+    executor's worker count). A worker process that dies fails the runs it had in flight
+    (``WORKER_DIED``); a ``WorkerPool`` is then renewed and the study goes on.
+
+    An interrupt (``KeyboardInterrupt``, or a subclass carrying ``signum``) stops submitting:
+    queued runs are cancelled and the running ones are written as they finish, within one run's
+    time per worker; a second interrupt meanwhile kills the workers (``terminate``, when the
+    executor has it) and keeps only the runs already finished. The result then says
+    ``interrupted``. The metric names are checked against the first successful run's summary
+    (``ConfigError`` located at the study file's metric, after the runs in flight are written).
     """
     runs_dir = folder / "runs"
     kept, todo_list, digests, report = _plan(study, folder)
-    records: dict[str, dict[str, Any]] = {k: _with_metrics(study, r) for k, r in kept.items()}
+    by_key = {r.key: r for r in study.runs}
+    records: dict[str, dict[str, Any]] = {}
+    for k, rec in kept.items():  # the current spelling of the point's values
+        records[k] = _with_metrics(study, {**rec, "point": by_key[k].point, "params": dict(by_key[k].params)})
     checked = False
     if kept:
         _check_metrics(study, next(iter(kept.values()))["summary"])
@@ -477,24 +669,11 @@ def run_study(
     failed = 0
     pending: dict[Future, Run] = {}
     total = len(study.runs)
-    # ProcessPoolExecutor's worker count; other executors (Dask) are told by the caller
-    limit = max(1, window or getattr(executor, "_max_workers", None) or 4)
+    # the executor's worker count (WorkerPool, ProcessPoolExecutor); other executors (Dask) are told by the caller
+    limit = max(1, window or getattr(executor, "max_workers", None) or getattr(executor, "_max_workers", None) or 4)
+    renew = getattr(executor, "renew", None)
 
-    def submit_more() -> None:
-        while len(pending) < limit:
-            run = next(todo, None)
-            if run is None:
-                return
-            pending[executor.submit(execute, str(study.architecture), run.overrides)] = run
-
-    def collect(fut: Future) -> dict[str, Any]:
-        run = pending.pop(fut)
-        lost = False
-        try:
-            res = fut.result()
-        except Exception as exc:  # the worker itself was lost (execute never raises)
-            res = {"summary": None, "error": f"lost worker: {type(exc).__name__}: {exc}", "wall_time": math.nan}
-            lost = True
+    def record(run: Run, res: dict[str, Any]) -> dict[str, Any]:
         digest = digests.get(run.key)
         rec = {
             "key": run.key,
@@ -506,47 +685,97 @@ def run_study(
             "error": res.get("error"),
             "wall_time": res.get("wall_time"),
         }
-        if not lost:  # a lost run is not written: the next start of the study redoes it
-            _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
+        _write_atomic(runs_dir / f"{run.key}.json", json.dumps(rec, default=str))
         records[run.key] = _with_metrics(study, rec)
         return rec
 
+    def submit_more() -> None:
+        while len(pending) < limit:
+            run = next(todo, None)
+            if run is None:
+                return
+            try:
+                fut = executor.submit(execute, str(study.architecture), run.overrides)
+            except BrokenProcessPool:
+                if renew is None:
+                    raise
+                renew()
+                fut = executor.submit(execute, str(study.architecture), run.overrides)
+            pending[fut] = run
+
+    def collect(fut: Future, stopping: bool = False) -> dict[str, Any] | None:
+        """The finished run's record, written (``None`` for a run lost while stopping)."""
+        run = pending.pop(fut)
+        if fut.cancelled():
+            return None
+        exc = fut.exception()  # not fut.result(): an exception from the worker is never raised here
+        if exc is None:
+            return record(run, fut.result())
+        if stopping:  # killed with the sweep (SIGTERM to the process group): simply not run
+            return None
+        if isinstance(exc, BrokenProcessPool):
+            error = WORKER_DIED
+        else:  # the worker itself was lost (execute never raises)
+            error = f"lost worker: {type(exc).__name__}: {exc}".splitlines()[0]
+        return record(run, {"summary": None, "error": error, "wall_time": None})
+
     def stop() -> None:
-        """Cancel what has not started; let the running runs finish and write them."""
+        """Cancel what has not started; write the running runs as they finish. A second
+        interrupt kills the workers and keeps what had finished."""
         for fut in list(pending):
             if fut.cancel():
                 del pending[fut]
-        if pending:
-            wait(list(pending))
-        for fut in list(pending):
-            if not fut.cancelled():
-                collect(fut)
-        pending.clear()
+        try:
+            while pending:
+                finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    collect(fut, stopping=True)
+        except KeyboardInterrupt:
+            for fut in [f for f in pending if f.done()]:
+                collect(fut, stopping=True)
+            terminate = getattr(executor, "terminate", None)
+            if terminate is not None:
+                terminate()
+            for fut in pending:
+                fut.cancel()
+            pending.clear()
 
     interrupted = False
+    signum = int(signal.SIGINT)
     try:
         submit_more()
         if progress:
             progress(len(records), failed, total)
         while pending:
             finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+            broken = False
             for fut in finished:
                 rec = collect(fut)
+                if rec is None:
+                    continue
                 failed += 1 if rec["error"] else 0
+                broken = broken or rec["error"] == WORKER_DIED
                 if progress:
                     progress(len(records), failed, total)
                 if not checked and rec["summary"] is not None and not rec["error"]:
                     checked = True
                     _check_metrics(study, rec["summary"])
+            if broken and renew is not None:
+                wait(list(pending))  # every run of the broken pool fails at once
+                for fut in list(pending):
+                    rec = collect(fut)
+                    failed += 1 if rec and rec["error"] else 0
+                renew()
             submit_more()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         interrupted = True
+        signum = int(getattr(exc, "signum", signum))
         stop()
     except ConfigError:
         stop()
         raise
     order = [records[r.key] for r in study.runs if r.key in records]
-    return StudyRun(order, report, interrupted)
+    return StudyRun(order, report, interrupted, signum)
 
 
 def write_results(study: Study, records: list[dict[str, Any]], folder: Path) -> list[Path]:

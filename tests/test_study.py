@@ -98,7 +98,9 @@ def test_resume_skips_what_is_done_and_gives_the_same_table(tmp_path):
 def test_a_failed_run_is_recorded_and_the_study_goes_on(tmp_path):
     f = _study(tmp_path, "vary:\n  tasks.controller.params.gain: [2.0, broken]\nmetrics: [control.growth]\n")
     p = cli("sweep", str(f), "-o", str(tmp_path / "o"), "-j", "1")
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr  # a failed run: exit status 1, the table and report written
+    assert "2 runs, 1 failed (errors in the error column of results.csv and in runs/)" in p.stdout
+    assert (tmp_path / "o" / "report.md").exists()
     rows = _rows(tmp_path / "o")
     assert rows[0]["error"] == "" and float(rows[0]["control.growth"]) < 1
     assert "TypeError" in rows[1]["error"] and rows[1]["control.growth"] == ""

@@ -130,7 +130,7 @@ def test_editing_the_task_code_or_a_module_it_imports_redoes_the_runs(tmp_path):
 def test_a_failed_run_is_retried_once_the_cause_is_gone(tmp_path):
     _arch, study = _setup(tmp_path, "flaky_code")
     p = _sweep(tmp_path, study, env={"FLAKY_CODE_BREAK": "1"})  # gain 8 raises, gain 4 runs
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr  # a run failed
     rows = _rows(tmp_path / "o")
     assert rows[0]["error"] == "" and "broken by the environment" in rows[1]["error"] and rows[1]["control.growth"] == ""
     p = _sweep(tmp_path, study)  # nothing in the digest changed, the failure's cause is gone

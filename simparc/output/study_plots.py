@@ -7,6 +7,10 @@
 - ``collision_probability.png``: for boolean metrics (``control.collided``), the fraction of
   seeds for which it is true, against each parameter.
 - ``report.md`` embeds them with a table of the points.
+
+A parameter whose values are not all numbers or quantities (a task's ``params.mode: [ok, fast]``,
+a ``code`` reference) is categorical: its values are placed on the axis in the grid's order,
+labelled by their text, on a linear axis.
 """
 
 from __future__ import annotations
@@ -34,6 +38,23 @@ def _num(v: Any) -> float:
     return x / 1e9 if dim == "duration" else x
 
 
+def _categorical(values: list[Any]) -> bool:
+    """Whether a parameter's values are not all numbers or quantities."""
+    try:
+        for v in values:
+            _num(v)
+    except (ValueError, TypeError, ZeroDivisionError):
+        return True
+    return False
+
+
+def _short(param: str) -> str:
+    """A legend's name of a varied key: the last segment but one of its first path (``wcet`` of
+    ``tasks.c.wcet``), or the whole path when it has one segment (``seed``)."""
+    parts = param.split(",")[0].strip().split(".")
+    return parts[-2] if len(parts) > 1 else parts[0]
+
+
 def _slug(s: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in s).strip("_")
 
@@ -48,9 +69,33 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
     params = study.parameters
     metrics = list(study.spec.metrics)
     ok = [r for r in records if not r.get("error")]
+    grid: dict[str, list[Any]] = {p: [] for p in params}  # each parameter's values, in the grid's order
+    for run in study.runs:
+        for p, v in run.params:
+            if v not in grid[p]:
+                grid[p].append(v)
+    # a categorical parameter's position on its axis is the index of its value
+    categories = {p: [str(v) for v in grid[p]] for p in params if _categorical(grid[p])}
+
+    def position(p: str, v: Any) -> float:
+        if p in categories:
+            return float(categories[p].index(str(v))) if str(v) in categories[p] else float(len(categories[p]))
+        return _num(v)
+
+    def shown(p: str, x: float) -> str:
+        if p in categories:
+            i = int(x)
+            return categories[p][i] if 0 <= i < len(categories[p]) else "?"
+        return f"{x:g}"
+
+    def ticks(ax: Any, axis: str, p: str) -> None:
+        if p in categories:
+            n = len(categories[p])
+            getattr(ax, f"set_{axis}ticks")(range(n), categories[p], rotation=30 if axis == "x" else 0)
+
     points: dict[tuple, dict[str, list[Any]]] = defaultdict(lambda: defaultdict(list))
     for r in ok:
-        key = tuple(_num(r["params"][p]) for p in params)
+        key = tuple(position(p, r["params"][p]) for p in params)
         for m in metrics:
             if r["metrics"].get(m) is not None:
                 points[key][m].append(r["metrics"][m])
@@ -61,14 +106,15 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
         return bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= 100
 
     logs = {
-        p: (isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log") or spans_decades(i) for i, p in enumerate(params)
+        p: p not in categories and ((isinstance(study.spec.vary[p], Range) and study.spec.vary[p].scale == "log") or spans_decades(i))
+        for i, p in enumerate(params)
     }
 
     def first(p: str) -> Any:
         v = study.spec.vary[p]
         return v.from_ if isinstance(v, Range) else v[0]
 
-    unit = {p: _dimension_of(first(p)) for p in params}
+    unit = {p: None if p in categories else _dimension_of(first(p)) for p in params}
 
     def label(p: str) -> str:
         paths = [q.strip() for q in p.split(",")]
@@ -93,11 +139,12 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
                 mean = [float(v.mean()) if v.size else math.nan for v in vals]
                 lo = [float(v.min()) if v.size else math.nan for v in vals]
                 hi = [float(v.max()) if v.size else math.nan for v in vals]
-                name = ", ".join(f"{params[j].split(',')[0].split('.')[-2]}={g[n]:g}" for n, j in enumerate(others)) or "mean over seeds"
+                name = ", ".join(f"{_short(params[j])}={shown(params[j], g[n])}" for n, j in enumerate(others)) or "mean over seeds"
                 (line,) = ax.plot(xs, mean, marker="o", lw=1.2, label=name)
                 ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.15)
             if logs[p]:
                 ax.set_xscale("log")
+            ticks(ax, "x", p)
             ys_all = np.asarray([float(v) for k in points for v in points[k][m]], dtype=float)
             ys_all = ys_all[np.isfinite(ys_all)]
             if ys_all.size and ys_all.min() > 0 and ys_all.max() / ys_all.min() > 1e3:
@@ -123,8 +170,8 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
                 grid[ys.index(y), xs.index(x)] = np.mean(v) if v else np.nan
             fig, ax = plt.subplots(figsize=(6.5, 5))
             im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-            ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=45)
-            ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys])
+            ax.set_xticks(range(len(xs)), [shown(params[0], x) if params[0] in categories else f"{x:.3g}" for x in xs], rotation=45)
+            ax.set_yticks(range(len(ys)), [shown(params[1], y) if params[1] in categories else f"{y:.3g}" for y in ys])
             ax.set_xlabel(label(params[0]))
             ax.set_ylabel(label(params[1]))
             fig.colorbar(im, label=m)
@@ -148,6 +195,7 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
             axes[0][i].grid(alpha=0.3)
             if logs[p]:
                 axes[0][i].set_xscale("log")
+            ticks(axes[0][i], "x", p)
         fig.suptitle(f"probability of {m}")
         fig.tight_layout()
         path = folder / ("collision_probability.png" if m.endswith("collided") else f"{_slug(m)}__probability.png")
@@ -159,7 +207,7 @@ def study_report(study: Study, records: list[dict[str, Any]], folder: Path) -> l
     lines += [f"![{p.stem}]({p.name})" for p in written]
     lines += ["", "| " + " | ".join([*params, *(f"{m} (mean)" for m in metrics)]) + " |", "|" + "---|" * (len(params) + len(metrics))]
     for key in sorted(points):
-        cells = [f"{v:g}" for v in key]
+        cells = [shown(p, v) for p, v in zip(params, key)]
         for m in metrics:
             vals = points[key].get(m, [])
             cells.append(f"{np.mean([float(v) for v in vals]):.4g}" if vals else "-")
