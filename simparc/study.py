@@ -278,11 +278,9 @@ def _duplicate(
         where: tuple[Any, ...] = ("vary", name, pos_j[k]) if isinstance(spec.vary[name], list) else ("vary", name)
         desc = ", ".join(f"{n} = {v}" for n, v in zip(names, points[j]))
         same = f" ({points[j][k]!r} is the same value as {points[i][k]!r})" if points[i][k] != points[j][k] else ""
+        hint = "" if "seed" in names else " (for more runs per point use seeds)"
         return locate(
-            lines,
-            data,
-            where,
-            f"duplicate grid point {desc}: points {i + 1} and {j + 1} are the same run{same}; remove one (for more runs per point use seeds)",
+            lines, data, where, f"duplicate grid point {desc}: points {i + 1} and {j + 1} are the same run{same}; remove one{hint}"
         )
     return None
 
@@ -773,6 +771,11 @@ def run_study(
         stop()
     except ConfigError:
         stop()
+        raise
+    except BaseException:  # SystemExit (a signal handler) or a bug: leave no worker running
+        terminate = getattr(executor, "terminate", None)
+        if terminate is not None:
+            terminate()
         raise
     order = [records[r.key] for r in study.runs if r.key in records]
     return StudyRun(order, report, interrupted, signum)

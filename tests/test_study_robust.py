@@ -1,0 +1,261 @@
+"""Studies and margins under a user's own model: respelled values keep their runs, worker counts
+are capped, a dead worker fails only its runs, categorical parameters are plotted, metrics must
+name values, duplicate points are refused, failed runs give exit status 1, a second Ctrl-C stops
+the workers at once; margin with a null metric or a threshold with a unit."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from simparc.errors import ConfigError
+from simparc.margin import parse_criterion
+from simparc.study import MAX_WORKERS_PER_CORE, WORKER_DIED, load_study, metric_problems, worker_count
+
+from .conftest import ROOT
+from .test_study_trust import _restart_line, _rows
+
+ARCH = """\
+name: loop
+duration: {duration}
+cpus:
+  - {{name: cpu, scheduler: fixed_priority}}
+devices:
+  - {{name: sensor, kind: sensor, sensor: x, period: 100 ms}}
+  - {{name: drive, kind: actuator, inputs: [u]}}
+tasks:
+  - {{name: controller, cpu: cpu, period: 100 ms, wcet: 20 ms, reads: [sensor], writes: [drive],
+     code: "{module}:Law", params: {{gain: 5.0, mode: ok}}}}
+plant:
+  model: plant.reference:Integrator
+  initial: {{x: 1.0}}
+  sensors:
+    x: {{kind: state, signal: x}}
+  record: 100 ms
+"""
+
+# a controller that misbehaves on demand: params.mode
+CODE = """\
+import os
+
+
+class Law:
+    def __init__(self, gain=1.0, mode="ok"):
+        self.gain, self.mode = gain, mode
+
+    def step(self, t, inputs):
+        if self.mode == "osexit" and t > 0.5:
+            os._exit(0)  # the worker process dies
+        if self.mode == "raise" and t > 0.5:
+            raise RuntimeError("broken on purpose")
+        y = inputs.get("sensor")
+        return {"drive": None if y is None else -self.gain * float(y)}
+"""
+
+
+def _setup(tmp_path: Path, name: str, vary: str, metrics: str = "[control.growth]", duration: str = "3 s", extra: str = "") -> Path:
+    (tmp_path / f"{name}.py").write_text(CODE, encoding="utf-8")
+    (tmp_path / "arch.yaml").write_text(ARCH.format(duration=duration, module=name), encoding="utf-8")
+    study = tmp_path / "study.yaml"
+    study.write_text(f"architecture: arch.yaml\nvary:\n{vary}{extra}metrics: {metrics}\n", encoding="utf-8")
+    return study
+
+
+def _env(tmp_path: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+
+
+def _sweep(tmp_path: Path, study: Path, *extra: str, jobs: str = "2") -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "simparc.cli", "sweep", str(study), "-o", str(tmp_path / "o"), "-j", jobs, *extra],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=_env(tmp_path),
+    )
+
+
+def _margin(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "simparc.cli", "margin", str(tmp_path / "arch.yaml"), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=_env(tmp_path),
+    )
+
+
+def test_respelled_values_keep_their_runs_and_stray_files_are_counted(tmp_path, monkeypatch):
+    study = _setup(tmp_path, "spell_code", "  tasks.controller.wcet: [20 ms, 30 ms]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    keys = [r.key for r in load_study(study).runs]
+    study.write_text(study.read_text().replace("[20 ms, 30 ms]", "[0.02, 30000 us]"), encoding="utf-8")
+    assert [r.key for r in load_study(study).runs] == keys  # the run's identity is its validated values
+    study.write_text(study.read_text().replace("[0.02, 30000 us]", "[20 ms, 30 ms]"), encoding="utf-8")
+    assert _sweep(tmp_path, study).returncode == 0
+    runs = tmp_path / "o" / "runs"
+    before = {f.name: f.stat().st_mtime_ns for f in runs.glob("*.json")}
+    study.write_text(study.read_text().replace("[20 ms, 30 ms]", "[0.02, 0.03]"), encoding="utf-8")
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 0, p.stderr
+    assert _restart_line(p) == "restart: 2 kept, 0 redone, 0 retried after a failure, 0 new"
+    assert {f.name: f.stat().st_mtime_ns for f in runs.glob("*.json")} == before
+    assert [r["tasks.controller.wcet"] for r in _rows(tmp_path / "o")] == ["0.02", "0.03"]  # the current spelling
+    # a value replaced: its old run file stays, is counted, and is not in the table
+    study.write_text(study.read_text().replace("[0.02, 0.03]", "[0.02, 0.04]"), encoding="utf-8")
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 0, p.stderr
+    assert _restart_line(p) == (
+        "restart: 1 kept, 0 redone, 0 retried after a failure, 1 new; "
+        "1 run file is not part of this grid (left in runs/, not in results.csv)"
+    )
+    assert len(list(runs.glob("*.json"))) == 3 and len(_rows(tmp_path / "o")) == 2
+
+
+def test_duplicate_grid_points_are_an_error(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    study = _setup(tmp_path, "dup_code", "  seed: [3, 3]\n")
+    with pytest.raises(ConfigError) as e:
+        load_study(study)
+    assert str(e.value) == f"{study}:3: vary.seed[1]: duplicate grid point seed = 3: points 1 and 2 are the same run; remove one"
+    study = _setup(tmp_path, "dup_code", "  tasks.controller.wcet: [20 ms, 30 ms, 0.02]\n  tasks.controller.params.gain: [1, 2]\n")
+    with pytest.raises(ConfigError, match=r"study.yaml:3: vary.tasks.controller.wcet\[2\]: duplicate grid point .*points 1 and 5"):
+        load_study(study)
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_worker_count_is_capped_and_must_be_positive(tmp_path):
+    assert worker_count(100000, 2, cores=8) == 2
+    assert worker_count(100000, 1000, cores=8) == MAX_WORKERS_PER_CORE * 8
+    assert worker_count(None, 1000, cores=3) == 3
+    for bad in (0, -1):
+        with pytest.raises(ValueError, match="at least 1"):
+            worker_count(bad, 2)
+    study = _setup(tmp_path, "jobs_code", "  tasks.controller.params.gain: [4.0, 5.0]\n")
+    for bad in ("0", "-1"):
+        p = _sweep(tmp_path, study, jobs=bad)
+        assert p.returncode == 2 and p.stderr.strip() == f"error: -j/--jobs must be at least 1, not {bad}", p.stderr
+    assert not (tmp_path / "o").exists()
+    t = time.monotonic()
+    p = _sweep(tmp_path, study, jobs="100000")
+    assert p.returncode == 0, p.stderr
+    assert time.monotonic() - t < 30
+
+
+def test_a_dead_worker_fails_its_run_and_the_study_goes_on(tmp_path):
+    study = _setup(tmp_path, "die_code", "  tasks.controller.params.mode: [ok, osexit, raise, fine]\n")
+    p = _sweep(tmp_path, study, jobs="1")  # one worker: only the dying run is in flight
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    assert "4 runs, 2 failed" in p.stdout
+    rows = _rows(tmp_path / "o")
+    assert [r["tasks.controller.params.mode"] for r in rows] == ["ok", "osexit", "raise", "fine"]
+    assert rows[1]["error"] == WORKER_DIED and "broken on purpose" in rows[2]["error"]
+    assert rows[0]["error"] == rows[3]["error"] == "" and float(rows[3]["control.growth"]) < 1  # after the pool was renewed
+    report = (tmp_path / "o" / "report.md").read_text()
+    assert "| ok |" in report and "| fine |" in report  # a categorical parameter in the table
+    assert (tmp_path / "o" / "control_growth__vs__tasks_controller_params_mode.png").stat().st_size > 0
+    # with two workers the other run in flight fails too; the rest go on
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 1, p.stderr
+    assert _rows(tmp_path / "o")[1]["error"] == WORKER_DIED and "Traceback" not in p.stderr
+
+
+def test_categorical_parameters_beside_numeric_ones_are_plotted(tmp_path):
+    study = _setup(
+        tmp_path, "cat_code", "  tasks.controller.code: [cat_code:Law, cat_code2:Law]\n  tasks.controller.params.gain: [4.0, 6.0]\n"
+    )
+    (tmp_path / "cat_code2.py").write_text(CODE, encoding="utf-8")
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "o"
+    assert (out / "control_growth__vs__tasks_controller_code.png").exists()
+    assert (out / "control_growth__heatmap.png").exists()
+    assert "| cat_code2:Law | 6 |" in (out / "report.md").read_text()
+
+
+def test_a_metric_must_name_a_value(tmp_path):
+    summary = {"tasks": {"pid": {"cpu": "ctl", "jobs": 3, "response_time": {"min": 0.1, "max": 0.2}}}, "control": {"t": None}}
+    problems = metric_problems(summary, ["tasks.pid", "tasks.pid.cpu", "tasks.pid.jobs", "control.t"])
+    assert problems == {
+        "tasks.pid": "'tasks.pid' is a section, not a value; did you mean 'tasks.pid.response_time.max'? "
+        "(values under it: jobs, response_time.min, response_time.max)",
+        "tasks.pid.cpu": "'tasks.pid.cpu' is text (\"ctl\"), not a number; a metric must name a number, a boolean or null",
+    }
+    study = _setup(tmp_path, "section_code", "  tasks.controller.params.gain: [4.0, 5.0]\n", metrics="[tasks.controller]")
+    p = _sweep(tmp_path, study)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().startswith(
+        f"{study}:4: metrics[0]: 'tasks.controller' is a section, not a value; did you mean 'tasks.controller.response_time.max'?"
+    )
+    assert not (tmp_path / "o" / "results.csv").exists()
+    p = _margin(tmp_path, "--vary", "tasks.controller.wcet", "--metric", "tasks.controller", "--lo", "10 ms", "--hi", "95 ms")
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "'tasks.controller' is a section" in p.stderr
+
+
+def test_margin_null_metric_and_threshold_with_a_unit(tmp_path):
+    _setup(tmp_path, "margin_code", "  seed: [1]\n")
+    p = _margin(tmp_path, "--vary", "tasks.controller.wcet", "--metric", "control.collision_time", "--lo", "10 ms", "--hi", "95 ms")
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "already fails" not in p.stderr
+    assert "control.collision_time is null (no value) in the run with tasks.controller.wcet = 10000000 ns" in p.stderr
+    assert "cannot be evaluated" in p.stderr
+    # the response time is the execution time: it exceeds 30 ms from 30 ms on
+    p = _margin(
+        tmp_path, "--vary", "tasks.controller.wcet", "--metric", "tasks.controller.response_time.max", "--until", "> 30 ms",
+        "--lo", "10 ms", "--hi", "95 ms", "--tolerance", "0.02", "--json",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert r["criterion"] == "tasks.controller.response_time.max > 30 ms"
+    assert int(r["passing"].split()[0]) <= 30_000_000 < int(r["failing"].split()[0])
+    assert parse_criterion("m", "> 5 ms").threshold == pytest.approx(0.005)
+    assert parse_criterion("m", "<= 2").threshold == 2.0 and parse_criterion("m", "== true").threshold is True
+    with pytest.raises(ValueError, match="give a size as a plain number"):
+        parse_criterion("m", "> 5 kB")
+    with pytest.raises(ValueError, match="is not a number, true, false or a duration"):
+        parse_criterion("m", "> fast")
+
+
+def test_a_second_ctrl_c_stops_the_workers_at_once_and_keeps_the_finished_runs(tmp_path):
+    # runs of a few seconds on 2 workers: the first Ctrl-C waits for the running runs, the second
+    # one kills them
+    study = _setup(tmp_path, "twice_code", "  tasks.controller.params.gain: [1, 2, 3, 4, 5, 6, 7, 8]\n", duration="4000 s")
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simparc.cli", "sweep", str(study), "-o", str(out), "-j", "2"],
+        cwd=ROOT,
+        env=_env(tmp_path),
+        start_new_session=True,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    runs = out / "runs"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and len(list(runs.glob("*.json")) if runs.exists() else []) < 2:
+        time.sleep(0.02)
+    finished = {f.name for f in runs.glob("*.json")}
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.3)
+    t = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t < 3, err  # not a run's time
+    assert "interrupted:" in err and "Traceback" not in err
+    files = {f.name for f in runs.glob("*.json")}
+    assert finished <= files and len(files) < 8  # every finished run kept
+    assert all(json.loads((runs / f).read_text())["error"] is None for f in files)
+    assert not (out / "results.csv").exists()
+    with pytest.raises(ProcessLookupError):  # no worker left behind
+        os.killpg(proc.pid, 0)
