@@ -238,8 +238,10 @@ def test_a_second_ctrl_c_stops_the_workers_at_once_and_keeps_the_finished_runs(t
     )
     runs = out / "runs"
     deadline = time.monotonic() + 90
+    started = time.monotonic()
     while time.monotonic() < deadline and len(list(runs.glob("*.json")) if runs.exists() else []) < 2:
         time.sleep(0.02)
+    per_run = time.monotonic() - started  # two runs side by side: about one run's time (imports included)
     finished = {f.name for f in runs.glob("*.json")}
     os.killpg(proc.pid, signal.SIGINT)
     time.sleep(0.3)
@@ -251,7 +253,7 @@ def test_a_second_ctrl_c_stops_the_workers_at_once_and_keeps_the_finished_runs(t
         os.killpg(proc.pid, signal.SIGKILL)
         raise
     assert proc.returncode == 130, err
-    assert time.monotonic() - t < 3, err  # not a run's time
+    assert time.monotonic() - t < min(3, per_run / 2), (err, per_run)  # not a run's time
     assert "interrupted:" in err and "Traceback" not in err
     files = {f.name for f in runs.glob("*.json")}
     assert finished <= files and len(files) < 8  # every finished run kept
