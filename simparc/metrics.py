@@ -7,16 +7,35 @@ nearest-rank 99th percentile, so it is always an observed value.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST
+from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, finished
 
-if TYPE_CHECKING:
-    from .result import Result
+__all__ = ["RunTables", "finite_document", "stats", "summarize"]
 
-__all__ = ["finite_document", "stats", "summarize"]
+Columns = dict[str, np.ndarray]
+
+
+class RunTables(Protocol):
+    """What ``summarize`` reads of a run (``simparc.result.Result`` is one)."""
+
+    model: Any
+    seed: int
+    end: int
+    jobs: Columns
+    isrs: Columns
+    messages: Columns
+    chains: Columns
+    cpu_stats: list[dict[str, int]]
+    task_stats: list[dict[str, int]]
+    message_stats: list[dict[str, int]]
+    bus_ports: list[list[tuple[str, int, int]]]
+    irq_counts: list[int]
+    control: dict[str, Any] | None
+    warnings: list[str]
+    extra: dict[str, Any]
 
 
 def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
@@ -31,7 +50,7 @@ def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
     return out
 
 
-def summarize(r: Result) -> dict[str, Any]:
+def summarize(r: RunTables) -> dict[str, Any]:
     """Per task, CPU, interrupt, bus, message and chain metrics, plus the run's identity."""
     m = r.model
     end = r.end
@@ -56,14 +75,14 @@ def summarize(r: Result) -> dict[str, Any]:
     for i, t in enumerate(m.tasks):
         mask = jobs["task"] == i
         f = flags[mask]
-        finished = (jobs["finish"][mask] >= 0) & ((f & JOB_ABORTED) == 0)
-        resp = (jobs["finish"][mask] - jobs["release"][mask])[finished]
+        done = finished(jobs["finish"][mask], f)
+        resp = (jobs["finish"][mask] - jobs["release"][mask])[done]
         started = jobs["start"][mask] >= 0
         st = r.task_stats[i]
         out["tasks"][t.name] = {
             "cpu": t.cpu,
             "jobs": st["released"],
-            "completed": int(finished.sum()),
+            "completed": int(done.sum()),
             "response_time": stats(resp),
             "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
             "start_latency": stats((jobs["start"][mask] - jobs["release"][mask])[started], p99=False),
@@ -88,6 +107,8 @@ def summarize(r: Result) -> dict[str, Any]:
             "context_switches": s["context_switches"],
             "preemptions": s["preemptions"],
         }
+        if "migrations" in s:  # globally scheduled cpus (utilisations then sum their cores)
+            out["cpus"][c.name]["migrations"] = s["migrations"]
     isrs = r.isrs
     for i, q in enumerate(m.interrupts):
         mask = isrs["irq"] == i

@@ -6,16 +6,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .config import Architecture
-from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_SPLIT, JOB_UNFINISHED, Table
-from .kernel.sim import NO_DEADLINE
-
-if TYPE_CHECKING:
-    from .kernel.sim import Job, Simulator
+from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_SPLIT, JOB_UNFINISHED, NO_DEADLINE, Table, finished
+from .kernel.services import FinishedRun, JobItem
+from .metrics import summarize
 
 __all__ = ["Result"]
 
@@ -33,7 +31,7 @@ def _whole_jobs(jobs: Columns) -> np.ndarray:
 
 def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray) -> Columns:
     """All execution slices: those recorded for interrupted items, plus the single slice
-    [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU and time."""
+    [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU, core and time."""
     whole = _whole_jobs(jobs)
     iw = isrs["split"] == 0
     parts = [
@@ -45,6 +43,7 @@ def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray)
             "index": jobs["job"][whole],
             "start": jobs["start"][whole],
             "end": jobs["finish"][whole],
+            "core": jobs["core"][whole],
         },
         {
             "cpu": irq_cpu[isrs["irq"][iw]],
@@ -53,11 +52,49 @@ def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray)
             "index": isrs["seq"][iw],
             "start": isrs["start"][iw],
             "end": isrs["finish"][iw],
+            "core": np.zeros(int(iw.sum()), dtype=np.int64),
         },
     ]
     seg = {c: np.concatenate([p[c] for p in parts]) for c in split}
-    order = np.lexsort((seg["start"], seg["cpu"]))
+    order = np.lexsort((seg["start"], seg["core"], seg["cpu"]))
     return {c: v[order] for c, v in seg.items()}
+
+
+def _split_segments(sim: FinishedRun) -> Columns:
+    """The recorded slices of interrupted jobs and ISRs with their core: 0 on single-core CPUs,
+    the core of each slice on globally scheduled ones (their own table)."""
+    split = _columns(sim.segments)
+    split["core"] = np.zeros(len(split["cpu"]), dtype=np.int64)
+    for c in sim.cpus:
+        table = getattr(c, "core_segments", None)
+        if table is not None and len(table):
+            more = _columns(table)
+            split = {k: np.concatenate([v, more[k]]) for k, v in split.items()}
+    return split
+
+
+def _job_cores(sim: FinishedRun, task: np.ndarray, job: np.ndarray, unfinished: list[JobItem]) -> np.ndarray:
+    """The core each job finished on (or was withdrawn on, or last ran on if unfinished): 0 on
+    single-core CPUs; on a globally scheduled CPU from its ``cores_log``, -1 if it never ran."""
+    core = np.zeros(task.size, dtype=np.int64)
+    logs = [_columns(c.cores_log) for c in sim.cpus if getattr(c, "cores_log", None) is not None]
+    if not logs:
+        return core
+    multi = np.asarray([getattr(t.cpu, "cores_log", None) is not None for t in sim.tasks], dtype=bool)
+    left = [j for j in unfinished if multi[j.task.index]]
+    lt = np.concatenate([g["task"] for g in logs] + [np.asarray([j.task.index for j in left], dtype=np.int64)])
+    lj = np.concatenate([g["job"] for g in logs] + [np.asarray([j.index for j in left], dtype=np.int64)])
+    lc = np.concatenate([g["core"] for g in logs] + [np.asarray([getattr(j, "last_core", -1) for j in left], dtype=np.int64)])
+    mask = multi[task]
+    width = int(max(job.max(initial=0), lj.max(initial=0))) + 1
+    keys = lt * width + lj
+    order = np.argsort(keys, kind="stable")
+    keys, lc = keys[order], lc[order]
+    want = task[mask] * width + job[mask]
+    pos = np.minimum(np.searchsorted(keys, want), max(keys.size - 1, 0))
+    found = keys[pos] == want if keys.size else np.zeros(want.size, dtype=bool)
+    core[mask] = np.where(found, lc[pos] if keys.size else -1, -1)
+    return core
 
 
 def rows_to_columns(rows: list[dict[str, Any]]) -> Columns:
@@ -123,7 +160,7 @@ class Result:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def from_simulator(cls, sim: Simulator, unfinished: list[Job]) -> Result:
+    def from_simulator(cls, sim: FinishedRun, unfinished: list[JobItem]) -> Result:
         """Assemble the tables of a finished run (derived columns computed here, off the hot
         path, one column at a time to keep the peak memory low)."""
         jobs = _columns(sim.jobs)
@@ -159,6 +196,7 @@ class Result:
             "task": task,
             "job": jobs["job"],
             "cpu": task_cpu[task],
+            "core": _job_cores(sim, task, jobs["job"], unfinished),
             "release": jobs["release"],
             "start": jobs["start"],
             "finish": jobs["finish"],
@@ -166,7 +204,7 @@ class Result:
             "flags": flags,
         }
         isrs = _columns(sim.isrs)
-        split = _columns(sim.segments)
+        split = _split_segments(sim)
         irq_cpu = [q.cpu.index for q in sim.irqs]
         whole = _whole_jobs(jobs)
         cpu_stats = []
@@ -180,7 +218,10 @@ class Result:
             isr_busy = int(seg[kind == 1].sum())
             mine = np.isin(isrs["irq"], [i for i, cpu in enumerate(irq_cpu) if cpu == c.index]) & (isrs["split"] == 0)
             isr_busy += int((isrs["finish"][mine] - isrs["start"][mine]).sum())
-            cpu_stats.append({"busy_task": task_busy, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions})
+            stats = {"busy_task": task_busy, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions}
+            if getattr(c, "cores_log", None) is not None:
+                stats["migrations"] = c.migrations
+            cpu_stats.append(stats)
         ts, control = plant_outputs(sim)
         return cls(
             timeseries=ts,
@@ -217,8 +258,8 @@ class Result:
 
     @cached_property
     def segments(self) -> Columns:
-        """Every execution slice (cpu, kind 0 task / 1 ISR, owner, index, start, end), sorted by
-        CPU and time; built on first use (the trace and the Gantt chart need it)."""
+        """Every execution slice (cpu, kind 0 task / 1 ISR, owner, index, start, end, core),
+        sorted by CPU, core and time; built on first use (the trace and the Gantt chart need it)."""
         return _segments(self.split_segments, self.jobs, self.isrs, np.asarray(self.irq_cpu or [0], dtype=np.int64))
 
     # ------------------------------------------------------------------ views
@@ -240,7 +281,7 @@ class Result:
     def response_times(self, name: str) -> np.ndarray:
         """Response times (ns) of the finished jobs of task ``name``."""
         j = self.task_jobs(name)
-        done = (j["finish"] >= 0) & ((j["flags"] & JOB_ABORTED) == 0)
+        done = finished(j["finish"], j["flags"])
         return j["finish"][done] - j["release"][done]
 
     def worst_response(self, name: str) -> int:
@@ -251,6 +292,4 @@ class Result:
     @cached_property
     def summary(self) -> dict[str, Any]:
         """The metrics document written as ``summary.json``."""
-        from .metrics import summarize
-
         return summarize(self)

@@ -11,8 +11,9 @@ release jitter), so what it activates inherits the period and the jitter
 
 and a LET task writes at release + deadline: J_out = its own release jitter.
 
-Each scheduler and each bus kind has its own function below (``_cpu_*``, ``_bus_*``); they read
-the current activation models and return the bound of each of their items, or why there is none.
+Each scheduler's plug-in (``simparc.policy``, ``Scheduler.analyse``) and each bus kind's function
+below (``_bus_*``) read the current activation models and return the bound of each of their
+items, or why there is none.
 """
 
 from __future__ import annotations
@@ -22,19 +23,18 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from ..config import Architecture, Bus, Message, Task
-from ..kernel.bus import frame_bits, frame_time
+from ..config import Architecture, Bus, Message
+from ..config.framing import frame_bits, frame_time
 from ..kernel.exectime import ExecSampler, scale
-from ..kernel.sim import priority_ranks
+from ..policy import SCHEDULERS
+from ..wiring import wiring
 from .rta import (
     Interferer,
     Item,
     Response,
-    edf_schedulable,
     fifo_response,
     fp_np_response,
     fp_response,
-    rr_response,
     tdma_response,
 )
 
@@ -152,7 +152,9 @@ class _Holistic:
         self.irq_by = {q.name: q for q in m.interrupts}
         self.msg_by = {x.name: x for x in m.messages}
         self.bus_by = {b.name: b for b in m.buses}
-        self.ranks = priority_ranks(m)
+        #: who activates whom, message priorities, task ranks (shared with the kernel)
+        self.wiring = wiring(m)
+        self.ranks = self.wiring.ranks
         self.cost = {t.name: ExecSampler(t.execution_time, t.wcet, speed[t.cpu], None).bounds for t in m.tasks}
         self.isr_c = {q.name: scale(q.handler, speed[q.cpu]) for q in m.interrupts}
         periods = (
@@ -162,7 +164,7 @@ class _Holistic:
         )
         #: busy windows and jitters beyond this diverge (stated in the README)
         self.horizon = 1000 * max(periods + [1]) + m.duration
-        self.msg_prio = {x.name: (x.priority if x.priority is not None else i) for i, x in enumerate(m.messages)}
+        self.msg_prio = {x.name: x.priority for x in self.wiring.messages}
         self.frames = {
             x.name: [frame_time(self.bus_by[x.bus], b) for b in frame_bits(self.bus_by[x.bus], x.size)] for x in m.messages if x.bus
         }
@@ -203,35 +205,28 @@ class _Holistic:
         """What activates ``key``: ("periodic", T, J), ("out", key) (the outputs of another item)
         or ("none", why)."""
         kind, name = key
-        m = self.m
+        w = self.wiring
         if kind == "task":
-            t = self.task_by[name]
-            src: list[tuple] = [("periodic", t.period, t.jitter)] if t.period else []
-            trig = [t.trigger] if t.trigger else []
-            trig += [q.name for q in m.interrupts if name in q.activates and q.name not in trig]
-            for s in trig:
-                k = ("interrupt", s) if s in self.irq_by else ("message", s) if s in self.msg_by else ("task", s)
-                src.append(("out", k))
+            tw = w.task(name)
+            src: list[tuple] = [("periodic", tw.period, self.task_by[name].jitter)] if tw.period else []
+            src += [("out", s) for s in tw.sources]
             return src
         if kind == "interrupt":
-            q = self.irq_by[name]
-            if q.period:
-                return [("periodic", q.period, 0)]
-            src = [("out", ("message", x.name)) for x in m.messages if x.irq == name]
-            for d in m.devices:
-                if d.irq != name:
-                    continue
-                if d.sensor is not None:
+            q = w.interrupt(name)
+            # a timer period is one source among the others (devices, messages): all count
+            src = [("periodic", q.period, 0, "its own period")] if q.period else []
+            src += [("out", ("message", x)) for x in q.messages]
+            for d in map(w.device, q.devices):
+                if d.plant_sensor is not None:
                     src.append(
                         ("none", f"raised by sensor {d.name!r}, whose answer latency comes from the plant model (unbounded)", d.name)
                     )
                     continue
                 if d.period:
-                    src.append(("periodic", d.period, 0))
-                src += [("out", ("task", t.name)) for t in m.tasks if d.name in t.writes]
+                    src.append(("periodic", d.period, 0, f"sensor {d.name!r}"))
+                src += [("out", ("task", t)) for t in d.writers]
             return src
-        x = self.msg_by[name]
-        return [("out", ("task", x.from_))]
+        return [("out", ("task", w.message(name).sender))]
 
     def _period(self, key: Key, seen: tuple[Key, ...]) -> int | str:
         """The period an item inherits, or why it has none (naming the item where the chain of
@@ -244,7 +239,11 @@ class _Holistic:
             return f"{here} is never activated"
         if len(src) > 1:
             names = ", ".join(
-                f"{s[1][0]} {s[1][1]!r}" if s[0] == "out" else "its own period" if s[0] == "periodic" else f"plant sensor {s[2]!r}"
+                f"{s[1][0]} {s[1][1]!r}"
+                if s[0] == "out"
+                else (s[3] if len(s) > 3 else "its own period")
+                if s[0] == "periodic"
+                else f"plant sensor {s[2]!r}"
                 for s in src
             )
             return f"{here} is activated by several sources ({names}): a merged stream has no single period; the analysis needs one source"
@@ -318,8 +317,7 @@ class _Holistic:
                         isr_int = f"interrupt {q.name!r} on this cpu is not analysable ({a})"
                         break
                     isr_int.append(Interferer(self.isr_c[q.name], a.t, a.j))  # type: ignore[union-attr]
-            solver = _CPU_SOLVERS[cpu.scheduler]
-            out.update(solver(self, cpu.name, on, isr_int))
+            out.update(SCHEDULERS[cpu.scheduler].analyse(self, cpu.name, on, isr_int))
         for x in m.messages:
             if x.bus is None:
                 a = self.act[("message", x.name)]
@@ -383,105 +381,6 @@ def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
     if u > 1:
         return f"overload: utilisation {float(u):.3f} > 1 at this priority level"
     return f"busy window does not close within {h.horizon} ns (utilisation {float(u):.3f} at this level, jitter included)"
-
-
-def _task_setup(h: _Holistic, on: list[Task], isr_int: list[Interferer] | str) -> tuple[dict[Key, Outcome], list[Task]]:
-    """Outcomes of tasks that cannot be analysed whatever the scheduler; the rest."""
-    out: dict[Key, Outcome] = {}
-    rest = []
-    for t in on:
-        a = h.act[("task", t.name)]
-        if isinstance(a, str):
-            out[("task", t.name)] = a
-        elif isinstance(isr_int, str):
-            out[("task", t.name)] = isr_int
-        else:
-            rest.append(t)
-    return out, rest
-
-
-def _cpu_fixed_priority(
-    h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str, preemptive: bool = True
-) -> dict[Key, Outcome]:
-    """Fixed priority, preemptive (Tindell's busy window, ``fp_response``) or not (Davis et al.
-    2007, ``fp_np_response``, with ISRs still preempting). A context switch costs ``cs`` per
-    dispatch: C + cs for the job, C_j + 2 cs per preemption by a higher-priority job (C_j + cs
-    without preemption)."""
-    out, rest = _task_setup(h, on, isr_int)
-    cs = h.cpu_by[cpu].context_switch
-    for t in rest:
-        key = ("task", t.name)
-        a = h.act[key]
-        hp_keys = [("task", o.name) for o in on if o is not t and h.ranks[o.name] <= h.ranks[t.name]]
-        acts = h.acts_or_reason(hp_keys, "higher-priority task")
-        if isinstance(acts, str):
-            out[key] = acts
-            continue
-        extra = 2 * cs if preemptive else cs
-        hp = [Interferer(h.cost[k[1]][1] + extra, b.t, b.j) for k, b in zip(hp_keys, acts)]
-        item = Item(h.cost[t.name][1] + cs, a.t, a.j)  # type: ignore[union-attr]
-        if preemptive:
-            r = fp_response(item, hp + list(isr_int), h.horizon)  # type: ignore[arg-type]
-        else:
-            lp = [h.cost[o.name][1] for o in on if o is not t and h.ranks[o.name] > h.ranks[t.name]]
-            r = fp_np_response(item, hp, list(isr_int), max(lp) + cs - 1 if lp else 0, h.horizon)  # type: ignore[arg-type]
-        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp + list(isr_int)] + [(item.c, item.t)])  # type: ignore[arg-type]
-    return out
-
-
-def _cpu_fixed_priority_np(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
-    """Non-preemptive fixed priority: see ``_cpu_fixed_priority``."""
-    return _cpu_fixed_priority(h, cpu, on, isr_int, preemptive=False)
-
-
-def _cpu_edf(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
-    """EDF: processor demand with jitter checked by QPA; a schedulable task's bound is its
-    deadline (from the actual release), its nominal bound deadline + J."""
-    out, rest = _task_setup(h, on, isr_int)
-    if len(rest) != len(on):
-        why = "another task on this EDF cpu is not analysable"
-        return {("task", t.name): out.get(("task", t.name), why) for t in on}
-    cs = h.cpu_by[cpu].context_switch
-    rows = []
-    for t in on:
-        a = h.act[("task", t.name)]
-        rows.append((h.cost[t.name][1] + 2 * cs, a.t, t.relative_deadline, a.j))  # type: ignore[union-attr]
-    if any(r[2] is None for r in rows):
-        return {("task", t.name): "EDF needs a deadline for every task of the cpu" for t in on}
-    if not edf_schedulable(rows, list(isr_int), h.horizon):  # type: ignore[arg-type]
-        return {("task", t.name): "EDF demand test fails: not schedulable" for t in on}
-    return {("task", t.name): Response(t.relative_deadline, t.relative_deadline + r[3]) for t, r in zip(on, rows)}  # type: ignore[operator]
-
-
-def _cpu_round_robin(h: _Holistic, cpu: str, on: list[Task], isr_int: list[Interferer] | str) -> dict[Key, Outcome]:
-    """Round robin over jobs with a quantum (``rr_response``)."""
-    out, rest = _task_setup(h, on, isr_int)
-    c = h.cpu_by[cpu]
-    quantum, cs = c.quantum or 0, c.context_switch
-    for t in rest:
-        key = ("task", t.name)
-        if quantum <= cs:
-            out[key] = f"quantum ({quantum} ns) not longer than the context switch ({cs} ns): a preempted job may never progress"
-            continue
-        o_keys = [("task", o.name) for o in on if o is not t]
-        acts = h.acts_or_reason(o_keys, "task")
-        if isinstance(acts, str):
-            out[key] = acts
-            continue
-        a = h.act[key]
-        others = [Interferer(h.cost[k[1]][1], b.t, b.j) for k, b in zip(o_keys, acts)]
-        item = Item(h.cost[t.name][1], a.t, a.j)  # type: ignore[union-attr]
-        r = rr_response(item, others, list(isr_int), quantum, cs, h.horizon)  # type: ignore[arg-type]
-        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in others + list(isr_int)] + [(item.c, item.t)])  # type: ignore[arg-type]
-    return out
-
-
-_CPU_SOLVERS: dict[str, Callable[..., dict[Key, Outcome]]] = {
-    "fixed_priority": _cpu_fixed_priority,
-    "fixed_priority_np": _cpu_fixed_priority_np,
-    "edf": _cpu_edf,
-    "round_robin": _cpu_round_robin,
-}
 
 
 # ---------------------------------------------------------------------- buses
@@ -642,13 +541,6 @@ _BUS_SOLVERS: dict[str, Callable[[_Holistic, Bus, list[Message]], dict[Key, Outc
     "switched": _bus_switched,
 }
 
-_CPU_METHOD = {
-    "fixed_priority": "FP RTA (Tindell 1994)",
-    "fixed_priority_np": "FP-NP (Davis 2007)",
-    "edf": "EDF demand (QPA)",
-    "round_robin": "RR (per-job cap, safe)",
-}
-
 
 def _bus_method(bus: Bus) -> str:
     if bus.kind == "can" or (bus.kind == "shared" and bus.arbitration == "priority"):
@@ -710,7 +602,7 @@ def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
     for q in m.interrupts:
         rep.bounds.append(bound("interrupt", q.name, q.cpu, "FP RTA" if h.cpu_by[q.cpu].interrupt_nesting else "FP-NP", None))
     for t in m.tasks:
-        rep.bounds.append(bound("task", t.name, t.cpu, _CPU_METHOD[h.cpu_by[t.cpu].scheduler], t.relative_deadline))
+        rep.bounds.append(bound("task", t.name, t.cpu, SCHEDULERS[h.cpu_by[t.cpu].scheduler].method or "none", t.relative_deadline))
     for x in m.messages:
         bus = h.bus_by.get(x.bus) if x.bus else None
         rep.bounds.append(bound("message", x.name, x.bus or "(local)", _bus_method(bus) if bus else "local", x.deadline))

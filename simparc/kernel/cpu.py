@@ -6,6 +6,10 @@ interrupts mapped on it). Re-arming it earlier leaves the old event in SimPy's q
 a stale token, and it is ignored when it fires (invalidated, not waited out). Releases by other
 components (an ISR, a message, a predecessor's completion) arrive through ``add``.
 
+The scheduler is a plug-in (``simparc.policy.SCHEDULERS``); the uniprocessor ones share the keyed
+ready heap below and differ by their class attributes (``key``, ``preemptive``), round robin has
+its FIFO (``runtime = "fifo"``); global schedulers run on ``kernel.multicore.MultiCoreRT``.
+
 Dispatch rules (all deterministic):
 - ISRs come before tasks. A raised ISR runs at once unless another ISR is running; with
   ``interrupt_nesting`` a strictly more urgent ISR (lower priority number) preempts the running
@@ -29,8 +33,12 @@ from typing import TYPE_CHECKING, Any
 
 from simpy.events import NORMAL, Event
 
+from ..policy import SCHEDULERS
+
 if TYPE_CHECKING:
-    from .sim import Isr, Job, Simulator
+    from .services import IsrItem as Isr
+    from .services import JobItem as Job
+    from .services import Kernel as Simulator
 
 __all__ = ["CpuRT", "Wake"]
 
@@ -57,9 +65,11 @@ class CpuRT:
         self.index = index
         self.name = name
         self.scheduler = scheduler
-        self.preemptive = scheduler in ("fixed_priority", "edf")
-        self.rr = scheduler == "round_robin"
-        self.edf = scheduler == "edf"
+        #: the scheduler's plug-in: its class attributes select the ready queue and the choice
+        self.policy = policy = SCHEDULERS[scheduler]
+        self.preemptive = policy.preemptive
+        self.rr = policy.runtime == "fifo"
+        self.edf = policy.key == "deadline"
         self.cs = context_switch
         self.quantum = quantum or 0
         self.nesting = nesting

@@ -20,20 +20,21 @@ from simpy.events import Event, Timeout
 from ..config import Architecture, Task, resolve_code
 from ..contracts import ContractError, actuator_value, call_code, route, split_timed
 from ..errors import PeerError, RunError, SimparcError, TaskCodeError
+from ..policy import SCHEDULERS
+from ..wiring import wiring
 from .bus import BusRT
 from .cpu import CpuRT
 from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
 from .exectime import ExecSampler, scale
+from .multicore import MultiCoreRT
 
 if TYPE_CHECKING:
     from ..plant_contracts import PlantHost
-from .record import JOB_ABORTED, JOB_SPLIT, MSG_LOST, MSG_OVERFLOW, Table
+from .record import JOB_ABORTED, JOB_SPLIT, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, Table
 from .streams import stream
 
 __all__ = ["NO_DEADLINE", "SimulationError", "Simulator", "flatten", "instantiate", "priority_ranks"]
 
-#: the absolute deadline of a job without one (sorts after every real deadline)
-NO_DEADLINE = 1 << 62
 LATE = 2  # SimPy priority after NORMAL: dispatch decisions come last at an instant
 
 
@@ -47,10 +48,12 @@ class Job:
 
     __slots__ = (
         "aborted",
+        "core",  # global schedulers only (set by MultiCoreRT.add): the core running it, or -1
         "deadline",
         "done",
         "index",
         "key",
+        "last_core",  # global schedulers only: the core it last ran on, or -1
         "origins",
         "outputs",
         "release",
@@ -197,18 +200,9 @@ class Transmission:
 
 
 def priority_ranks(model: Architecture) -> dict[str, int]:
-    """Each task's fixed priority: explicit, or deadline monotonic (deadline, period, order)."""
-    ranks: dict[str, int] = {}
-    for cpu in model.cpus:
-        on = [t for t in model.tasks if t.cpu == cpu.name]
-        if all(t.priority is not None for t in on):
-            for t in on:
-                ranks[t.name] = t.priority  # type: ignore[assignment]
-        else:
-            order = sorted(range(len(on)), key=lambda i: (on[i].relative_deadline or NO_DEADLINE, on[i].period or NO_DEADLINE, i))
-            for rank, i in enumerate(order):
-                ranks[on[i].name] = rank
-    return ranks
+    """Each task's fixed priority: explicit, or deadline monotonic (deadline, period, order)
+    (``simparc.wiring.TaskWiring.rank``)."""
+    return wiring(model).ranks
 
 
 class TaskRT:
@@ -234,8 +228,8 @@ class TaskRT:
         self._jk = 0
         self.let = model.io == "let"
         self.policy = model.miss_policy
-        self.edf = cpu.scheduler == "edf"
-        self.rr = cpu.scheduler == "round_robin"
+        self.edf = cpu.policy.key == "deadline"  # job key: (deadline, ...) or (rank, ...); None: FIFO
+        self.rr = cpu.policy.key is None
         self.code: Callable[..., Any] | None = None
         self.in_msgs: list[MessageRT] = []
         self.in_devs: list[SensorRT] = []
@@ -496,10 +490,16 @@ class Simulator:
 
     def _build(self, sensors: Mapping[str, SensorModel], actuators: Mapping[str, ActuatorModel]) -> None:
         m = self.model
-        self.cpus = [CpuRT(self, i, c.name, c.scheduler, c.context_switch, c.quantum, c.interrupt_nesting) for i, c in enumerate(m.cpus)]
+        w = self.wiring = wiring(m)
+        self.cpus = [
+            MultiCoreRT(self, i, c.name, c.scheduler, c.context_switch, c.cores, c.migration)
+            if SCHEDULERS[c.scheduler].runtime == "global"
+            else CpuRT(self, i, c.name, c.scheduler, c.context_switch, c.quantum, c.interrupt_nesting)
+            for i, c in enumerate(m.cpus)
+        ]
         cpu_by = {c.name: c for c in self.cpus}
         speed = {c.name: c.speed for c in m.cpus}
-        ranks = priority_ranks(m)
+        ranks = w.ranks
         self.tasks = [TaskRT(self, i, t, cpu_by[t.cpu], ranks[t.name], speed[t.cpu]) for i, t in enumerate(m.tasks)]
         task_by = {t.name: t for t in self.tasks}
         self.irqs = [
@@ -532,29 +532,28 @@ class Simulator:
                 self.devices.append(ActuatorRT(self, i, d.name, actuators.get(d.name) or NullActuator(), d.delay, d.inputs))
         dev_by = {d.name: d for d in self.devices}
         self.msgs: list[MessageRT] = []
-        for i, x in enumerate(m.messages):
+        for x, xw in zip(m.messages, w.messages):
             rt = MessageRT(
-                i,
+                xw.index,
                 x.name,
-                task_by[x.from_],
-                task_by[x.to],
-                bus_by[x.bus] if x.bus else None,
+                task_by[xw.sender],
+                task_by[xw.receiver],
+                bus_by[xw.bus] if xw.bus else None,
                 x.size,
-                x.priority if x.priority is not None else i,
+                xw.priority,
                 Mailbox(x.mailbox.kind, x.mailbox.capacity),
             )
-            if x.irq:
-                rt.irq = irq_by[x.irq]
+            if xw.irq:
+                rt.irq = irq_by[xw.irq]
+            rt.triggers = [task_by[n] for n in xw.triggers]
             if rt.bus is not None and rt.bus.model.loss:
                 rt.loss = rt.bus.model.loss
                 rt.rng = stream(self.seed, "loss", x.name)
-            rt.src.out_msgs.append(rt)
-            rt.dst.in_msgs.append(rt)
             self.msgs.append(rt)
         msg_by = {x.name: x for x in self.msgs}
-        for q, qm in zip(self.irqs, m.interrupts):
-            q.activates.extend(task_by[t] for t in qm.activates)
-        for t, tm in zip(self.tasks, m.tasks):
+        for q, qw in zip(self.irqs, w.interrupts):
+            q.activates.extend(task_by[n] for n in qw.activates)
+        for t, tm, tw in zip(self.tasks, m.tasks, w.tasks):
             if tm.name in self._codes:
                 t.code = self._codes[tm.name]
             elif tm.code is not None:
@@ -564,27 +563,20 @@ class Simulator:
                     t.code = instantiate(tm.code, tm.params)
                 except Exception as exc:  # the user's constructor: anything
                     raise SimulationError(f"task {tm.name!r}: {tm.code} could not be created: {type(exc).__name__}: {exc}") from None
-            if tm.trigger is not None:
-                if tm.trigger in irq_by:
-                    if t not in irq_by[tm.trigger].activates:
-                        irq_by[tm.trigger].activates.append(t)
-                elif tm.trigger in msg_by:
-                    msg_by[tm.trigger].triggers.append(t)
-                else:
-                    task_by[tm.trigger].followers.append(t)
-            for r in tm.reads:
-                if r in dev_by:
-                    t.in_devs.append(dev_by[r])  # type: ignore[arg-type]
-            for w in tm.writes:
-                if w in dev_by:
-                    t.out_devs.append(dev_by[w])
-            t.out_names = [x.name for x in t.out_msgs] + [d.name for d in t.out_devs if isinstance(d, ActuatorRT)]
-            t.out_inputs = [()] * len(t.out_msgs) + [d.inputs for d in t.out_devs if isinstance(d, ActuatorRT)]
+            t.followers = [task_by[n] for n in tw.followers]
+            t.in_msgs = [msg_by[n] for n in tw.in_messages]
+            t.out_msgs = [msg_by[n] for n in tw.out_messages]
+            t.in_devs = [dev_by[n] for n in tw.in_devices]  # type: ignore[misc]
+            t.out_devs = [dev_by[n] for n in tw.out_devices]
+            t.out_names = list(tw.outputs)
+            t.out_inputs = list(tw.output_inputs)
         for ci, ch in enumerate(m.chains):
             head = task_by[ch.tasks[0]]
             head.chain_head = True
             task_by[ch.tasks[-1]].chain_ends.append((ci, head.index))
         if self.plant is not None:
+            self._probe_sensors: list[SensorRT] = [dev_by[n] for n in w.probe_sensors]  # type: ignore[misc]
+            self._probe_tasks = [task_by[n] for n in w.probe_tasks]
             self.plant.probes.append(self._probe)
         for t in self.tasks:
             t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
@@ -597,12 +589,11 @@ class Simulator:
     def _probe(self) -> dict[str, Any]:
         """Signals recorded beside the plant state: sensor readings and task outputs."""
         out: dict[str, Any] = {}
-        for d in self.devices:
-            if isinstance(d, SensorRT):
-                v = d.latest
-                if v is None or isinstance(v, (int, float)):
-                    out[d.name] = math.nan if v is None else float(v)
-        for t in self.tasks:
+        for d in self._probe_sensors:
+            v = d.latest
+            if v is None or isinstance(v, (int, float)):
+                out[d.name] = math.nan if v is None else float(v)
+        for t in self._probe_tasks:
             if t.code is not None and isinstance(t.last_outputs, dict):
                 flatten(t.name, t.last_outputs, out)
         return out

@@ -11,8 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW
-from ..kernel.sim import NO_DEADLINE
+from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
 from ..units import format_ns
 from .columns import chunks
@@ -21,7 +20,7 @@ from .trace import write_chrome_trace
 
 __all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_messages_csv", "write_run"]
 
-JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted")
+JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted", "core")
 
 
 def _s(ns: int) -> str:
@@ -29,22 +28,23 @@ def _s(ns: int) -> str:
 
 
 def write_jobs_csv(r: Result, path: Path) -> None:
-    """One row per job; times in exact decimal seconds."""
+    """One row per job; times in exact decimal seconds; ``core``: the core the job finished on
+    (or last ran on; 0 on single-core CPUs, empty if it never ran)."""
     tasks = r.task_names
     cpus = r.cpu_names
     with open(path, "w", encoding="utf-8", newline="") as f:
         f.write(",".join(JOB_COLUMNS) + "\n")
-        for part in chunks(r.jobs, ("task", "job", "cpu", "release", "start", "finish", "deadline", "flags")):
+        for part in chunks(r.jobs, ("task", "job", "cpu", "core", "release", "start", "finish", "deadline", "flags")):
             f.writelines(_job_rows(tasks, cpus, part))
 
 
 def _job_rows(tasks: list[str], cpus: list[str], part: tuple[list[int], ...]) -> Iterator[str]:
-    for t, k, c, rel, st, fin, dl, fl in zip(*part):
-        done = fin >= 0 and not fl & JOB_ABORTED
+    for t, k, c, core, rel, st, fin, dl, fl in zip(*part):
+        done = finished(fin, fl)
         yield (
             f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"
             f"{format_ns(fin - rel) if done else ''},{format_ns(dl) if dl != NO_DEADLINE else ''},"
-            f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0}\n"
+            f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0},{core if core >= 0 else ''}\n"
         )
 
 

@@ -43,7 +43,8 @@ def default_window(r: Result) -> tuple[int, int]:
 
 
 def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
-    """A Gantt chart of CPUs (tasks and ISRs) and bus ports over ``window`` (ns)."""
+    """A Gantt chart of CPUs (one row per core: tasks and ISRs, ISRs on core 0's row) and bus
+    ports over ``window`` (ns)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -53,8 +54,12 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     b = max(b, a + 1)  # a run stopped at t = 0 still gets an axis
     m = r.model
     rows: list[str] = []
-    for c in m.cpus:
-        rows.append(c.name)
+    core_row: dict[tuple[int, int], int] = {}  # (cpu, core) -> row: one row per core
+    for ci, c in enumerate(m.cpus):
+        cores = getattr(c, "cores", 1)
+        for k in range(cores):
+            core_row[(ci, k)] = len(rows)
+            rows.append(c.name if cores == 1 else f"{c.name} core {k}")
     port_row: dict[tuple[int, int], int] = {}
     for bi, ports in enumerate(r.bus_ports):
         for pi, (name, _, _) in enumerate(ports):
@@ -66,9 +71,9 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     fig, ax = plt.subplots(figsize=(12, 1.0 + 0.7 * len(rows)))
     s = r.segments
     sel = (s["end"] > a) & (s["start"] < b)
-    for cpu, kind, owner, start, end in zip(*(s[c][sel].tolist() for c in ("cpu", "kind", "owner", "start", "end"))):
+    for cpu, kind, owner, start, end, core in zip(*(s[c][sel].tolist() for c in ("cpu", "kind", "owner", "start", "end", "core"))):
         x0, x1 = max(start, a), min(end, b)
-        y = len(rows) - 1 - cpu
+        y = len(rows) - 1 - core_row[(cpu, core)]
         if kind == 0:
             ax.broken_barh(
                 [(x0 / scale, max(thin, (x1 - x0) / scale))],
@@ -100,13 +105,13 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         )
     j = r.jobs
     sel = (j["release"] >= a) & (j["release"] < b)
-    for t, cpu, rel in zip(*(j[c][sel].tolist() for c in ("task", "cpu", "release"))):
-        y = len(rows) - 1 - cpu
+    for t, cpu, core, rel in zip(*(j[c][sel].tolist() for c in ("task", "cpu", "core", "release"))):
+        y = len(rows) - 1 - core_row[(cpu, max(core, 0))]
         ax.plot([rel / scale], [y + 0.42], marker="v", markersize=4, color=cmap(t % cmap.N))
     miss = sel & ((j["flags"] & JOB_MISSED) != 0)
-    for cpu, fin in zip(j["cpu"][miss].tolist(), j["finish"][miss].tolist()):
+    for cpu, core, fin in zip(j["cpu"][miss].tolist(), j["core"][miss].tolist(), j["finish"][miss].tolist()):
         if 0 <= fin <= b:
-            ax.plot([fin / scale], [len(rows) - 1 - cpu], marker="x", color="red", markersize=8, mew=2)
+            ax.plot([fin / scale], [len(rows) - 1 - core_row[(cpu, max(core, 0))]], marker="x", color="red", markersize=8, mew=2)
     ax.set_yticks(np.arange(len(rows)), list(reversed(rows)))
     ax.set_xlim(a / scale, b / scale)
     ax.set_xlabel(f"time [{unit}]")

@@ -1,5 +1,6 @@
-"""Chrome trace-event export (opens in Perfetto or chrome://tracing): one track per CPU for
-tasks, one per CPU for its ISRs, one per bus port; instants for releases and deadline misses."""
+"""Chrome trace-event export (opens in Perfetto or chrome://tracing): one track per CPU core for
+tasks (``<cpu> tasks`` on a single-core CPU, ``<cpu> core <k>`` on a multi-core one), one per
+CPU for its ISRs, one per bus port; instants for releases and deadline misses."""
 
 from __future__ import annotations
 
@@ -53,9 +54,16 @@ def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[d
     meta.update({"model": m.name, "seed": r.seed, "truncated": False})
     yield {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}}
     yield {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}}
+    task_tid: dict[tuple[int, int], int] = {}  # (cpu, core) -> track
+    isr_tid: dict[int, int] = {}
     for i, c in enumerate(m.cpus):
-        yield {"ph": "M", "pid": 1, "tid": 2 * i, "name": "thread_name", "args": {"name": f"{c.name} tasks"}}
-        yield {"ph": "M", "pid": 1, "tid": 2 * i + 1, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}}
+        cores = getattr(c, "cores", 1)
+        for k in range(cores):
+            task_tid[(i, k)] = tid = len(task_tid) + len(isr_tid)
+            label = f"{c.name} tasks" if cores == 1 else f"{c.name} core {k}"
+            yield {"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": label}}
+        isr_tid[i] = tid = len(task_tid) + len(isr_tid)
+        yield {"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}}
     port_tid: dict[tuple[int, int], int] = {}
     for b, ports in enumerate(r.bus_ports):
         for p, (name, _, _) in enumerate(ports):
@@ -63,8 +71,8 @@ def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[d
             label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
             yield {"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}}
     n = 0
-    for part in chunks(r.segments, ("cpu", "kind", "owner", "index", "start", "end")):
-        for cpu, kind, owner, idx, start, end in zip(*part):
+    for part in chunks(r.segments, ("cpu", "kind", "owner", "index", "start", "end", "core")):
+        for cpu, kind, owner, idx, start, end, core in zip(*part):
             if n >= max_events:
                 meta["truncated"] = True
                 return
@@ -73,7 +81,7 @@ def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[d
                 yield {
                     "ph": "X",
                     "pid": 1,
-                    "tid": 2 * cpu,
+                    "tid": task_tid[(cpu, core)],
                     "name": tasks[owner],
                     "ts": _us(start),
                     "dur": _us(end - start),
@@ -83,7 +91,7 @@ def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[d
                 yield {
                     "ph": "X",
                     "pid": 1,
-                    "tid": 2 * cpu + 1,
+                    "tid": isr_tid[cpu],
                     "name": irqs[owner],
                     "ts": _us(start),
                     "dur": _us(end - start),
@@ -106,9 +114,10 @@ def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[d
             }
     j = r.jobs
     missed = (j["flags"] & JOB_MISSED) != 0
-    for t, k, cpu, fin in zip(*(j[c][missed].tolist() for c in ("task", "job", "cpu", "finish"))):
+    for t, k, cpu, core, fin in zip(*(j[c][missed].tolist() for c in ("task", "job", "cpu", "core", "finish"))):
         if n >= max_events:
             meta["truncated"] = True
             return
         n += 1
-        yield {"ph": "i", "pid": 1, "tid": 2 * cpu, "name": f"miss {tasks[t]}#{k}", "ts": _us(fin if fin >= 0 else r.end), "s": "t"}
+        tid = task_tid[(cpu, max(core, 0))]
+        yield {"ph": "i", "pid": 1, "tid": tid, "name": f"miss {tasks[t]}#{k}", "ts": _us(fin if fin >= 0 else r.end), "s": "t"}

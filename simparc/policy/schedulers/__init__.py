@@ -1,0 +1,1 @@
+"""CPU schedulers, one plug-in per module (a module whose name starts with ``_`` is a helper)."""
