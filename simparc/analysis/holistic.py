@@ -11,31 +11,28 @@ release jitter), so what it activates inherits the period and the jitter
 
 and a LET task writes at release + deadline: J_out = its own release jitter.
 
-Each scheduler's plug-in (``simparc.policy``, ``Scheduler.analyse``) and each bus kind's function
-below (``_bus_*``) read the current activation models and return the bound of each of their
+Each scheduler's and each bus kind's plug-in (``simparc.policy``: ``Scheduler.analyse``,
+``BusKind.analyse``) reads the current activation models and returns the bound of each of its
 items, or why there is none.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from ..config import Architecture, Bus, Message
+from ..config import Architecture, Message
 from ..config.framing import frame_bits, frame_time
 from ..kernel.exectime import ExecSampler, scale
-from ..policy import SCHEDULERS
+from ..policy import BUS_KINDS, SCHEDULERS
 from ..wiring import wiring
 from .rta import (
     Interferer,
     Item,
     Response,
-    fifo_response,
     fp_np_response,
     fp_response,
-    tdma_response,
 )
 
 __all__ = ["Bound", "Report", "analyze", "compare"]
@@ -324,7 +321,7 @@ class _Holistic:
                 out[("message", x.name)] = a if isinstance(a, str) else Response(0, a.j)
         for bus in m.buses:
             on = [x for x in m.messages if x.bus == bus.name]
-            out.update(_BUS_SOLVERS[bus.kind](self, bus, on))
+            out.update(BUS_KINDS[bus.kind].analyse(self, bus, on))
         for k, o in self.out.items():
             if isinstance(o, str):
                 out[k] = o  # jitters only grow: the first reason (the root cause) stands
@@ -383,175 +380,6 @@ def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
     return f"busy window does not close within {h.horizon} ns (utilisation {float(u):.3f} at this level, jitter included)"
 
 
-# ---------------------------------------------------------------------- buses
-
-
-def _streams(h: _Holistic, msgs: list[Message], jitter: Callable[[Message, _Act], int] | None = None) -> dict[str, Interferer] | str:
-    """Each message as an interferer (all its frames), or why one has no activation model."""
-    res = {}
-    for y in msgs:
-        a = h.act[("message", y.name)]
-        if isinstance(a, str):
-            return f"message {y.name!r} on the same port is not analysable: {a}"
-        res[y.name] = Interferer(sum(h.frames[y.name]), a.t, jitter(y, a) if jitter else a.j)
-    return res
-
-
-def _add(r: Response | None, delay: int) -> Response | None:
-    return None if r is None else Response(r.actual + delay, r.nominal + delay, r.jobs)
-
-
-def _bus_priority(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
-    """CAN and priority-arbitrated shared buses: non-preemptive fixed priority per frame (Davis
-    et al. 2007); a message of several frames may be overtaken between its frames (deferred
-    preemption, the last frame non-preemptive); a lower-priority frame blocks for at most its
-    length minus 1 ns."""
-    out: dict[Key, Outcome] = {}
-    st = _streams(h, on)
-    for x in on:
-        key = ("message", x.name)
-        a = h.act[key]
-        if isinstance(a, str):
-            out[key] = a
-            continue
-        if isinstance(st, str):
-            out[key] = st
-            continue
-        hp = [st[y.name] for y in on if y is not x and h.msg_prio[y.name] <= h.msg_prio[x.name]]
-        lp = [max(h.frames[y.name]) for y in on if y is not x and h.msg_prio[y.name] > h.msg_prio[x.name]]
-        fr = h.frames[x.name]
-        item = Item(sum(fr), a.t, a.j)
-        r = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, h.horizon, last=fr[-1])
-        out[key] = _add(r, bus.propagation) or _overload(h, [(i.c, i.t) for i in hp] + [(item.c, item.t)])
-    return out
-
-
-def _bus_fifo(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
-    """A FIFO-arbitrated shared bus: one FIFO server for every frame (``fifo_response``)."""
-    out: dict[Key, Outcome] = {}
-    st = _streams(h, on)
-    for x in on:
-        key = ("message", x.name)
-        a = h.act[key]
-        if isinstance(a, str) or isinstance(st, str):
-            out[key] = a if isinstance(a, str) else st  # type: ignore[assignment]
-            continue
-        others = [st[y.name] for y in on if y is not x]
-        item = Item(sum(h.frames[x.name]), a.t, a.j)
-        r = fifo_response(item, others, h.horizon)
-        out[key] = _add(r, bus.propagation) or _overload(h, [(i.c, i.t) for i in others] + [(item.c, item.t)])
-    return out
-
-
-def _bus_shared(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
-    """A shared bus: by priority or FIFO, as its ``arbitration`` says."""
-    return _bus_fifo(h, bus, on) if bus.arbitration == "fifo" else _bus_priority(h, bus, on)
-
-
-def _bus_tdma(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
-    """TDMA: a FIFO port per slot owner served only in its slots (``tdma_response``)."""
-    out: dict[Key, Outcome] = {}
-    cycle = sum(s.length for s in bus.slots)
-    own: dict[str, list[tuple[int, int]]] = {}
-    at = 0
-    for s in bus.slots:
-        own.setdefault(s.owner, []).append((at, at + s.length))
-        at += s.length
-    for x in on:
-        key = ("message", x.name)
-        a = h.act[key]
-        if isinstance(a, str):
-            out[key] = a
-            continue
-        src = h.task_by[x.from_].cpu
-        port = [y for y in on if h.task_by[y.from_].cpu == src]
-        st = _streams(h, port)
-        if isinstance(st, str):
-            out[key] = st
-            continue
-        others = [st[y.name] for y in port if y is not x]
-        longest = max(max(h.frames[y.name]) for y in port)
-        item = Item(sum(h.frames[x.name]), a.t, a.j)
-        r = tdma_response(item, others, own.get(src, []), cycle, longest, h.horizon)
-        if r is None and not any(e - s >= longest for s, e in own.get(src, [])):
-            out[key] = f"no slot of cpu {src!r} holds the longest frame of its port ({longest} ns)"
-            continue
-        share = Fraction(sum(e - s - longest + 1 for s, e in own.get(src, []) if e - s >= longest), cycle)
-        out[key] = _add(r, bus.propagation) or (
-            f"overload: the port of cpu {src!r} needs {float(_util([(i.c, i.t) for i in others] + [(item.c, item.t)])):.3f} of the bus, its slots surely give {float(share):.3f} (each slot less the longest frame)"
-        )
-    return out
-
-
-def _bus_switched(h: _Holistic, bus: Bus, on: list[Message]) -> dict[Key, Outcome]:
-    """Switched Ethernet, store and forward: the sender's uplink (FIFO), then propagation and the
-    switch delay, then the receiver's output port (FIFO), then propagation. The output port sees
-    each message with the jitter it leaves the uplink with (R'_1 − Σ frames). Latency bound
-    R = R_1 + prop + switch_delay + R_2 + prop (each hop from its actual arrival)."""
-    out: dict[Key, Outcome] = {}
-    src = {x.name: h.task_by[x.from_].cpu for x in on}
-    dst = {x.name: h.task_by[x.to].cpu for x in on}
-    hop1: dict[str, Response | str] = {}
-    for x in on:
-        a = h.act[("message", x.name)]
-        if isinstance(a, str):
-            hop1[x.name] = a
-            continue
-        port = [y for y in on if src[y.name] == src[x.name]]
-        st = _streams(h, port)
-        if isinstance(st, str):
-            hop1[x.name] = st
-            continue
-        item = Item(sum(h.frames[x.name]), a.t, a.j)
-        others = [st[y.name] for y in port if y is not x]
-        r = fifo_response(item, others, h.horizon)
-        hop1[x.name] = r if r is not None else f"overload on the uplink of cpu {src[x.name]!r}"
-    for x in on:
-        key = ("message", x.name)
-        r1 = hop1[x.name]
-        if isinstance(r1, str):
-            out[key] = r1
-            continue
-        port = [y for y in on if dst[y.name] == dst[x.name]]
-        bad = next((y for y in port if isinstance(hop1[y.name], str)), None)
-        if bad is not None:
-            out[key] = f"message {bad.name!r} sharing the output port to {dst[x.name]!r} is not analysable: {hop1[bad.name]}"
-            continue
-        a = h.act[key]
-
-        def j2(y: Message, _a: _Act) -> int:
-            return hop1[y.name].nominal - sum(h.frames[y.name])  # type: ignore[union-attr]
-
-        st = _streams(h, port, j2)
-        item = Item(sum(h.frames[x.name]), a.t, j2(x, a))  # type: ignore[arg-type]
-        others = [st[y.name] for y in port if y is not x]  # type: ignore[index]
-        r2 = fifo_response(item, others, h.horizon)
-        if r2 is None:
-            out[key] = f"overload on the output port to cpu {dst[x.name]!r}"
-            continue
-        fixed = 2 * bus.propagation + bus.switch_delay
-        out[key] = Response(r1.actual + fixed + r2.actual, r1.nominal + fixed + r2.actual, r1.jobs)
-    return out
-
-
-_BUS_SOLVERS: dict[str, Callable[[_Holistic, Bus, list[Message]], dict[Key, Outcome]]] = {
-    "can": _bus_priority,
-    "shared": _bus_shared,
-    "tdma": _bus_tdma,
-    "switched": _bus_switched,
-}
-
-
-def _bus_method(bus: Bus) -> str:
-    if bus.kind == "can" or (bus.kind == "shared" and bus.arbitration == "priority"):
-        return "CAN/NP (Davis 2007)"
-    if bus.kind == "shared":
-        return "FIFO"
-    if bus.kind == "tdma":
-        return "TDMA FIFO port (safe)"
-    return "switched, 2 FIFO hops (safe)"
-
-
 # ---------------------------------------------------------------------- entry points
 
 
@@ -605,7 +433,7 @@ def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
         rep.bounds.append(bound("task", t.name, t.cpu, SCHEDULERS[h.cpu_by[t.cpu].scheduler].method or "none", t.relative_deadline))
     for x in m.messages:
         bus = h.bus_by.get(x.bus) if x.bus else None
-        rep.bounds.append(bound("message", x.name, x.bus or "(local)", _bus_method(bus) if bus else "local", x.deadline))
+        rep.bounds.append(bound("message", x.name, x.bus or "(local)", BUS_KINDS[bus.kind].method(bus) if bus else "local", x.deadline))
     return rep
 
 

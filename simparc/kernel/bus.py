@@ -1,7 +1,8 @@
 """Buses: a message becomes frames, each a non-preemptive transmission of
 ``overhead + payload/bandwidth`` (CAN: the worst-case stuffed frame length) on a server.
 
-Kinds:
+Each kind is a plug-in (``simparc.policy.BUS_KINDS``) that lays out the ports, says where a
+message enters and goes next and, for TDMA, when a frame may start. Kinds:
 - ``shared``: one medium, frames served by (message priority, submission order) or FIFO.
 - ``can``: ``shared`` with CAN framing (8-byte frames, 55 + 10 s bits for a standard
   identifier, 80 + 10 s extended, worst-case bit stuffing; Davis et al. 2007) and identifier
@@ -15,39 +16,20 @@ Arbitration among frames queued at the same instant happens after all of them ar
 
 from __future__ import annotations
 
-import math
-from fractions import Fraction
 from heapq import heappop, heappush
 from typing import TYPE_CHECKING
 
 from simpy.events import Timeout
 
 from ..config import Bus
+from ..config.framing import frame_bits, frame_time
+from ..policy import BUS_KINDS
 
 if TYPE_CHECKING:
-    from .sim import Simulator, Transmission
+    from .services import InFlight as Transmission
+    from .services import Kernel as Simulator
 
 __all__ = ["BusRT", "frame_bits", "frame_time"]
-
-
-def frame_bits(bus: Bus, size_bits: int) -> list[int]:
-    """Payload bits of each frame of a message of ``size_bits``."""
-    if bus.kind == "can":
-        per = 64
-    else:
-        per = bus.frame_payload or size_bits or 1
-    full, rest = divmod(size_bits, per)
-    return [per] * full + ([rest] if rest else [])
-
-
-def frame_time(bus: Bus, payload_bits: int) -> int:
-    """Transmission time (ns) of one frame carrying ``payload_bits``."""
-    if bus.kind == "can":
-        s = math.ceil(payload_bits / 8)
-        bits = (55 if bus.id_format == "standard" else 80) + 10 * s
-    else:
-        bits = payload_bits
-    return bus.overhead + math.ceil(Fraction(bits * 10**9) / bus.bandwidth)
 
 
 class _Port:
@@ -114,23 +96,11 @@ class BusRT:
         self.model = model
         self.name = model.name
         self.order = 0
-        fifo = model.arbitration == "fifo" or model.kind in ("switched", "tdma")
-        if model.kind in ("shared", "can"):
-            self.ports = [_Port(self, 0, model.name, fifo)]
-        elif model.kind == "switched":
-            self.ports = [_Port(self, i, f"{c}->switch", True) for i, c in enumerate(cpu_names)]
-            self.ports += [_Port(self, len(cpu_names) + i, f"switch->{c}", True) for i, c in enumerate(cpu_names)]
-        else:  # tdma: one queue per slot owner
-            owners = sorted({s.owner for s in model.slots}, key=cpu_names.index)
-            self.ports = [_Port(self, i, c, True) for i, c in enumerate(owners)]
-            self._owner_port = {p.name: p for p in self.ports}
-            self.cycle = sum(s.length for s in model.slots)
-            self._slots: dict[str, list[tuple[int, int]]] = {}
-            at = 0
-            for s in model.slots:
-                self._slots.setdefault(s.owner, []).append((at, at + s.length))
-                at += s.length
-        self._ncpu = len(cpu_names)
+        #: the kind's plug-in: its ports, where a message enters and goes next, slot timing
+        self.kind = kind = BUS_KINDS[model.kind]
+        self.layout = kind.layout(model, cpu_names)
+        self.ports = [_Port(self, i, name, fifo) for i, (name, fifo) in enumerate(kind.ports(model, cpu_names, self.layout))]
+        self._timed = kind.timed
         self._durations: dict[int, tuple[int, ...]] = {}
         self._cpu_index = {c: i for i, c in enumerate(cpu_names)}
 
@@ -151,32 +121,25 @@ class BusRT:
             port.put(tx, i, d)
 
     def _first_port(self, tx: Transmission) -> _Port:
-        kind = self.model.kind
-        if kind == "switched":
-            return self.ports[self._cpu_index[tx.msg.src_cpu]]
-        if kind == "tdma":
-            return self._owner_port[tx.msg.src_cpu]
-        return self.ports[0]
+        ci = self._cpu_index
+        return self.ports[self.kind.first_port(self.model, self.layout, ci[tx.msg.src_cpu], ci[tx.msg.dst_cpu])]
 
     def start_time(self, port: _Port, now: int, dur: int) -> int:
-        """When a frame picked now starts: now, or on TDMA the next slot of its owner it fits in."""
-        if self.model.kind != "tdma":
+        """When a frame picked now starts: now, or as the kind says (TDMA: the next slot of its
+        owner it fits in)."""
+        if not self._timed:
             return now
-        base = now - now % self.cycle
-        for b in (base, base + self.cycle):
-            for s, e in self._slots[port.name]:
-                start = max(now, b + s)
-                if start + dur <= b + e:
-                    return start
-        raise AssertionError("frame longer than its slot (rejected at validation)")
+        return self.kind.start_time(self.model, self.layout, port.index, now, dur)
 
     def frame_done(self, port: _Port, tx: Transmission) -> None:
         """All frames of ``tx`` left ``port``: forward to the next hop or deliver."""
         m = self.model
-        if m.kind == "switched" and tx.hop == 0:
-            tx.hop = 1
-            delay = m.propagation + m.switch_delay
-            out = self.ports[self._ncpu + self._cpu_index[tx.msg.dst_cpu]]
+        ci = self._cpu_index
+        nxt = self.kind.next_hop(m, self.layout, tx.hop, ci[tx.msg.src_cpu], ci[tx.msg.dst_cpu])
+        if nxt is not None:
+            tx.hop += 1
+            out = self.ports[nxt[0]]
+            delay = nxt[1]
             durations = self.durations(tx.msg.size)
 
             def forward(_ev: object = None) -> None:

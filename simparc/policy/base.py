@@ -112,27 +112,83 @@ class BusKind:
 
     ``keys`` are the ``buses`` keys meaningful to this kind beyond the common ones (name,
     kind, bandwidth, overhead, propagation, loss); the configuration layer refuses the others
-    when they differ from their defaults."""
+    when they are given. A kind's ports are non-preemptive frame servers (``kernel.bus``); a
+    message's frames queue at ``first_port`` and, after its last frame, go on to ``next_hop``
+    or are delivered. Every method is a class method of the bus's model (``config.Bus``) and,
+    for the runtime ones, of the ``layout`` the kind computed once for that bus."""
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     keys: ClassVar[tuple[str, ...]] = ()
+    #: the ports' start times depend on the instant (``start_time`` is called), e.g. TDMA
+    timed: ClassVar[bool] = False
+
+    # ---------------------------------------------------------------- framing
+
+    @classmethod
+    def frame_payload(cls, bus: Any, size_bits: int) -> int:
+        """Payload bits of a full frame of a message of ``size_bits``: ``frame_payload`` bits
+        (default: the whole message in one frame)."""
+        return getattr(bus, "frame_payload", None) or size_bits or 1
 
     @classmethod
     def frame_bits(cls, bus: Any, size_bits: int) -> list[int]:
-        """Payload bits of each frame of a message of ``size_bits``: ``frame_payload`` bits per
-        frame (default: the whole message in one frame)."""
-        per = getattr(bus, "frame_payload", None) or size_bits or 1
+        """Payload bits of each frame of a message of ``size_bits``."""
+        per = cls.frame_payload(bus, size_bits)
         full, rest = divmod(size_bits, per)
         return [per] * full + ([rest] if rest else [])
 
     @classmethod
-    def frame_wire_bits(cls, bus: Any, payload_bits: int) -> int:
+    def wire_bits(cls, bus: Any, payload_bits: int) -> int:
         """Bits on the wire of one frame carrying ``payload_bits`` (``overhead`` is added as
-        time)."""
+        time by the caller)."""
         return payload_bits
+
+    # ---------------------------------------------------------------- ports
+
+    @classmethod
+    def layout(cls, bus: Any, cpus: Sequence[str]) -> Any:
+        """What the runtime methods need, computed once per bus (default: None)."""
+        return None
+
+    @classmethod
+    def ports(cls, bus: Any, cpus: Sequence[str], layout: Any) -> list[tuple[str, bool]]:
+        """The ports as (name, FIFO?): a FIFO port serves frames in queuing order, else by
+        (message priority, queuing order). Default: one port named after the bus, by priority."""
+        return [(bus.name, False)]
+
+    @classmethod
+    def first_port(cls, bus: Any, layout: Any, src: int, dst: int) -> int:
+        """The port a message from cpu index ``src`` to ``dst`` is queued at."""
+        return 0
+
+    @classmethod
+    def next_hop(cls, bus: Any, layout: Any, hop: int, src: int, dst: int) -> tuple[int, int] | None:
+        """After hop ``hop`` (0: the first port): (next port, delay before it), or None: the
+        message arrives after ``propagation``."""
+        return None
+
+    @classmethod
+    def start_time(cls, bus: Any, layout: Any, port: int, now: int, dur: int) -> int:
+        """With ``timed``: when a frame of ``dur`` picked at ``now`` on ``port`` starts."""
+        return now
+
+    # ---------------------------------------------------------------- checks and analysis
 
     @classmethod
     def check(cls, bus: Any, where: tuple[Any, ...], cpus: Sequence[str]) -> list[Violation]:
-        """Problems of ``bus`` (at path ``where``) given the names of the cpus; [] if fine."""
+        """Problems of ``bus`` (at path ``where``) given the names of the cpus; [] if fine.
+        Keys of other kinds are refused by the caller."""
         return []
+
+    @classmethod
+    def method(cls, bus: Any) -> str:
+        """The analysis method's name shown by ``simparc analyze``."""
+        return "none"
+
+    @classmethod
+    def analyse(cls, h: Any, bus: Any, on: list[Any]) -> dict[tuple[str, str], Any]:
+        """The latency bound (``rta.Response``) of each message in ``on`` or why there is none,
+        under the holistic state ``h`` (``act``, ``frames``, ``msg_prio``, ``task_by``,
+        ``horizon``). The default: not analysable."""
+        return {("message", x.name): f"no analysis for bus kind {cls.name}" for x in on}
