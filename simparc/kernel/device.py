@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 from simpy.events import NORMAL, Timeout
 
 if TYPE_CHECKING:
-    from .sim import IrqRT, Simulator
+    from .services import IrqLine as IrqRT
+    from .services import Kernel as Simulator
 
 __all__ = ["ActuatorModel", "ActuatorRT", "FixedLatencySensor", "NullActuator", "SensorModel", "SensorRT"]
 

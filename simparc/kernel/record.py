@@ -8,10 +8,14 @@ columns once the run is over.
 from __future__ import annotations
 
 import struct
+from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_SPLIT", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "Table"]
+__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_SPLIT", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "NO_DEADLINE", "Table", "finished"]
+
+#: the absolute deadline of a job without one (sorts after every real deadline)
+NO_DEADLINE = 1 << 62
 
 JOB_MISSED = 1
 JOB_ABORTED = 2
@@ -21,6 +25,14 @@ JOB_UNFINISHED = 4
 JOB_SPLIT = 8
 MSG_LOST = 1
 MSG_OVERFLOW = 2
+
+_N = TypeVar("_N", int, np.ndarray)
+
+
+def finished(finish: _N, flags: _N) -> _N:
+    """Whether a job row is a finished job: it has a finish time and was not aborted (the jobs
+    whose response time counts). Works on one row (ints: a bool) and on columns (a mask)."""
+    return (finish >= 0) & ((flags & JOB_ABORTED) == 0)  # type: ignore[return-value]
 
 
 class Table:
