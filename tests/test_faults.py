@@ -418,10 +418,16 @@ def test_execution_times_above_the_wcet_are_counted_and_warned(run, tmp_path):
     assert any("8 job(s) reported execution times above the wcet (0.001 s; up to 100 s)" in w for w in s["warnings"])
 
 
-def test_huge_integers_from_task_code_are_faults_not_tracebacks(run):
-    assert_fault(run(loop("Returns", value={"motor": 10**400}, after=1)), "ctl", 1, "0.01", "too large for a float")
-    text = loop("Timed", seconds=10**400, after=2).replace("wcet: 1 ms,", "wcet: 1 ms, execution_time: {distribution: code},")
-    assert_fault(run(text), "ctl", 2, "0.02", "too large for a float")
+def test_huge_integers_from_task_code_are_faults_not_tracebacks():
+    # (a YAML file cannot carry such a literal: the code computes it)
+    from simparc.contracts import ContractError, actuator_value, split_timed
+
+    with pytest.raises(ContractError, match="too large for a float"):
+        actuator_value(10**400, "motor", ["u"], False)
+    with pytest.raises(ContractError, match="too large for a float"):
+        split_timed(({"motor": 1.0}, 10**400))
+    with pytest.raises(ContractError, match=r"is a list \(<too many digits>\)"):
+        actuator_value([[10**5000]], "motor", ["u"], False)
 
 
 def test_keys_of_the_outputs_are_strings():
