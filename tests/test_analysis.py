@@ -592,3 +592,24 @@ def test_overloaded_cycle_and_cycle_without_periodic_source_say_why():
     )
     assert "activation cycle without a periodic source" in rep.get("task", "x").note
     assert rep.converged
+
+
+def test_a_timer_interrupt_also_raised_by_a_device_has_two_sources():
+    """A timer ``period`` is one source among the others: with a sensor raising the same line,
+    the ISR's arrivals are a merged stream (by hand t2 sees 2 x 50 us of ISR in its 1 ms, a
+    response of 1.1 ms); the analysis must say it cannot bound it, never give 1.05 ms."""
+    text = """
+    duration: 200 ms
+    cpus: [{name: c1, scheduler: fixed_priority}]
+    devices: [{name: s1, kind: sensor, period: 10 ms, latency: 1 ms, irq: isr}]
+    interrupts: [{name: isr, cpu: c1, handler: 50 us, period: 5 ms, activates: [t_isr]}]
+    tasks:
+      - {name: t_isr, cpu: c1, trigger: isr, wcet: 1 ms}
+      - {name: t2, cpu: c1, period: 20 ms, wcet: 1 ms}
+    """
+    rep = analyze(model(text))
+    isr = rep.get("interrupt", "isr")
+    assert isr.bound is None and "several sources (its own period, sensor 's1')" in isr.note
+    assert rep.get("task", "t2").bound is None
+    r = simulate(text)
+    assert int(r.response_times("t2").max()) == 1100 * US  # what a timer-only bound would have missed
