@@ -11,8 +11,10 @@ schedulers differ only by these attributes) or its global hooks; the analysis ca
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any, ClassVar
 
 __all__ = ["NOT_ANALYSABLE", "BusKind", "Option", "Scheduler", "Violation"]
@@ -144,6 +146,12 @@ class BusKind:
         time by the caller)."""
         return payload_bits
 
+    @classmethod
+    def frame_time(cls, bus: Any, payload_bits: int) -> int:
+        """Transmission time (ns) of one frame carrying ``payload_bits``: ``overhead`` plus its
+        bits on the wire at ``bandwidth``."""
+        return bus.overhead + math.ceil(Fraction(cls.wire_bits(bus, payload_bits) * 10**9) / bus.bandwidth)
+
     # ---------------------------------------------------------------- ports
 
     @classmethod
@@ -179,6 +187,12 @@ class BusKind:
     def check(cls, bus: Any, where: tuple[Any, ...], cpus: Sequence[str]) -> list[Violation]:
         """Problems of ``bus`` (at path ``where``) given the names of the cpus; [] if fine.
         Keys of other kinds are refused by the caller."""
+        return []
+
+    @classmethod
+    def check_messages(cls, bus: Any, messages: Sequence[tuple[int, Any, str | None]]) -> list[Violation]:
+        """Problems of the ``messages`` on ``bus``, given as (index in the file, message, the
+        sender's cpu or None if the sender is unknown); [] if fine."""
         return []
 
     @classmethod

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
-from ..base import BusKind
+from ..base import BusKind, Violation
 from ._analysis import priority_analysis
 
 __all__ = ["Can"]
@@ -29,6 +30,18 @@ class Can(BusKind):
         """The worst-case stuffed frame length."""
         s = math.ceil(payload_bits / 8)
         return (55 if bus.id_format == "standard" else 80) + 10 * s
+
+    @classmethod
+    def check_messages(cls, bus: Any, messages: Sequence[tuple[int, Any, str | None]]) -> list[Violation]:
+        """Identifiers (message priorities, default: declaration order) are unique on a bus."""
+        out: list[Violation] = []
+        seen: dict[int, str] = {}
+        for i, msg, _cpu in messages:
+            prio = msg.priority if msg.priority is not None else i
+            if prio in seen:
+                out.append((("messages", i, "priority"), f"CAN identifier {prio} is also used by message {seen[prio]!r}"))
+            seen[prio] = msg.name
+        return out
 
     @classmethod
     def method(cls, bus: Any) -> str:

@@ -60,6 +60,23 @@ class Tdma(BusKind):
         return [] if bus.slots else [((*where, "kind"), "a tdma bus needs a slot table ('slots')")]
 
     @classmethod
+    def check_messages(cls, bus: Any, messages: Sequence[tuple[int, Any, str | None]]) -> list[Violation]:
+        """The sender's cpu has a slot, and every frame fits in its longest slot."""
+        longest: dict[str, int] = {}
+        for s in bus.slots:
+            longest[s.owner] = max(longest.get(s.owner, 0), s.length)
+        out: list[Violation] = []
+        for i, msg, cpu in messages:
+            if cpu is None:
+                continue
+            own = longest.get(cpu)
+            if own is None:
+                out.append((("messages", i, "bus"), f"the sender's cpu {cpu!r} has no slot on tdma bus {bus.name!r}"))
+            elif max(cls.frame_time(bus, bits) for bits in set(cls.frame_bits(bus, msg.size))) > own:
+                out.append((("messages", i, "size"), f"a frame takes longer than the sender's longest slot on {bus.name!r}"))
+        return out
+
+    @classmethod
     def method(cls, bus: Any) -> str:
         """A FIFO port served in its slots."""
         return "TDMA FIFO port (safe)"
