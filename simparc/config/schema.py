@@ -1,0 +1,247 @@
+"""The sections of an architecture file (CPUs, buses, devices, interrupts, tasks, messages,
+chains, plant) and the ``Architecture`` that holds them: frozen pydantic models, one field per
+key. Single-field rules live here; rules between fields and sections live in ``checks``."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import Field
+
+from .types import (
+    CodeRef,
+    FileName,
+    Model,
+    Name,
+    NonNegativeDuration,
+    PositiveDuration,
+    Priority,
+    Rate,
+    SizeBits,
+    TaskCodeRef,
+)
+
+__all__ = [
+    "Architecture",
+    "Bus",
+    "Chain",
+    "Cpu",
+    "Device",
+    "ExecCode",
+    "ExecEmpirical",
+    "ExecFixed",
+    "ExecNormal",
+    "ExecUniform",
+    "ExecutionTime",
+    "Integrator",
+    "Interrupt",
+    "Mailbox",
+    "Message",
+    "PlantSpec",
+    "Slot",
+    "Task",
+]
+
+
+class Cpu(Model):
+    """A processor with its own ready queue (tasks are partitioned)."""
+
+    name: Name
+    scheduler: Literal["fixed_priority", "fixed_priority_np", "edf", "round_robin"]
+    speed: Annotated[float, Field(ge=1e-6, le=1e6, description="execution times are divided by this factor (1e-6 to 1e6)")] = 1.0
+    context_switch: NonNegativeDuration = Field(0, description="charged on every dispatch of a job other than the last one run")
+    quantum: PositiveDuration | None = Field(None, description="time slice of round_robin")
+    interrupt_nesting: bool = Field(True, description="a more urgent ISR preempts a running ISR")
+
+
+class Slot(Model):
+    """One slot of a TDMA table: the CPU allowed to transmit, and for how long."""
+
+    owner: str
+    length: PositiveDuration
+
+
+class Bus(Model):
+    """A communication medium between CPUs."""
+
+    name: Name
+    kind: Literal["shared", "can", "switched", "tdma"]
+    bandwidth: Rate
+    overhead: NonNegativeDuration = Field(0, description="per-frame time added to size/bandwidth")
+    propagation: NonNegativeDuration = 0
+    arbitration: Literal["priority", "fifo"] = "priority"
+    frame_payload: SizeBits | None = Field(None, description="shared/tdma: largest payload of one frame (default: whole message)")
+    id_format: Literal["standard", "extended"] = "standard"
+    slots: tuple[Slot, ...] = ()
+    switch_delay: NonNegativeDuration = 0
+    loss: Annotated[float, Field(ge=0, lt=1, description="probability that a message is lost")] = 0.0
+
+
+class Device(Model):
+    """A sensor (samples at its period or when a task writes to it) or an actuator."""
+
+    name: Name
+    kind: Literal["sensor", "actuator"]
+    period: PositiveDuration | None = None
+    offset: NonNegativeDuration = 0
+    latency: NonNegativeDuration = Field(0, description="sensor: time from sampling to data ready")
+    delay: NonNegativeDuration = Field(0, description="actuator: time from command to application")
+    irq: str | None = Field(None, description="interrupt raised when a sensor's data is ready")
+    sensor: str | None = Field(None, description="sensor: the plant sensor it reads (plant.sensors)")
+    inputs: tuple[str, ...] = Field((), description="actuator: the plant inputs it drives, in the order of the commanded values")
+    lag: NonNegativeDuration = Field(0, description="actuator: first-order lag time constant")
+    saturation: Annotated[float, Field(gt=0)] | None = Field(None, description="actuator: |command| limit, in the inputs' unit")
+
+
+class Interrupt(Model):
+    """An interrupt line: a timer (``period``), or raised by a device or a message delivery."""
+
+    name: Name
+    cpu: str
+    handler: PositiveDuration
+    priority: Priority = Field(0, description="among ISRs of the CPU; lower number is more urgent")
+    period: PositiveDuration | None = None
+    offset: NonNegativeDuration = 0
+    activates: tuple[str, ...] = ()
+
+
+# --------------------------------------------------------------------------- software
+
+
+class ExecFixed(Model):
+    distribution: Literal["fixed"]
+
+
+class ExecUniform(Model):
+    distribution: Literal["uniform"]
+    min: PositiveDuration
+    max: PositiveDuration
+
+
+class ExecNormal(Model):
+    distribution: Literal["normal"]
+    mean: PositiveDuration
+    std: NonNegativeDuration
+    min: PositiveDuration = Field(1, description="truncation below (BCET)")
+    max: PositiveDuration | None = Field(None, description="truncation above (default: wcet)")
+
+
+class ExecEmpirical(Model):
+    distribution: Literal["empirical"]
+    samples: Annotated[tuple[PositiveDuration, ...], Field(min_length=1)]
+
+
+class ExecCode(Model):
+    """The task's code returns ``(outputs, execution_time_seconds)``; capped at wcet."""
+
+    distribution: Literal["code"]
+
+
+ExecutionTime = Annotated[ExecFixed | ExecUniform | ExecNormal | ExecEmpirical | ExecCode, Field(discriminator="distribution")]
+
+
+class Task(Model):
+    """A recurring piece of software mapped on one CPU."""
+
+    name: Name
+    cpu: str
+    period: PositiveDuration | None = None
+    offset: NonNegativeDuration = 0
+    jitter: NonNegativeDuration = Field(0, description="release jitter: each release delayed by U[0, jitter]")
+    jitter_trace: tuple[NonNegativeDuration, ...] = Field(
+        (), description="the jitter of successive releases instead of random draws (the last value repeats); each at most jitter"
+    )
+    trigger: str | None = Field(None, description="an interrupt, a message or a task whose completion releases a job")
+    deadline: PositiveDuration | None = Field(None, description="relative deadline (default: the period)")
+    priority: Priority | None = Field(None, description="lower number is more urgent (default: deadline monotonic)")
+    wcet: PositiveDuration
+    execution_time: ExecutionTime | None = None
+    miss_policy: Literal["continue", "abort", "skip_next"] = "continue"
+    io: Literal["implicit", "let"] = Field(
+        "implicit", description="implicit: read at start, write at completion; let: read at release, write at deadline"
+    )
+    code: TaskCodeRef | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+
+    @property
+    def relative_deadline(self) -> int | None:
+        """The deadline in ns: explicit, else the period, else none."""
+        return self.deadline if self.deadline is not None else self.period
+
+
+class Mailbox(Model):
+    kind: Literal["latest", "fifo"] = "latest"
+    capacity: Annotated[int, Field(ge=1, le=2**31)] = 1
+
+
+class Message(Model):
+    """Data sent by a task's job when it writes its outputs, delivered to another task's mailbox."""
+
+    name: Name
+    from_: str = Field(alias="from")
+    to: str
+    bus: str | None = Field(None, description="none: delivered instantly (shared memory)")
+    size: SizeBits = 0
+    priority: Priority | None = Field(None, description="arbitration priority / CAN identifier; lower wins (default: declaration order)")
+    mailbox: Mailbox = Mailbox()
+    irq: str | None = Field(None, description="interrupt raised at the receiver on delivery")
+    deadline: PositiveDuration | None = Field(None, description="latency the message must meet, from its queuing (analysis verdict)")
+
+
+class Chain(Model):
+    """A cause-effect chain whose end-to-end latency is measured (data age)."""
+
+    name: Name
+    tasks: Annotated[tuple[str, ...], Field(min_length=2)]
+
+
+class Integrator(Model):
+    """How the plant is integrated between I/O instants (inputs held constant)."""
+
+    method: Literal["rk4", "solve_ivp"] = Field(
+        "rk4", description="rk4: fixed-step Runge-Kutta 4 (fast); solve_ivp: scipy's adaptive RK45 (reference)"
+    )
+    step: PositiveDuration = Field(10_000_000, description="rk4: largest sub-step")
+    rtol: Annotated[float, Field(gt=0)] = 1e-9
+    atol: Annotated[float, Field(gt=0)] = 1e-9
+
+
+class PlantSpec(Model):
+    """A continuous plant coupled to the devices, integrated lazily between I/O instants."""
+
+    model: CodeRef
+    params: dict[str, Any] = Field(default_factory=dict, description="the model's parameters (its own schema)")
+    initial: dict[str, Any] = Field(default_factory=dict, description="the model's initial values (its own schema)")
+    sensors: dict[str, dict[str, Any]] = Field(default_factory=dict, description="named sensors: {kind: ..., model-specific keys}")
+    integrator: Integrator = Integrator()
+    record: PositiveDuration = Field(100_000_000, description="period of timeseries.csv rows")
+    metrics: dict[str, Any] = Field(default_factory=dict, description="settings of the model's control metrics")
+
+
+class Architecture(Model):
+    """A whole architecture file."""
+
+    name: FileName = Field("model", description="names the default output folder out/<name>")
+    duration: PositiveDuration
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1, description="the run seed: a non-negative integer")] = 0
+    cpus: Annotated[tuple[Cpu, ...], Field(min_length=1)]
+    buses: tuple[Bus, ...] = ()
+    devices: tuple[Device, ...] = ()
+    interrupts: tuple[Interrupt, ...] = ()
+    tasks: tuple[Task, ...] = ()
+    messages: tuple[Message, ...] = ()
+    chains: tuple[Chain, ...] = ()
+    plant: PlantSpec | None = None
+    allow_nonfinite: bool = Field(
+        False, description="let NaN and infinite actuator commands and plant states through (default: an error at the instant)"
+    )
+
+    def task(self, name: str) -> Task:
+        """The first task named ``name`` (``StopIteration`` if there is none)."""
+        return next(t for t in self.tasks if t.name == name)
+
+    def cpu(self, name: str) -> Cpu:
+        """The first CPU named ``name`` (``StopIteration`` if there is none)."""
+        return next(c for c in self.cpus if c.name == name)

@@ -1,0 +1,34 @@
+"""Warnings about legitimate but suspicious designs (an overload is an experiment, not an error)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from .schema import Architecture
+
+__all__ = ["warnings_for"]
+
+
+def warnings_for(m: Architecture) -> list[str]:
+    """Legitimate but suspicious designs (overload is an experiment, not an error)."""
+    out = []
+    demand: dict[str, Fraction] = {}
+    for t in m.tasks:
+        if t.period is not None:
+            demand[t.cpu] = demand.get(t.cpu, Fraction(0)) + Fraction(t.wcet, t.period)
+    for irq in m.interrupts:
+        if irq.period is not None:
+            demand[irq.cpu] = demand.get(irq.cpu, Fraction(0)) + Fraction(irq.handler, irq.period)
+    for cpu in m.cpus:
+        u = demand.get(cpu.name, Fraction(0)) / Fraction(cpu.speed)
+        if u > 1:
+            out.append(f"cpu {cpu.name!r}: periodic utilisation {float(u):.3f} > 1 (overloaded)")
+    for t in m.tasks:
+        d = t.relative_deadline
+        if d is not None and t.wcet > d:
+            out.append(f"task {t.name!r}: wcet exceeds its deadline")
+    raised = {d.irq for d in m.devices} | {x.irq for x in m.messages}
+    for irq in m.interrupts:
+        if irq.period is None and irq.name not in raised:
+            out.append(f"interrupt {irq.name!r} is never raised (no period, no device or message raises it)")
+    return out
