@@ -82,6 +82,7 @@ DIMENSIONS: dict[str, dict[str, Fraction]] = {
         "kHz": Fraction(1000),
         "MHz": Fraction(10**6),
     },
+    "number": {},  # dimensionless: no unit
 }
 
 #: what a plain number means, per dimension (its factor to the base unit)
@@ -93,6 +94,7 @@ _PLAIN: dict[str, Fraction] = {
     "angle": Fraction(1),
     "speed": Fraction(1),
     "frequency": Fraction(1),
+    "number": Fraction(1),
 }
 
 _PLAIN_NAME = {
@@ -103,6 +105,7 @@ _PLAIN_NAME = {
     "angle": "radians",
     "speed": "m/s",
     "frequency": "Hz",
+    "number": "a plain number",
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s].*?)?\s*$")
@@ -160,6 +163,8 @@ def parse_quantity(value: object, dimension: str) -> Fraction:
     if unit not in units:
         other = next((d for d, u in DIMENSIONS.items() if unit in u), None)
         hint = f" ({unit!r} is a {other})" if other else ""
+        if not units:
+            raise ValueError(f"expected {_PLAIN_NAME[dimension]}, without a unit ({unit!r}{hint})")
         raise ValueError(f"unit {unit!r} is not a {dimension} unit{hint}; use one of {', '.join(units)}")
     return _exact(number) * units[unit]
 
@@ -173,6 +178,7 @@ def _example(dimension: str) -> str:
         "angle": "'10 deg'",
         "speed": "'3 m/s'",
         "frequency": "'10 Hz'",
+        "number": "'1e-3'",
     }[dimension]
 
 

@@ -512,3 +512,25 @@ def test_a_huge_document_is_refused_before_its_tree_is_built(tmp_path):
 def test_bad_windows_are_errors(tmp_path, window, message):
     p = cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), f"--window={window}")
     assert p.returncode == 2 and message in p.stderr and not (tmp_path / "o").exists()
+
+
+def test_a_recording_period_that_would_never_end_is_an_error():
+    with pytest.raises(ConfigError, match=r"plant.record: would record 4,200,000,000 timeseries rows"):
+        simparc.load(ROOT / "architecture" / "auv_vortex.yaml", ["plant.record=1ns", "duration=4.2 s"])
+
+
+def test_a_zero_size_message_on_a_tdma_bus_is_an_error_not_a_crash():
+    text = (
+        "duration: 1 s\ncpus: [{name: a, scheduler: fixed_priority}, {name: b, scheduler: fixed_priority}]\n"
+        "buses: [{name: t, kind: tdma, bandwidth: 1 Mbit/s, slots: [{owner: a, length: 1 ms}, {owner: b, length: 1 ms}]}]\n"
+        "tasks: [{name: s, cpu: a, period: 10 ms, wcet: 1 ms}, {name: r, cpu: b, trigger: m, wcet: 1 ms}]\n"
+        "messages: [{name: m, from: s, to: r, bus: t, size: 0}]\n"
+    )
+    with pytest.raises(ConfigError, match="needs a positive size"):
+        simparc.loads(text, "tdma.yaml")
+
+
+def test_a_file_named_like_an_option_gets_a_safe_default_name(tmp_path):
+    f = tmp_path / "-rf.yaml"
+    f.write_text(MINIMAL.read_text(encoding="utf-8"), encoding="utf-8")
+    assert simparc.load(f).name == "rf"

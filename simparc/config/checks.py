@@ -11,13 +11,28 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import Issue
+from ..policy import BUS_KINDS, SCHEDULERS
 from ..units import MAX_DURATION_NS
 from ..yamlio import Lines, locate
 from .code import task_code_problem
-from .framing import frame_bits, frame_time, frames_problem
+from .framing import frames_problem
 from .issues import suggest
 from .plant import check_plant
-from .schema import Architecture, Bus, Cpu, ExecCode, ExecEmpirical, ExecNormal, ExecUniform, Interrupt, Message, Task
+from .schema import (
+    BUS_OPTIONS,
+    CPU_OPTIONS,
+    TASK_OPTIONS,
+    Architecture,
+    Bus,
+    Cpu,
+    ExecCode,
+    ExecEmpirical,
+    ExecNormal,
+    ExecUniform,
+    Interrupt,
+    Message,
+    Task,
+)
 
 __all__ = [
     "SECTIONS",
@@ -276,40 +291,53 @@ def _trigger_walk(t: Task, nxt: Any) -> list[str] | None:
     return None
 
 
+def _owners(names: tuple[str, ...]) -> str:
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def check_cpus(ctx: Context) -> None:
-    """A cpu's quantum matches its scheduler, and on fixed priorities every task or none has a
-    priority."""
+    """A cpu's keys belong to its scheduler (``simparc.policy``), and so do its tasks'; then the
+    scheduler's own checks (round_robin's quantum, priorities on every task or none, ...)."""
+    interrupts: dict[str, list[tuple[int, Any]]] = {}
+    for i, q in enumerate(ctx.m.interrupts):
+        interrupts.setdefault(q.cpu, []).append((i, q))
     for c_i, cpu in enumerate(ctx.m.cpus):
-        if cpu.scheduler == "round_robin" and cpu.quantum is None:
-            ctx.bad(("cpus", c_i, "scheduler"), "round_robin needs a quantum")
-        if cpu.scheduler != "round_robin" and cpu.quantum is not None:
-            ctx.bad(("cpus", c_i, "quantum"), "applies to round_robin only")
-        if cpu.scheduler.startswith("fixed_priority"):
-            on = ctx.tasks_on.get(cpu.name, [])
-            missing = next((i for i, t in on if t.priority is None), None)
-            if missing is not None and any(t.priority is not None for _, t in on):
-                ctx.bad(("tasks", missing), f"give a priority to every task on cpu {cpu.name!r} or to none (deadline monotonic)")
+        pol = SCHEDULERS[cpu.scheduler]
+        mine = {o.name for o in pol.cpu_options}
+        for key, owners in CPU_OPTIONS.items():
+            if key not in mine and getattr(cpu, key) != Cpu.model_fields[key].default:
+                ctx.bad(("cpus", c_i, key), f"applies to {_owners(owners)} only")
+        on = ctx.tasks_on.get(cpu.name, [])
+        mine = {o.name for o in pol.task_options}
+        for i, t in on:
+            for key, owners in TASK_OPTIONS.items():
+                if key not in mine and getattr(t, key) != Task.model_fields[key].default:
+                    ctx.bad(("tasks", i, key), f"applies to tasks on a cpu scheduled by {_owners(owners)} only")
+        for path, message in pol.check(cpu, ("cpus", c_i), on, interrupts.get(cpu.name, [])):
+            ctx.bad(path, message)
 
 
 def check_buses(ctx: Context) -> None:
-    """A tdma bus has a slot table owned by existing cpus; other kinds have none, and only
-    shared buses choose their arbitration."""
+    """A bus's keys belong to its kind (``simparc.policy``: only shared buses choose their
+    arbitration, only tdma ones have slots, ...); slot owners are cpus; then the kind's own
+    checks (a tdma bus has a slot table)."""
+    cpus = [c.name for c in ctx.m.cpus]
     for i, b in enumerate(ctx.m.buses):
-        if b.kind == "tdma":
-            if not b.slots:
-                ctx.bad(("buses", i, "kind"), "a tdma bus needs a slot table ('slots')")
-            for j, s in enumerate(b.slots):
-                ctx.ref(("buses", i, "slots", j, "owner"), s.owner, "cpus")
-        elif b.slots:
-            ctx.bad(("buses", i, "slots"), "applies to tdma buses only")
-        if b.arbitration != "priority" and b.kind != "shared":
-            ctx.bad(("buses", i, "arbitration"), "applies to shared buses only")
+        kind = BUS_KINDS[b.kind]
+        for key, owners in BUS_OPTIONS.items():
+            if key not in kind.keys and getattr(b, key) != Bus.model_fields[key].default:
+                ctx.bad(("buses", i, key), f"applies to {_owners(owners)} buses only")
+        for j, s in enumerate(b.slots):
+            ctx.ref(("buses", i, "slots", j, "owner"), s.owner, "cpus")
+        for path, message in kind.check(b, ("buses", i), cpus):
+            ctx.bad(path, message)
 
 
 def check_messages(ctx: Context) -> None:
     """A message's tasks, bus and interrupt exist; its interrupt is on the receiver's cpu; it can
     be sent on its bus (size, frames, CAN identifiers, TDMA slots)."""
-    can_ids: dict[tuple[str, int], str] = {}
+    on_bus: dict[str, list[tuple[int, Message, str | None]]] = {}  # checked by the bus kinds
+    slow_buses: set[str] = set()
     for i, msg in enumerate(ctx.m.messages):
         p = ("messages", i)
         ok_from = ctx.ref(p + ("from",), msg.from_, "tasks")
@@ -324,24 +352,19 @@ def check_messages(ctx: Context) -> None:
             continue
         if msg.size <= 0:
             ctx.bad(p + ("size",), "a message on a bus needs a positive size")
-        elif (why := frames_problem(bus, msg.size)) is not None:
-            ctx.bad(p + ("size",), why)
             continue
-        if bus.kind == "can":
-            prio = msg.priority if msg.priority is not None else i
-            other = can_ids.get((bus.name, prio))
-            if other:
-                ctx.bad(p + ("priority",), f"CAN identifier {prio} is also used by message {other!r}")
-            can_ids[(bus.name, prio)] = msg.name
-        if bus.kind == "tdma" and ok_from:
-            sender_cpu = ctx.cpu_of.get(msg.from_)
-            own = ctx.longest_slots(bus).get(sender_cpu or "")
-            if own is None:
-                ctx.bad(p + ("bus",), f"the sender's cpu {sender_cpu!r} has no slot on tdma bus {bus.name!r}")
-            else:
-                longest = max(frame_time(bus, bits) for bits in set(frame_bits(bus, msg.size)))
-                if longest > own:
-                    ctx.bad(p + ("size",), f"a frame takes longer than the sender's longest slot on {bus.name!r}")
+        if (problem := frames_problem(bus, msg.size)) is not None:
+            field, why = problem
+            if field == "size":
+                ctx.bad(p + ("size",), why)
+            elif bus.name not in slow_buses:  # said once per bus, at its bandwidth
+                slow_buses.add(bus.name)
+                ctx.bad(("buses", ctx.names["buses"][bus.name], "bandwidth"), f"{why} (message {msg.name!r})")
+            continue
+        on_bus.setdefault(bus.name, []).append((i, msg, ctx.cpu_of.get(msg.from_) if ok_from else None))
+    for bus in ctx.m.buses:
+        for path, message in BUS_KINDS[bus.kind].check_messages(bus, on_bus.get(bus.name, [])):
+            ctx.bad(path, message)
 
 
 def check_chains(ctx: Context) -> None:

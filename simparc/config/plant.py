@@ -15,10 +15,17 @@ from .schema import Architecture, PlantSpec
 __all__ = ["build_plant", "check_plant", "plant_quantity"]
 
 
+#: the most timeseries rows a run may record (duration / plant.record)
+MAX_ROWS = 20_000_000
+
+
 def plant_quantity(value: Any, dimension: str) -> float:
     """The quantity reader handed to plant models: units as everywhere else, SI floats out
     (``dimension`` ``number``: a plain number)."""
     if dimension == "number":
+        if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
+            v = parse_quantity(value, "number")
+            return float(v)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError("expected a number")
         return float(value)
@@ -71,6 +78,12 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                 bad(("plant", "model"), f"{m.plant.model!r} is not a plant model (it has no {attr!r})")
                 return issues
         plant_inputs = tuple(cls.INPUTS)
+        rows = m.duration // m.plant.record
+        if rows > MAX_ROWS:
+            bad(
+                ("plant", "record"),
+                f"would record {rows:,} timeseries rows (duration / record); at most {MAX_ROWS:,}: use a coarser record",
+            )
         try:
             _, sensors = build_plant(m.plant)
             if hasattr(cls, "check_metrics") and m.plant.metrics:

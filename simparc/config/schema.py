@@ -4,10 +4,13 @@ key. Single-field rules live here; rules between fields and sections live in ``c
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, create_model
 
+from ..policy import BUS_KINDS, SCHEDULERS
 from .types import (
     CodeRef,
     FileName,
@@ -43,15 +46,68 @@ __all__ = [
 ]
 
 
-class Cpu(Model):
-    """A processor with its own ready queue (tasks are partitioned)."""
+#: the value type of each ``policy.Option.kind``
+_OPTION_TYPES: Mapping[str, Any] = {
+    "duration": NonNegativeDuration,
+    "positive_duration": PositiveDuration,
+    "count": Annotated[int, Field(ge=1, le=4096)],
+    "cores": tuple[Annotated[int, Field(ge=0, le=4095)], ...],
+}
+
+
+def _option_owners(attr: str) -> dict[str, tuple[str, ...]]:
+    """Each key the schedulers add (``attr``: ``cpu_options`` or ``task_options``) and the
+    schedulers that own it."""
+    owners: dict[str, tuple[str, ...]] = {}
+    for name, s in SCHEDULERS.items():
+        for o in getattr(s, attr):
+            owners[o.name] = (*owners.get(o.name, ()), name)
+    return owners
+
+
+def _option_fields(attr: str) -> dict[str, Any]:
+    """The pydantic fields of the keys the schedulers add (the first declaration of a key)."""
+    fields: dict[str, Any] = {}
+    for s in SCHEDULERS.values():
+        for o in getattr(s, attr):
+            if o.name not in fields:
+                typ = _OPTION_TYPES[o.kind]
+                fields[o.name] = (typ | None if o.default is None else typ, Field(o.default, description=o.description))
+    return fields
+
+
+def _bus_key_owners() -> dict[str, tuple[str, ...]]:
+    """Each bus key some bus kinds read (``BusKind.keys``) and the kinds that read it."""
+    owners: dict[str, tuple[str, ...]] = {}
+    for kind in BUS_KINDS.values():
+        for key in kind.keys:
+            owners[key] = (*owners.get(key, ()), kind.name)
+    return owners
+
+
+#: cpu keys added by schedulers -> the schedulers that own them (``simparc.policy``)
+CPU_OPTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType(_option_owners("cpu_options"))
+#: task keys added by schedulers -> the schedulers that own them
+TASK_OPTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType(_option_owners("task_options"))
+#: bus keys read by some bus kinds -> the kinds that read them
+BUS_OPTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType(_bus_key_owners())
+
+
+class _CpuFields(Model):
+    """A processor: one core with its own ready queue (tasks are partitioned), or ``cores``
+    cores sharing one under a global scheduler."""
 
     name: Name
-    scheduler: Literal["fixed_priority", "fixed_priority_np", "edf", "round_robin"]
+    scheduler: Literal[tuple(SCHEDULERS)] = Field(  # type: ignore[valid-type]
+        description="; ".join(f"{n}: {s.summary}" for n, s in SCHEDULERS.items())
+    )
     speed: Annotated[float, Field(ge=1e-6, le=1e6, description="execution times are divided by this factor (1e-6 to 1e6)")] = 1.0
     context_switch: NonNegativeDuration = Field(0, description="charged on every dispatch of a job other than the last one run")
-    quantum: PositiveDuration | None = Field(None, description="time slice of round_robin")
     interrupt_nesting: bool = Field(True, description="a more urgent ISR preempts a running ISR")
+
+
+#: ``_CpuFields`` plus the keys of the schedulers (quantum, cores, migration, ...)
+Cpu = create_model("Cpu", __base__=_CpuFields, __module__=__name__, __doc__=_CpuFields.__doc__, **_option_fields("cpu_options"))
 
 
 class Slot(Model):
@@ -65,7 +121,7 @@ class Bus(Model):
     """A communication medium between CPUs."""
 
     name: Name
-    kind: Literal["shared", "can", "switched", "tdma"]
+    kind: Literal[tuple(BUS_KINDS)] = Field(description="; ".join(f"{n}: {k.summary}" for n, k in BUS_KINDS.items()))  # type: ignore[valid-type]
     bandwidth: Rate
     overhead: NonNegativeDuration = Field(0, description="per-frame time added to size/bandwidth")
     propagation: NonNegativeDuration = 0
@@ -140,7 +196,7 @@ class ExecCode(Model):
 ExecutionTime = Annotated[ExecFixed | ExecUniform | ExecNormal | ExecEmpirical | ExecCode, Field(discriminator="distribution")]
 
 
-class Task(Model):
+class _TaskFields(Model):
     """A recurring piece of software mapped on one CPU."""
 
     name: Name
@@ -169,6 +225,10 @@ class Task(Model):
     def relative_deadline(self) -> int | None:
         """The deadline in ns: explicit, else the period, else none."""
         return self.deadline if self.deadline is not None else self.period
+
+
+#: ``_TaskFields`` plus the task keys of the schedulers (affinity, ...)
+Task = create_model("Task", __base__=_TaskFields, __module__=__name__, __doc__=_TaskFields.__doc__, **_option_fields("task_options"))
 
 
 class Mailbox(Model):

@@ -99,7 +99,7 @@ FileName = Annotated[
 
 def safe_file_name(text: str, default: str = "model") -> str:
     """``text`` made into a ``FileName`` (the default name of a run from its file's stem)."""
-    out = re.sub(r"[^A-Za-z0-9_.\-]", "_", text).replace("..", "_").lstrip(".")[:128]
+    out = re.sub(r"[^A-Za-z0-9_.\-]", "_", text).replace("..", "_").lstrip(".-")[:128]
     return out or default
 
 
