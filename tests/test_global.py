@@ -220,12 +220,24 @@ def test_affinity_checked_and_interrupts_refused():
         )
 
 
-def test_analysis_says_global_scheduling_is_not_analysed():
-    from simparc.analysis import analyze
+def test_analysis_of_global_schedulers():
+    from simparc.analysis import analyze, compare
 
-    rep = analyze(model(_yaml(DHALL, "global_edf", 2, 40)))
-    b = rep.get("task", "h")
-    assert b.bound is None and "no analysis for global scheduling" in b.note
+    for s in ("global_fixed_priority", "edzl"):
+        b = analyze(model(_yaml(DHALL, s, 2, 40))).get("task", "h")
+        assert b.bound is None and "no analysis for global scheduling" in b.note
+    # GFB on 2 cores: densities 0.1 + 0.1 + 21/22 = 1.155 > 2 - 21/22 = 1.045: fails (and the
+    # simulation misses indeed)
+    b = analyze(model(_yaml(DHALL, "global_edf", 2, 40))).get("task", "h")
+    assert b.bound is None and "GFB density test fails" in b.note
+    # 0.2 + 0.3 + 0.4 = 0.9 <= 2 - 0.4 = 1.6: schedulable, bounds = deadlines (10)
+    light = [dict(name="a", c=2, t=10), dict(name="b", c=3, t=10), dict(name="c", c=4, t=10)]
+    text = _yaml(light, "global_edf", 2, 1000)
+    rep = compare(analyze(model(text)), simulate(text))
+    assert [rep.get("task", n).bound for n in "abc"] == [10, 10, 10]
+    assert not rep.violations and all(rep.get("task", n).status == "ok" for n in "abc")
+    b = analyze(model(_yaml(light, "global_edf", 2, 1000, cs=1))).get("task", "a")
+    assert b.bound is None and "context switch" in b.note
 
 
 # ---------------------------------------------------------------------------- reference
