@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import collections
 import contextlib
+import copy
 import io
 import json
 import random
@@ -101,7 +102,7 @@ def op_retype(doc: Any, rnd: random.Random) -> None:
     paths = list(_paths(doc))
     if paths:
         p = rnd.choice(paths)
-        _parent(doc, p)[p[-1]] = rnd.choice(ODD_VALUES)
+        _parent(doc, p)[p[-1]] = copy.deepcopy(rnd.choice(ODD_VALUES))
 
 
 def op_dangle(doc: Any, rnd: random.Random) -> None:
@@ -116,14 +117,14 @@ def op_duplicate_item(doc: Any, rnd: random.Random) -> None:
     lists = [p for p in _paths(doc) if isinstance(_parent(doc, p)[p[-1]], list) and _parent(doc, p)[p[-1]]]
     if lists:
         seq = _parent(doc, p := rnd.choice(lists))[p[-1]]
-        seq.append(seq[rnd.randrange(len(seq))])
+        seq.append(copy.deepcopy(seq[rnd.randrange(len(seq))]))
 
 
 def op_add_key(doc: Any, rnd: random.Random) -> None:
     maps = [()] + [p for p in _paths(doc) if isinstance(_parent(doc, p)[p[-1]], dict)]
     p = rnd.choice(maps)
     target = doc if p == () else _parent(doc, p)[p[-1]]
-    target[rnd.choice(["perod", "extra", "name", "period", "seed", "duration", "wcet"])] = rnd.choice(ODD_VALUES)
+    target[rnd.choice(["perod", "extra", "name", "period", "seed", "duration", "wcet"])] = copy.deepcopy(rnd.choice(ODD_VALUES))
 
 
 def op_huge_list(doc: Any, rnd: random.Random) -> None:
