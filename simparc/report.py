@@ -163,9 +163,16 @@ def print_analysis(rep: Any, m: Any) -> None:
     con.print(t)
     con.print("bound: from the actual release (a message: from its queuing); from nominal: from the nominal release")
     for name, v in rep.resources.items():
-        con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}")
-    if rep.converged:
-        con.print(f"holistic iteration: converged after {rep.iterations} pass(es)")
+        unknown = v.get("unknown_rate") or []
+        tail = f" (without {', '.join(unknown)}: rate unknown)" if unknown else ""
+        con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}{tail}")
+    bounded = sum(b.bound is not None for b in rep.bounds)
+    if rep.converged and rep.bounds and not bounded:
+        con.print(
+            f"[yellow]holistic iteration: nothing could be bounded (every item is not analysable; stopped after {rep.iterations} pass(es))[/]"
+        )
+    elif rep.converged:
+        con.print(f"holistic iteration: the jitters of the {bounded} bounded item(s) converged after {rep.iterations} pass(es)")
     else:
         con.print(f"[yellow]holistic iteration: not converged after {rep.iterations} passes[/]")
     if rep.violations:

@@ -613,3 +613,64 @@ def test_a_timer_interrupt_also_raised_by_a_device_has_two_sources():
     assert rep.get("task", "t2").bound is None
     r = simulate(text)
     assert int(r.response_times("t2").max()) == 1100 * US  # what a timer-only bound would have missed
+
+
+# ---------------------------------------------------------------------------- review fixes
+
+
+def test_utilisation_counts_items_that_are_not_analysable(write):
+    """The footer's utilisation counts every item whose rate is known, so an overloaded CPU shows
+    above 1. The CYCLE system of the review with a at 9.5 ms: its period 10 ms reaches c through
+    a -> m1 -> b -> m2 -> c, so by hand
+      cpu1: a 9.5/10 + c 1/10 = 1.050   (a itself is 'overload: utilisation 1.050 > 1')
+      cpu2: bg 1/5 + b 1/10 = 0.300
+      can: two 8-byte frames of 135 bits x 2 us = 270 us every 10 ms: 2 x 0.027 = 0.054
+    Everything fed by a is not analysable: only bg is bounded."""
+    text = """
+    duration: 100 ms
+    cpus: [{name: cpu1, scheduler: fixed_priority}, {name: cpu2, scheduler: fixed_priority}]
+    buses: [{name: can, kind: can, bandwidth: 500 kbit/s}]
+    tasks:
+      - {name: a, cpu: cpu1, period: 10 ms, wcet: 9.5 ms, jitter: 1 ms, priority: 2}
+      - {name: bg, cpu: cpu2, period: 5 ms, wcet: 1 ms, priority: 1}
+      - {name: b, cpu: cpu2, trigger: m1, wcet: 1 ms, priority: 2}
+      - {name: c, cpu: cpu1, trigger: m2, wcet: 1 ms, priority: 1}
+    messages:
+      - {name: m1, from: a, to: b, bus: can, size: 8 B, priority: 1}
+      - {name: m2, from: b, to: c, bus: can, size: 8 B, priority: 2}
+    """
+    rep = analyze(model(text))
+    assert "overload: utilisation 1.050" in rep.get("task", "a").note
+    assert rep.resources["cpu1"]["utilization"] == pytest.approx(1.05)
+    assert rep.resources["cpu2"]["utilization"] == pytest.approx(0.3)
+    assert rep.resources["can"]["utilization"] == pytest.approx(0.054)
+    assert all(not v["unknown_rate"] for v in rep.resources.values())
+    assert [b.name for b in rep.bounds if b.bound is not None] == ["bg"]
+    p = cli("analyze", str(write(text)))
+    assert p.returncode == 0, p.stderr
+    assert "cpu1: fixed_priority, utilisation 1.050" in p.stdout and "can: can, utilisation 0.054" in p.stdout
+    assert "the jitters of the 1 bounded item(s) converged" in p.stdout
+
+
+def test_utilisation_names_items_of_unknown_rate_and_nothing_bounded_is_said(write):
+    # an ISR raised by two sensors has no single period: neither has the task it activates.
+    # c1 counts 'other' only: 2/10 = 0.200, and names isr and t_isr; nothing on c1 is bounded.
+    text = """
+    duration: 50 ms
+    cpus: [{name: c1, scheduler: fixed_priority}]
+    devices:
+      - {name: s1, kind: sensor, period: 10 ms, latency: 1 ms, irq: isr}
+      - {name: s2, kind: sensor, period: 7 ms, latency: 1 ms, irq: isr}
+    interrupts: [{name: isr, cpu: c1, handler: 50 us, activates: [t_isr]}]
+    tasks:
+      - {name: t_isr, cpu: c1, trigger: isr, wcet: 1 ms}
+      - {name: other, cpu: c1, period: 10 ms, wcet: 2 ms}
+    """
+    rep = analyze(model(text))
+    assert rep.resources["c1"]["utilization"] == pytest.approx(0.2)
+    assert sorted(rep.resources["c1"]["unknown_rate"]) == ["isr", "t_isr"]
+    p = cli("analyze", str(write(text)), "--json")
+    assert json.loads(p.stdout)["bounded"] == 0
+    p = cli("analyze", str(write(text)))
+    assert "rate unknown" in p.stdout and "nothing could be bounded" in p.stdout
+    assert "converged" not in p.stdout

@@ -121,6 +121,7 @@ class Report:
             "resources": self.resources,
             "iterations": self.iterations,
             "converged": self.converged,
+            "bounded": sum(b.bound is not None for b in self.bounds),
             "bounds": [b.as_dict() for b in self.bounds],
             "violations": len(self.violations),
         }
@@ -383,6 +384,29 @@ def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
 # ---------------------------------------------------------------------- entry points
 
 
+def _resources(h: _Holistic, rep: Report) -> None:
+    """Per-CPU and per-bus utilisation Σ C / T over every item whose period is known (from its own
+    period or inherited along its chain), analysable or not, so that an overloaded resource shows
+    its overload; the items whose rate is unknown are listed in ``unknown_rate``. A CPU counts its
+    tasks' WCETs and its ISRs' handlers, a bus every frame of each message (without context switches
+    or idle slots)."""
+    m = h.m
+
+    def part(items: list[tuple[Key, int]]) -> dict[str, Any]:
+        known = [(c, p) for k, c in items if isinstance(p := h.period[k], int)]
+        unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int)]
+        return {"utilization": float(_util(known)), "unknown_rate": unknown}
+
+    for cpu in m.cpus:
+        items = [(("task", t.name), h.cost[t.name][1]) for t in m.tasks if t.cpu == cpu.name]
+        items += [(("interrupt", q.name), h.isr_c[q.name]) for q in m.interrupts if q.cpu == cpu.name]
+        rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, **part(items)}
+    for bus in m.buses:
+        items = [(("message", x.name), sum(h.frames[x.name])) for x in m.messages if x.bus == bus.name]
+        sched = bus.kind + (f" ({bus.arbitration})" if bus.kind == "shared" else "")
+        rep.resources[bus.name] = {"kind": "bus", "scheduler": sched, **part(items)}
+
+
 def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
     """Bounds for every task, interrupt and message (or the reason there is none).
 
@@ -399,14 +423,7 @@ def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
             break
     else:
         rep.converged = False
-    for cpu in m.cpus:
-        load = [(h.cost[t.name][1], a.t) for t in m.tasks if t.cpu == cpu.name and isinstance(a := h.act[("task", t.name)], _Act)]
-        load += [(h.isr_c[q.name], a.t) for q in m.interrupts if q.cpu == cpu.name and isinstance(a := h.act[("interrupt", q.name)], _Act)]
-        rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, "utilization": float(_util(load))}
-    for bus in m.buses:
-        load = [(sum(h.frames[x.name]), a.t) for x in m.messages if x.bus == bus.name and isinstance(a := h.act[("message", x.name)], _Act)]
-        sched = bus.kind + (f" ({bus.arbitration})" if bus.kind == "shared" else "")
-        rep.resources[bus.name] = {"kind": "bus", "scheduler": sched, "utilization": float(_util(load))}
+    _resources(h, rep)
 
     def bound(kind: str, name: str, resource: str, method: str, deadline: int | None) -> Bound:
         o = h.out.get((kind, name), "not reached")
