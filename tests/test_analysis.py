@@ -674,3 +674,57 @@ def test_utilisation_names_items_of_unknown_rate_and_nothing_bounded_is_said(wri
     p = cli("analyze", str(write(text)))
     assert "rate unknown" in p.stdout and "nothing could be bounded" in p.stdout
     assert "converged" not in p.stdout
+
+
+def test_a_never_activated_interrupt_interferes_with_nothing():
+    """isr2 has no period and no source: neither it nor what it activates (t2, then t3) ever
+    runs, so p sees only isr. By hand, p: w = 1 ms + ceil(w / 5 ms) x 50 us = 1.05 ms; isr:
+    50 us alone. c1's utilisation: 1/10 + 0.05/5 = 0.110, the never-activated items count 0."""
+    text = """
+    duration: 100 ms
+    cpus: [{name: c1, scheduler: fixed_priority}]
+    interrupts:
+      - {name: isr, cpu: c1, handler: 50 us, period: 5 ms}
+      - {name: isr2, cpu: c1, handler: 50 us, activates: [t2]}
+    tasks:
+      - {name: p, cpu: c1, period: 10 ms, wcet: 1 ms}
+      - {name: t2, cpu: c1, trigger: isr2, wcet: 1 ms}
+      - {name: t3, cpu: c1, trigger: t2, wcet: 1 ms}
+    """
+    rep = analyze(model(text))
+    assert rep.get("task", "p").bound == 1050 * US
+    assert rep.get("interrupt", "isr").bound == 50 * US
+    isr2 = rep.get("interrupt", "isr2")
+    assert isr2.bound is None and "never activated" in isr2.note
+    assert all("never activated" in rep.get("task", n).note for n in ("t2", "t3"))
+    assert rep.resources["c1"]["utilization"] == pytest.approx(0.11)
+    assert rep.resources["c1"]["unknown_rate"] == []
+    r = simulate(text)
+    assert r.worst_response("p") <= 1050 * US
+
+
+def test_notes_name_the_equal_priority_isr_and_the_edf_tasks_without_deadline():
+    # isr_a (raised by two sensors: no single period) and isr_b share priority 0: isr_b's note
+    # must not call isr_a more urgent. On the EDF cpu, e2 (triggered, no deadline) is named.
+    text = """
+    duration: 50 ms
+    cpus: [{name: c1, scheduler: fixed_priority}, {name: c2, scheduler: edf}]
+    devices:
+      - {name: s1, kind: sensor, period: 10 ms, irq: isr_a}
+      - {name: s2, kind: sensor, period: 7 ms, irq: isr_a}
+    interrupts:
+      - {name: isr_a, cpu: c1, handler: 50 us}
+      - {name: isr_b, cpu: c1, handler: 50 us, period: 5 ms}
+      - {name: isr_c, cpu: c1, handler: 50 us, period: 5 ms, priority: 1}
+    tasks:
+      - {name: e1, cpu: c2, period: 10 ms, wcet: 2 ms}
+      - {name: e2, cpu: c2, trigger: e1, wcet: 1 ms}
+      - {name: e3, cpu: c2, period: 20 ms, wcet: 1 ms}
+    """
+    rep = analyze(model(text))
+    b, c = rep.get("interrupt", "isr_b").note, rep.get("interrupt", "isr_c").note
+    assert "equal-priority interrupt 'isr_a'" in b and "more urgent" not in b
+    assert "more urgent interrupt" in c
+    for n in ("e1", "e2", "e3"):
+        note = rep.get("task", n).note
+        assert note.endswith("without one: e2"), note

@@ -171,6 +171,9 @@ class _Holistic:
         self.period: dict[Key, int | str] = {}
         for k in self.keys():
             self.period[k] = self._period(k, ())
+        #: items never activated (no source, or activated only by such an item): they interfere
+        #: with nothing and are left out of every other item's analysis
+        self.never: set[Key] = {k for k in self.keys() if self._never(k, ())}
         self.act: dict[Key, _Act | str] = {}
         for k in self.keys():
             p = self.period[k]
@@ -226,6 +229,15 @@ class _Holistic:
             return src
         return [("out", ("task", w.message(name).sender))]
 
+    def _never(self, key: Key, seen: tuple[Key, ...]) -> bool:
+        """True if ``key`` has no source, or its only source is an item never activated."""
+        src = self.sources[key]
+        if not src:
+            return True
+        if len(src) > 1 or src[0][0] != "out" or src[0][1] in seen or src[0][1] == key:
+            return False
+        return self._never(src[0][1], (*seen, key))
+
     def _period(self, key: Key, seen: tuple[Key, ...]) -> int | str:
         """The period an item inherits, or why it has none (naming the item where the chain of
         activations breaks)."""
@@ -234,7 +246,7 @@ class _Holistic:
         src = self.sources[key]
         here = f"{key[0]} {key[1]!r}"
         if not src:
-            return f"{here} is never activated"
+            return f"{here} is never activated (no period, no source): it interferes with nothing"
         if len(src) > 1:
             names = ", ".join(
                 f"{s[1][0]} {s[1][1]!r}"
@@ -302,26 +314,28 @@ class _Holistic:
     def solve(self) -> None:
         """Every item's outcome under the current activation models."""
         m = self.m
-        out: dict[Key, Outcome] = {}
+        out: dict[Key, Outcome] = {k: str(self.act[k]) for k in self.never}
+        live_tasks = [t for t in m.tasks if ("task", t.name) not in self.never]
+        live_msgs = [x for x in m.messages if ("message", x.name) not in self.never]
         for cpu in m.cpus:
             out.update(_isrs(self, cpu.name))
         for cpu in m.cpus:
-            on = [t for t in m.tasks if t.cpu == cpu.name]
+            on = [t for t in live_tasks if t.cpu == cpu.name]
             isr_int: list[Interferer] | str = []
             for q in m.interrupts:
-                if q.cpu == cpu.name:
+                if q.cpu == cpu.name and ("interrupt", q.name) not in self.never:
                     a = self.act[("interrupt", q.name)]
                     if isinstance(a, str):
                         isr_int = f"interrupt {q.name!r} on this cpu is not analysable ({a})"
                         break
                     isr_int.append(Interferer(self.isr_c[q.name], a.t, a.j))  # type: ignore[union-attr]
             out.update(SCHEDULERS[cpu.scheduler].analyse(self, cpu.name, on, isr_int))
-        for x in m.messages:
+        for x in live_msgs:
             if x.bus is None:
                 a = self.act[("message", x.name)]
                 out[("message", x.name)] = a if isinstance(a, str) else Response(0, a.j)
         for bus in m.buses:
-            on = [x for x in m.messages if x.bus == bus.name]
+            on = [x for x in live_msgs if x.bus == bus.name]
             out.update(BUS_KINDS[bus.kind].analyse(self, bus, on))
         for k, o in self.out.items():
             if isinstance(o, str):
@@ -348,7 +362,7 @@ def _isrs(h: _Holistic, cpu: str) -> dict[Key, Outcome]:
     """ISRs of a CPU: preemptive fixed priority with nesting, else non-preemptive (the most
     urgent pending ISR runs next; a lower one running blocks for its handler minus 1 ns)."""
     m = h.m
-    irqs = [q for q in m.interrupts if q.cpu == cpu]
+    irqs = [q for q in m.interrupts if q.cpu == cpu and ("interrupt", q.name) not in h.never]
     out: dict[Key, Outcome] = {}
     nesting = h.cpu_by[cpu].interrupt_nesting
     for q in irqs:
@@ -358,19 +372,28 @@ def _isrs(h: _Holistic, cpu: str) -> dict[Key, Outcome]:
             out[key] = a
             continue
         others = [x for x in irqs if x is not q]
-        hp_keys = [("interrupt", x.name) for x in others if x.priority <= q.priority]
-        acts = h.acts_or_reason(hp_keys, "more urgent interrupt")
-        if isinstance(acts, str):
-            out[key] = acts
+        hp = [x for x in others if x.priority <= q.priority]
+        hp_keys = [("interrupt", x.name) for x in hp]
+        why = next(
+            (
+                f"{'equal-priority' if x.priority == q.priority else 'more urgent'} interrupt {x.name!r} is not analysable: {b}"
+                for x, b in ((x, h.act[("interrupt", x.name)]) for x in hp)
+                if isinstance(b, str)
+            ),
+            None,
+        )
+        if why is not None:
+            out[key] = why
             continue
-        hp = [Interferer(h.isr_c[k[1]], b.t, b.j) for k, b in zip(hp_keys, acts)]
+        acts = [h.act[k] for k in hp_keys]
+        hp_int = [Interferer(h.isr_c[k[1]], b.t, b.j) for k, b in zip(hp_keys, acts)]  # type: ignore[union-attr]
         item = Item(h.isr_c[q.name], a.t, a.j)
         if nesting:
-            r = fp_response(item, hp, h.horizon)
+            r = fp_response(item, hp_int, h.horizon)
         else:
             lp = [h.isr_c[x.name] for x in others if x.priority > q.priority]
-            r = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, h.horizon)
-        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp] + [(item.c, item.t)])
+            r = fp_np_response(item, hp_int, [], max(lp) - 1 if lp else 0, h.horizon)
+        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp_int] + [(item.c, item.t)])
     return out
 
 
@@ -387,14 +410,15 @@ def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
 def _resources(h: _Holistic, rep: Report) -> None:
     """Per-CPU and per-bus utilisation Σ C / T over every item whose period is known (from its own
     period or inherited along its chain), analysable or not, so that an overloaded resource shows
-    its overload; the items whose rate is unknown are listed in ``unknown_rate``. A CPU counts its
+    its overload; the items whose rate is unknown are listed in ``unknown_rate`` (an item never
+    activated counts 0). A CPU counts its
     tasks' WCETs and its ISRs' handlers, a bus every frame of each message (without context switches
     or idle slots)."""
     m = h.m
 
     def part(items: list[tuple[Key, int]]) -> dict[str, Any]:
         known = [(c, p) for k, c in items if isinstance(p := h.period[k], int)]
-        unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int)]
+        unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int) and k not in h.never]
         return {"utilization": float(_util(known)), "unknown_rate": unknown}
 
     for cpu in m.cpus:

@@ -35,8 +35,10 @@ class Edf(Scheduler):
         for t in on:
             a = h.act[("task", t.name)]
             rows.append((h.cost[t.name][1] + 2 * cs, a.t, t.relative_deadline, a.j))
-        if any(r[2] is None for r in rows):
-            return {("task", t.name): "EDF needs a deadline for every task of the cpu" for t in on}
+        missing = [t.name for t in on if t.relative_deadline is None]
+        if missing:
+            why = f"EDF needs a deadline for every task of the cpu; without one: {', '.join(missing)}"
+            return {("task", t.name): why for t in on}
         if not edf_schedulable(rows, list(isr_int), h.horizon):
             return {("task", t.name): "EDF demand test fails: not schedulable" for t in on}
         return {("task", t.name): Response(t.relative_deadline, t.relative_deadline + r[3]) for t, r in zip(on, rows)}
