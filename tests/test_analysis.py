@@ -728,3 +728,44 @@ def test_notes_name_the_equal_priority_isr_and_the_edf_tasks_without_deadline():
     for n in ("e1", "e2", "e3"):
         note = rep.get("task", n).note
         assert note.endswith("without one: e2"), note
+
+
+def test_round_robin_counts_pending_jobs_and_tightens_the_busy_period_bound():
+    """Quantum 1 ms; a: 3 ms every 10 (jitter 2), b: 2 every 10, c: 4 every 20. CPU busy period
+    L = 14 ms (a, a, b, b, c: 6 + 4 + 4). Least fixed point, from R = C':
+      a (3 dispatches, cap 3 ms per other job): b's jobs released in (r - R_b, r + w), c at most
+      eta_c(L) = 1 job of min(4, 3); its next job at r + 8 (T - J) runs once w > 8:
+      R_a = 3 + 2 x 2 + 3 + 3 = 13 ms (as before: a still reported unschedulable, D = 10).
+      b (2 dispatches, cap 2 ms): with R_a = 13, a has (13 + w - 2 + 2) // 10 + 1 = 2 jobs of
+      min(3, 2), c one of min(4, 2): R_b = 2 + 4 + 2 = 8 ms (the whole busy period gave 10).
+      c (4 dispatches): 4 + 2 x 3 + 2 x 2 = 14 ms = L.
+    A job-level reading of pyCPA's b_plus without carry-in would give a 3 + 2 + 3 = 8 ms; the
+    second case below shows that it is not safe for a ready queue of jobs."""
+    text = """
+    duration: 1000 ms
+    cpus: [{name: c1, scheduler: round_robin, quantum: 1 ms}]
+    tasks:
+      - {name: a, cpu: c1, period: 10 ms, wcet: 3 ms, jitter: 2 ms}
+      - {name: b, cpu: c1, period: 10 ms, wcet: 2 ms}
+      - {name: c, cpu: c1, period: 20 ms, wcet: 4 ms, deadline: 20 ms}
+    """
+    from simparc.analysis import compare
+
+    rep = analyze(model(text))
+    assert [rep.get("task", n).bound for n in "abc"] == [13 * MS, 8 * MS, 14 * MS]
+    assert not compare(rep, simulate(text)).violations
+    # t2 (1479 us every 5 ms) behind t0 (194 us, jitter 3790 us) and t1 (4479 us, jitter
+    # 15441 us): without carry-in, 1479 + 2 x 194 + min(2000, 4479) = 3867 us, but this run
+    # (seed 26564) reaches 3969.343 us: t0 jobs pending at t2's release count too.
+    text = """
+    duration: 400 ms
+    seed: 26564
+    cpus: [{name: c, scheduler: round_robin, quantum: 1000 us}]
+    tasks:
+      - {name: t0, cpu: c, period: 5 ms, wcet: 194 us, jitter: 3790 us, offset: 2297 us, deadline: 1000 ms}
+      - {name: t1, cpu: c, period: 20 ms, wcet: 4479 us, jitter: 15441 us, offset: 11234 us, deadline: 1000 ms}
+      - {name: t2, cpu: c, period: 5 ms, wcet: 1479 us, offset: 3381 us, deadline: 1000 ms}
+    """
+    rep = compare(analyze(model(text)), simulate(text))
+    assert rep.get("task", "t2").simulated == 3969343
+    assert not rep.violations

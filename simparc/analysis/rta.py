@@ -33,7 +33,7 @@ __all__ = [
     "fifo_response",
     "fp_np_response",
     "fp_response",
-    "rr_response",
+    "rr_responses",
     "tdma_response",
     "tdma_supply_delay",
 ]
@@ -263,18 +263,30 @@ def tdma_response(
     return _fifo_like(item, others, lambda w: tdma_supply_delay(w, slots, cycle, longest_frame), horizon, Fraction(usable, cycle))
 
 
-def rr_response(item: Item, others: list[Interferer], isr: list[Interferer], quantum: int, cs: int, horizon: int) -> Response | None:
-    """Round robin over jobs (a FIFO ready queue, the running job goes to the tail when its
-    quantum — context switch included — is used and another job waits), with ISRs.
+def rr_responses(items: list[Item], isr: list[Interferer], quantum: int, cs: int, horizon: int) -> list[Response | None]:
+    """Round robin over jobs (a FIFO ready queue; the running job goes to the tail when its
+    quantum — context switch included — is used and another job waits) with ISRs: the bounds of
+    every task of one CPU at once.
 
-    A job of cost C needs at most n = ⌈C / (Q − cs)⌉ dispatches, each charged cs: cost' = C + n cs.
-    Every job is served within the CPU's busy period L = Σ_all ⌈(L + J) / T⌉ cost' + ISR(L); and
-    between two dispatches of another job the analysed one is dispatched once, so each other job
-    that runs while it waits takes at most min(cost'_j, n_i Q) (the per-round cap of pyCPA's
-    ``RoundRobinScheduler``, Racu, Li, Henia, Hamann & Ernst 2007, applied per job):
+    A job of cost C needs at most n = ⌈C / (Q − cs)⌉ dispatches, each charged cs: C' = C + n cs.
+    The per-dispatch cap is the one of round-robin analysis (Racu, Li, Henia, Hamann & Ernst 2007,
+    as pyCPA's ``RoundRobinScheduler.b_plus``: another task runs at most ⌈q C_i / s_i⌉ s_j while
+    task i's q jobs are served), applied per job since the ready queue holds jobs: from the
+    release r of job i to its finish f = r + w, every other job waits at the tail behind it
+    between two of its dispatches, so it runs at most n_i Q in [r, f). Which jobs run in [r, f)
+    is bounded from the response bounds R_j themselves (the carry-in of holistic analysis): a job
+    of j still pending at r was released after r − R_j, one released at f or later cannot run
+    before f, so with integer instants at most η_j = ⌊(R_j + w − 2 + J_j) / T_j⌋ + 1 jobs of j
+    run in [r, f), and at most η_j(L) (L the CPU's busy period, which holds them all):
 
-    R = cost'_i + (η_i(L) − 1) cost'_i + Σ_j η_j(L) min(cost'_j, n_i Q) + Σ_isr ⌈(R + J) / T⌉ C,
-    at most L. Safe, not tight in general. The nominal-release figure is ``actual + J``.
+        w = C'_i + (k_i⁻ + k_i⁺) C'_i + Σ_j min(η_j, η_j(L)) min(C'_j, n_i Q) + Σ_isr ⌈(w + D + J) / T⌉ C
+
+    with k_i⁻ (k_i⁺) the own jobs that can be released in (r − R_i, r] (in (r, f)) beside job i:
+    #{k ≥ 1: max(0, k T − J) < R_i} (< w), and D the busy period of the ISRs alone (an ISR
+    pending at r arrived within D before). R_i = min(w, L). The R are the least fixed point of
+    these equations, iterated upwards from R = C': by induction over release instants (the jobs
+    released before r meet their bounds, so only those released after r − R_j are pending),
+    every job meets it. Safe, not exact. The nominal-release figure is ``actual + J``.
     """
     slice_work = quantum - cs
 
@@ -282,29 +294,54 @@ def rr_response(item: Item, others: list[Interferer], isr: list[Interferer], qua
         n = _ceil(c, slice_work)
         return c + n * cs, n
 
-    ci, ni = cost(item.c)
-    streams = [Interferer(cost(o.c)[0], o.t, o.j) for o in others]
-    own = Interferer(ci, item.t, item.j)
-    if _over(Item(ci, item.t), streams + isr):
-        return None
-    length = ci + sum(s.c for s in streams) + sum(p.c for p in isr)
+    costs = [cost(i.c) for i in items]
+    streams = [Interferer(c, i.t, i.j) for (c, _), i in zip(costs, items)]
+    if not items:
+        return []
+    if _over(Item(streams[0].c, streams[0].t), streams[1:] + isr):
+        return [None] * len(items)
+    length = sum(s.c for s in streams) + sum(p.c for p in isr)
     while True:
-        nxt = sum(s.eta(length) * s.c for s in [own, *streams]) + sum(p.eta(length) * p.c for p in isr)
+        nxt = sum(s.eta(length) * s.c for s in streams) + sum(p.eta(length) * p.c for p in isr)
         if nxt == length:
             break
         if nxt > horizon:
-            return None
+            return [None] * len(items)
         length = nxt
-    cap = ni * quantum
-    base = ci + (own.eta(length) - 1) * ci + sum(s.eta(length) * min(s.c, cap) for s in streams)
-    r = base
-    while True:
-        nxt = base + sum(p.eta(r) * p.c for p in isr)
-        if nxt == r or nxt >= length:
+    d_isr = sum(p.c for p in isr)
+    while isr:
+        nxt = sum(p.eta(d_isr) * p.c for p in isr)
+        if nxt == d_isr:
             break
-        r = nxt
-    r = min(r, length)
-    return Response(r, r + item.j, own.eta(length))
+        d_isr = nxt
+    in_l = [s.eta(length) for s in streams]
+
+    def own(item: Item, span: int) -> int:
+        k = 1
+        while item.earliest(k) < span:
+            k += 1
+        return k - 1
+
+    resp = [c for c, _ in costs]
+    while True:
+        new = []
+        for i, item in enumerate(items):
+            ci, ni = costs[i]
+            cap = ni * quantum
+            w = ci
+            while True:
+                nxt = ci + min(own(item, resp[i]) + own(item, w), in_l[i] - 1) * ci
+                nxt += sum(min(s.eta_closed(resp[j] + w - 2), in_l[j]) * min(s.c, cap) for j, s in enumerate(streams) if j != i)
+                nxt += sum(p.eta(w + d_isr) * p.c for p in isr)
+                nxt = min(nxt, length)
+                if nxt <= w:
+                    break
+                w = nxt
+            new.append(max(resp[i], w))
+        if new == resp:
+            break
+        resp = new
+    return [Response(r, r + item.j, in_l[i]) for i, (r, item) in enumerate(zip(resp, items))]
 
 
 def edf_schedulable(tasks: list[tuple[int, int, int, int]], isr: list[Interferer], horizon: int) -> bool:

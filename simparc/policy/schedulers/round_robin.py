@@ -21,7 +21,7 @@ class RoundRobin(Scheduler):
     key = None
     preemptive = True
     cpu_options = (Option("quantum", "positive_duration", None, "time slice of round_robin"),)
-    method = "RR (per-job cap, safe)"
+    method = "RR (per-job cap, carry-in, safe)"
 
     @classmethod
     def check(
@@ -32,26 +32,24 @@ class RoundRobin(Scheduler):
 
     @classmethod
     def analyse(cls, h: Any, cpu: str, on: list[Any], isr_int: list[Any] | str) -> dict[tuple[str, str], Any]:
-        """Round robin over jobs with a quantum (``rta.rr_response``)."""
-        from ...analysis.rta import Interferer, Item, rr_response
+        """Round robin over jobs with a quantum: every task of the cpu at once
+        (``rta.rr_responses``), each one interfering with all the others."""
+        from ...analysis.rta import Item, rr_responses
 
         out, rest = task_setup(h, on, isr_int)
         c = h.cpu_by[cpu]
         quantum, cs = c.quantum or 0, c.context_switch
-        for t in rest:
-            key = ("task", t.name)
-            if quantum <= cs:
-                out[key] = f"quantum ({quantum} ns) not longer than the context switch ({cs} ns): a preempted job may never progress"
-                continue
-            o_keys = [("task", o.name) for o in on if o is not t]
-            acts = h.acts_or_reason(o_keys, "task")
-            if isinstance(acts, str):
-                out[key] = acts
-                continue
-            a = h.act[key]
-            others = [Interferer(h.cost[k[1]][1], b.t, b.j) for k, b in zip(o_keys, acts)]
-            item = Item(h.cost[t.name][1], a.t, a.j)
-            isr = list(isr_int)
-            r = rr_response(item, others, isr, quantum, cs, h.horizon)
-            out[key] = r if r is not None else overload(h.horizon, [(i.c, i.t) for i in others + isr] + [(item.c, item.t)])
+        if not rest:
+            return out
+        if quantum <= cs:
+            why = f"quantum ({quantum} ns) not longer than the context switch ({cs} ns): a preempted job may never progress"
+            return {**out, **{("task", t.name): why for t in rest}}
+        if len(rest) != len(on):
+            bad = next(t.name for t in on if t not in rest)
+            return {**out, **{("task", t.name): f"task {bad!r} is not analysable: {out[('task', bad)]}" for t in rest}}
+        items = [Item(h.cost[t.name][1], a.t, a.j) for t in rest for a in [h.act[("task", t.name)]]]
+        isr = list(isr_int)
+        for t, item, r in zip(rest, items, rr_responses(items, isr, quantum, cs, h.horizon)):
+            others = [i for i in items if i is not item]
+            out[("task", t.name)] = r if r is not None else overload(h.horizon, [(i.c, i.t) for i in others + isr] + [(item.c, item.t)])
         return out
