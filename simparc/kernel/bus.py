@@ -27,7 +27,7 @@ from ..policy import BUS_KINDS
 
 if TYPE_CHECKING:
     from .services import InFlight as Transmission
-    from .services import Kernel as Simulator
+    from .services import Kernel
 
 __all__ = ["BusRT", "frame_bits", "frame_time"]
 
@@ -55,7 +55,7 @@ class _Port:
         heappush(self.queue, (key, tx, frame, dur))
         if not self.dirty:
             self.dirty = True
-            bus.sim.dirty.append(self)
+            bus.kernel.dirty.append(self)
 
     def dispatch(self) -> None:
         self.dirty = False
@@ -70,28 +70,28 @@ class _Port:
         self.busy = True
         self.busy_ns += dur
         self.frames += 1
-        bus.sim.rec_bus(bus.index, self.index, tx.msg.index, tx.seq, frame, start, start + dur)
+        bus.kernel.rec_bus(bus.index, self.index, tx.msg.index, tx.seq, frame, start, start + dur)
         ev = Timeout(bus.env, start + dur - now, (tx, frame))
         ev.callbacks.append(self._on_end)
 
     def _on_end(self, ev: Timeout) -> None:
         self.busy = False
-        tx, _frame = ev._value
+        tx, _frame = ev.value
         tx.frames_left -= 1
         if tx.frames_left == 0:
             self.bus.frame_done(self, tx)
         if not self.dirty:
             self.dirty = True
-            self.bus.sim.dirty.append(self)
-        self.bus.sim.flush()
+            self.bus.kernel.dirty.append(self)
+        self.bus.kernel.flush()
 
 
 class BusRT:
     """Runtime state of one bus."""
 
-    def __init__(self, sim: Simulator, index: int, model: Bus, cpu_names: list[str]):
-        self.sim = sim
-        self.env = sim.env
+    def __init__(self, kernel: Kernel, index: int, model: Bus, cpu_names: list[str]):
+        self.kernel = kernel
+        self.env = kernel.env
         self.index = index
         self.model = model
         self.name = model.name
@@ -146,14 +146,14 @@ class BusRT:
                 tx.frames_left = len(durations)
                 for i, d in enumerate(durations):
                     out.put(tx, i, d)
-                self.sim.flush()
+                self.kernel.flush()
 
             if delay:
                 Timeout(self.env, delay).callbacks.append(forward)
             else:
                 forward()
             return
-        self.sim.arrive(tx, m.propagation)
+        tx.msg.arrive(tx, m.propagation)
 
     @property
     def busy_ns(self) -> int:

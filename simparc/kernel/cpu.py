@@ -31,37 +31,23 @@ from collections import deque
 from heapq import heappop, heappush, heapreplace
 from typing import TYPE_CHECKING, Any
 
-from simpy.events import NORMAL, Event
-
 from ..policy import SCHEDULERS
+from .clock import Wake, event_queue, make_push, new_wake, run_ahead
 
 if TYPE_CHECKING:
+    from .services import IrqLine, Kernel
     from .services import IsrItem as Isr
     from .services import JobItem as Job
-    from .services import Kernel as Simulator
 
-__all__ = ["CpuRT", "Wake"]
-
-
-class Wake(Event):
-    """A bare triggered event for the kernel's own timers.
-
-    Created without ``__init__`` and pushed straight onto the environment's queue: the kernel's
-    hot path (SimPy 4's ``Environment._queue`` entries are ``(time, priority, eid, event)``).
-    """
-
-    _ok = True
-
-
-_new_wake = Event.__new__
+__all__ = ["CpuRT"]
 
 
 class CpuRT:
     """Runtime state of one CPU."""
 
-    def __init__(self, sim: Simulator, index: int, name: str, scheduler: str, context_switch: int, quantum: int | None, nesting: bool):
-        self.sim = sim
-        self.env = sim.env
+    def __init__(self, kernel: Kernel, index: int, name: str, scheduler: str, context_switch: int, quantum: int | None, nesting: bool):
+        self.kernel = kernel
+        self.env = env = kernel.env
         self.index = index
         self.name = name
         self.scheduler = scheduler
@@ -87,17 +73,20 @@ class CpuRT:
         self.isr_order = 0
         self.isr_stack: list[Isr] = []
         self.aborts = False  # some task here may abort jobs (set by the simulator)
+        #: the interrupt lines, by index: a completed ISR is handed to its line (set by the simulator)
+        self.irq_lines: list[IrqLine] = []
         self.dirty = False
         # counters (busy time is derived from the recorded executions)
         self.switches = 0
         self.preemptions = 0
-        self._seg_write = sim.segments.write
-        self._seg_pack = sim.segments.pack
-        self._job_write = sim.jobs.write
+        self._seg_write = kernel.segments.write
+        self._seg_pack = kernel.segments.pack
+        self._job_write = kernel.jobs.write
         self._wake_cb = self._on_wake
         self._spare: Wake | None = None
-        self.ahead = -1
-        self._job_pack = sim.jobs.pack
+        self._job_pack = kernel.jobs.pack
+        self._queue = event_queue(env)
+        self._push = make_push(env)
 
     # ------------------------------------------------------------------ inputs
 
@@ -120,7 +109,7 @@ class CpuRT:
                 return
         if not self.dirty:
             self.dirty = True
-            self.sim.dirty.append(self)
+            self.kernel.dirty.append(self)
 
     def raise_isr(self, isr: Isr) -> None:
         """An interrupt line of this CPU fires."""
@@ -128,7 +117,7 @@ class CpuRT:
         heappush(self.isr_pending, (isr.priority, self.isr_order, isr))
         if not self.dirty:
             self.dirty = True
-            self.sim.dirty.append(self)
+            self.kernel.dirty.append(self)
 
     def abort(self, job: Job, now: int) -> None:
         """Withdraw ``job`` (miss policy ``abort``): it executes no further."""
@@ -146,7 +135,7 @@ class CpuRT:
         # heap entries of aborted jobs are skipped when popped
         if not self.dirty:
             self.dirty = True
-            self.sim.dirty.append(self)
+            self.kernel.dirty.append(self)
 
     # ------------------------------------------------------------------ dispatch
 
@@ -164,43 +153,46 @@ class CpuRT:
                     self.q_left -= elapsed
                 self._seg_write(self._seg_pack(self.index, 0, run.task.index, run.index, self.since, now))
 
-    def arm(self, ahead: bool = False) -> None:
+    def arm(self, ahead: bool = False) -> int:
         """Arm the wake-up at the earliest of the running item's end and the next calendar
-        entry (a new event only if that time changed). With ``ahead``, see ``dispatch``."""
+        entry (a new event only if that time changed). With ``ahead``, see ``_decide``: the
+        time of a wake-up to run at once, or -1."""
         t = self.done_at
         cal = self.calendar
         if cal and (t < 0 or cal[0][0] < t):
             t = cal[0][0]
         if t == self.wake_at:
-            return
+            return -1
         self.token = token = self.token + 1
         self.wake_at = t
         if t < 0:
-            return
-        env = self.env
-        queue = env._queue
+            return -1
+        queue = self._queue
         if ahead and queue and t < queue[0][0]:
-            self.ahead = t
-            return
+            return t
         ev = self._spare
         if ev is None:
-            ev = _new_wake(Wake)
+            ev = new_wake()
         else:
             self._spare = None
         ev.callbacks = [self._wake_cb]
-        ev._value = token
-        heappush(queue, (t, NORMAL, next(env._eid), ev))
+        ev.token = token
+        self._push(t, ev)
+        return -1
 
-    def dispatch(self, ahead: bool = False) -> None:
-        """Decide what runs now, then re-arm the wake-up.
+    def dispatch(self) -> None:
+        """Decide what runs now (this CPU is dirty), then re-arm the wake-up."""
+        self._decide(self.env.now, False)
+
+    def _decide(self, now: int, ahead: bool) -> int:
+        """Decide what runs at ``now``, then re-arm the wake-up.
 
         With ``ahead`` (only from this CPU's own wake-up handler), a wake-up earlier than every
-        event in SimPy's queue is not queued but left in ``self.ahead`` for the handler to
-        process at once: nothing else can happen before it, so this is exactly what the next
-        ``env.step()`` would do, without the round trip through the queue.
+        event in SimPy's queue is not queued but returned for the handler to process at once
+        (``clock.run_ahead``): nothing else can happen before it, so this is exactly what the
+        next ``env.step()`` would do, without the round trip through the queue. Else -1.
         """
         self.dirty = False
-        now = self.env._now
         pend = self.isr_pending
         stack = self.isr_stack
         if pend or stack:
@@ -251,7 +243,7 @@ class CpuRT:
                     if self.rr and self.q_left < delay:
                         delay = self.q_left
                     self.done_at = now + delay
-        self.arm(ahead)
+        return self.arm(ahead)
 
     def _choose_rr(self) -> Job | None:
         cur = self.current
@@ -272,21 +264,13 @@ class CpuRT:
     def _on_wake(self, ev: Wake) -> None:
         # SimPy is done with a processed event: it is kept to carry the next wake-up
         self._spare = ev
-        if ev._value != self.token:
-            return  # stale: re-armed since
-        env = self.env
-        while True:
-            self._wake(env._now)
-            t = self.ahead
-            if t < 0:
-                return
-            self.ahead = -1
-            env._now = t  # run ahead: see dispatch()
+        if ev.token == self.token:  # else stale: re-armed since
+            run_ahead(self.env, self._wake)
 
-    def _wake(self, now: int) -> None:
-        """The wake-up at ``now``: completion, due releases, then the decision."""
-        env = self.env
-        sim = self.sim
+    def _wake(self, now: int) -> int:
+        """The wake-up at ``now``: completion, due releases, then the decision; the time of the
+        next wake-up if it is to run at once (see ``_decide``), else -1."""
+        kernel = self.kernel
         if self.done_at == now:
             run = self.running
             since = self.since
@@ -299,7 +283,7 @@ class CpuRT:
                     if run.split:
                         self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
                     self.isr_stack.pop()
-                    sim.isr_done(run, now)
+                    self.irq_lines[run.irq].done(run, now)
                 else:  # pragma: no cover - ISRs have no quantum
                     self._seg_write(self._seg_pack(self.index, 1, run.irq, run.seq, since, now))
                     run.split = True
@@ -333,18 +317,18 @@ class CpuRT:
                 else:
                     heappop(cal)
             self.dirty = was_dirty
-        queue = env._queue
-        dirty = sim.dirty
+        queue = self._queue
+        dirty = kernel.dirty
         if (queue and queue[0][0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
             # more happens at this instant, or other components wait for a decision
             if not self.dirty:
                 self.dirty = True
                 dirty.append(self)
-            sim.flush()
-            return
+            kernel.flush()
+            return -1
         if dirty:
             dirty.clear()
-        self.dispatch(True)
+        return self._decide(now, True)
 
     # ------------------------------------------------------------------ end of run
 

@@ -9,14 +9,15 @@ files use; a plant provides its own.
 
 from __future__ import annotations
 
-from heapq import heappush
 from typing import TYPE_CHECKING, Any, Protocol
 
-from simpy.events import NORMAL, Timeout
+from simpy.events import Timeout
+
+from .clock import make_push
 
 if TYPE_CHECKING:
     from .services import IrqLine as IrqRT
-    from .services import Kernel as Simulator
+    from .services import Kernel
 
 __all__ = ["ActuatorModel", "ActuatorRT", "FixedLatencySensor", "NullActuator", "SensorModel", "SensorRT"]
 
@@ -53,9 +54,10 @@ class NullActuator:
 class SensorRT:
     """Runtime of a sensor device."""
 
-    def __init__(self, sim: Simulator, index: int, name: str, model: SensorModel, period: int | None, offset: int, irq: IrqRT | None):
-        self.sim = sim
-        self.env = sim.env
+    def __init__(self, kernel: Kernel, index: int, name: str, model: SensorModel, period: int | None, offset: int, irq: IrqRT | None):
+        self.kernel = kernel
+        self.env = kernel.env
+        self._push = make_push(kernel.env)
         self.index = index
         self.name = name
         self.model = model
@@ -66,23 +68,23 @@ class SensorRT:
         self.samples = 0
 
     def start(self) -> None:
-        if self.period is not None and self.offset < self.sim.end:
+        """Schedule the first free-running sample (if the sensor has a period)."""
+        if self.period is not None and self.offset < self.kernel.end:
             Timeout(self.env, self.offset).callbacks.append(self._tick)
 
     def _tick(self, ev: Timeout) -> None:
-        env = self.env
-        now = env._now
+        now = self.env.now
         nxt = now + self.period
-        if nxt < self.sim.end:
+        if nxt < self.kernel.end:
             # the processed event carries the next tick (SimPy is done with it)
             ev.callbacks = [self._tick]
-            heappush(env._queue, (nxt, NORMAL, next(env._eid), ev))
+            self._push(nxt, ev)
         self.request(now)
-        self.sim.flush()
+        self.kernel.flush()
 
     def request(self, now: int) -> None:
         """Take a measurement now (a period tick, or a task writing to the sensor)."""
-        if now >= self.sim.end:
+        if now >= self.kernel.end:
             return
         value, latency = self.model.sample(now)
         if latency:
@@ -92,14 +94,14 @@ class SensorRT:
             self._ready(value, now, now)
 
     def _answer(self, ev: Timeout) -> None:
-        value, sampled = ev._value
+        value, sampled = ev.value
         self._ready(value, sampled, self.env.now)
-        self.sim.flush()
+        self.kernel.flush()
 
     def _ready(self, value: Any, sampled: int, now: int) -> None:
         self.latest = value
         self.samples += 1
-        self.sim.rec_samples(self.index, sampled, now)
+        self.kernel.rec_samples(self.index, sampled, now)
         if self.irq is not None:
             self.irq.fire(now)
 
@@ -111,10 +113,10 @@ class SensorRT:
 class ActuatorRT:
     """Runtime of an actuator device."""
 
-    def __init__(self, sim: Simulator, index: int, name: str, model: ActuatorModel, delay: int, inputs: tuple[str, ...] = ()):
-        self.sim = sim
+    def __init__(self, kernel: Kernel, index: int, name: str, model: ActuatorModel, delay: int, inputs: tuple[str, ...] = ()):
+        self.kernel = kernel
         self.inputs = inputs  # the plant inputs it drives (commands are checked against them)
-        self.env = sim.env
+        self.env = kernel.env
         self.index = index
         self.name = name
         self.model = model
@@ -131,13 +133,13 @@ class ActuatorRT:
             self._applied(value, now, now)
 
     def _apply(self, ev: Timeout) -> None:
-        value, commanded = ev._value
+        value, commanded = ev.value
         self._applied(value, commanded, self.env.now)
-        self.sim.flush()
+        self.kernel.flush()
 
     def _applied(self, value: Any, commanded: int, now: int) -> None:
         self.model.apply(now, value)
-        self.sim.rec_actuations(self.index, commanded, now)
+        self.kernel.rec_actuations(self.index, commanded, now)
 
     def request(self, now: int) -> None:  # a write to an actuator is a command
         self.command(now, None)

@@ -35,7 +35,7 @@ from .record import Table
 if TYPE_CHECKING:
     from .services import IsrItem as Isr
     from .services import JobItem as Job
-    from .services import Kernel as Simulator
+    from .services import Kernel
 
 __all__ = ["MultiCoreRT"]
 
@@ -45,8 +45,8 @@ _by_key = attrgetter("key")
 class MultiCoreRT(CpuRT):
     """Runtime state of a globally scheduled CPU (``cores`` >= 1)."""
 
-    def __init__(self, sim: Simulator, index: int, name: str, scheduler: str, context_switch: int, cores: int, migration: int):
-        super().__init__(sim, index, name, scheduler, context_switch, None, True)
+    def __init__(self, kernel: Kernel, index: int, name: str, scheduler: str, context_switch: int, cores: int, migration: int):
+        super().__init__(kernel, index, name, scheduler, context_switch, None, True)
         self.cores = cores
         self.migration = migration
         self.dynamic = self.policy.dynamic
@@ -73,7 +73,7 @@ class MultiCoreRT(CpuRT):
         self.ready.append(job)
         if not self.dirty:
             self.dirty = True
-            self.sim.dirty.append(self)
+            self.kernel.dirty.append(self)
 
     def raise_isr(self, isr: Isr) -> None:  # pragma: no cover - refused at validation
         raise AssertionError("interrupts on a globally scheduled cpu are refused at validation")
@@ -92,7 +92,7 @@ class MultiCoreRT(CpuRT):
             self.cores_log.add(job.task.index, job.index, job.last_core)
         if not self.dirty:
             self.dirty = True
-            self.sim.dirty.append(self)
+            self.kernel.dirty.append(self)
 
     def affinity(self, job: Job) -> tuple[int, ...]:
         """The cores ``job``'s task may run on, in index order."""
@@ -158,10 +158,9 @@ class MultiCoreRT(CpuRT):
                 any_ = True
         return any_
 
-    def dispatch(self, ahead: bool = False) -> None:
-        """Decide what every core runs now, then re-arm the wake-up (see ``CpuRT.dispatch``)."""
+    def _decide(self, now: int, ahead: bool) -> int:
+        """Decide what every core runs at ``now``, then re-arm the wake-up (see ``CpuRT._decide``)."""
         self.dirty = False
-        now = self.env._now
         run_on = self.run_on
         ready = self.ready
         if self.dynamic:
@@ -211,11 +210,11 @@ class MultiCoreRT(CpuRT):
             if e >= 0 and (t < 0 or e < t):
                 t = e
         self.done_at = t
-        self.arm(ahead)
+        return self.arm(ahead)
 
-    def _wake(self, now: int) -> None:
-        """The wake-up at ``now``: completions, due releases, then the decision."""
-        sim = self.sim
+    def _wake(self, now: int) -> int:
+        """The wake-up at ``now``: completions, due releases, then the decision (see ``CpuRT._wake``)."""
+        kernel = self.kernel
         run_on = self.run_on
         for c in range(self.cores):
             if self.end_c[c] == now:
@@ -245,17 +244,17 @@ class MultiCoreRT(CpuRT):
                 else:
                     heappop(cal)
             self.dirty = was_dirty
-        queue = self.env._queue
-        dirty = sim.dirty
+        queue = self._queue
+        dirty = kernel.dirty
         if (queue and queue[0][0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
             if not self.dirty:
                 self.dirty = True
                 dirty.append(self)
-            sim.flush()
-            return
+            kernel.flush()
+            return -1
         if dirty:
             dirty.clear()
-        self.dispatch(True)
+        return self._decide(now, True)
 
     # ------------------------------------------------------------------ end of run
 

@@ -1,10 +1,10 @@
-"""What the kernel's parts see of one another: the simulator's services to its CPUs, buses and
-devices, the items they serve, and what ``Result`` reads of a finished run.
+"""What the kernel's parts see of one another: the run's shared services to its components
+(``Kernel``, implemented by ``context.KernelContext``), the items CPUs and buses serve, and what
+``Result`` reads of a finished run.
 
-``Simulator`` and its ``Job``, ``Isr``, ``Transmission`` and ``IrqRT`` (``kernel/sim.py``)
-satisfy these Protocols; ``cpu.py``, ``bus.py``, ``device.py`` and ``result.py`` are typed against
-them, so none of them imports ``sim.py`` (which imports them). A leaf module: it imports only
-``record``.
+The components (``cpu.py``, ``multicore.py``, ``task.py``, ``interrupt.py``, ``message.py``,
+``bus.py``, ``device.py``) and ``result.py`` are typed against these Protocols, so none of them
+imports ``sim.py`` (which imports them). A leaf module: it imports only ``record``.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any, Protocol
 
 from .record import Table
 
-__all__ = ["FinishedRun", "InFlight", "IrqLine", "IsrItem", "JobItem", "Kernel", "MessageLink"]
+__all__ = ["Activated", "FinishedRun", "InFlight", "IrqLine", "IsrItem", "JobItem", "Kernel", "MessageLink"]
 
 
 class JobItem(Protocol):
@@ -53,6 +53,9 @@ class MessageLink(Protocol):
     src_cpu: str
     dst_cpu: str
 
+    def arrive(self, tx: Any, propagation: int) -> None:
+        """``tx`` left its last port; it is delivered after ``propagation``."""
+
 
 class InFlight(Protocol):
     """One message instance on a bus."""
@@ -65,33 +68,45 @@ class InFlight(Protocol):
 
 
 class IrqLine(Protocol):
-    """An interrupt line a device raises."""
+    """An interrupt line, as devices raise it and its CPU completes its ISRs."""
 
     def fire(self, now: int) -> None:
         """The line is raised at ``now``."""
 
+    def done(self, isr: Any, now: int) -> None:
+        """An ISR of the line completed at ``now``."""
+
+
+class Activated(Protocol):
+    """A task as what releases it sees it (an ISR, a message delivery)."""
+
+    name: str
+    cpu: Any
+
+    def release(self, now: int, origins: dict | None = None, trigger_data: Any = None) -> None:
+        """Release a job now."""
+
 
 class Kernel(Protocol):
-    """The simulator's services to its CPUs, bus ports and devices."""
+    """The run's shared services to its components (``context.KernelContext``)."""
 
     env: Any
     end: int
+    seed: int
+    chains: bool
     #: components that changed at this instant and must decide (``flush``)
     dirty: list[Any]
     jobs: Table
     segments: Table
+    isrs: Table
+    messages: Table
+    chain_log: Table
     rec_bus: Callable[..., None]
     rec_samples: Callable[..., None]
     rec_actuations: Callable[..., None]
 
     def flush(self) -> None:
         """Let the changed components decide."""
-
-    def isr_done(self, isr: Any, now: int) -> None:
-        """An ISR completed at ``now``."""
-
-    def arrive(self, tx: Any, propagation: int) -> None:
-        """A transmission left its last port; it is delivered after ``propagation``."""
 
 
 class FinishedRun(Protocol):

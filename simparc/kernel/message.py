@@ -1,0 +1,147 @@
+"""Messages: a stream from one task to another (``MessageRT``), its receiving end (``Mailbox``)
+and one instance in flight (``Transmission``).
+
+A message sent without a bus is delivered at once; on a bus it may be lost (the bus's ``loss``
+rate, its own random stream), else the bus carries its frames and hands it back through
+``arrive`` after the last port, delivered after the bus's propagation delay. Delivery fills the
+mailbox (a full FIFO drops it: an overflow), raises the message's interrupt and releases the
+tasks it triggers.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING, Any
+
+from simpy.events import Timeout
+
+from .record import MSG_LOST, MSG_OVERFLOW
+
+if TYPE_CHECKING:
+    from .bus import BusRT
+    from .interrupt import IrqRT
+    from .services import Activated, Kernel
+
+__all__ = ["Mailbox", "MessageRT", "Transmission"]
+
+
+class Mailbox:
+    """The receiving end of a message: the latest value, or a bounded FIFO."""
+
+    __slots__ = ("capacity", "fifo", "item", "queue")
+
+    def __init__(self, kind: str, capacity: int):
+        self.fifo = kind == "fifo"
+        self.capacity = capacity
+        self.item: tuple[Any, dict | None] | None = None
+        self.queue: deque = deque()
+
+    def put(self, item: tuple[Any, dict | None]) -> bool:
+        """Store an arrival; False when a full FIFO drops it."""
+        if not self.fifo:
+            self.item = item
+            return True
+        if len(self.queue) >= self.capacity:
+            return False
+        self.queue.append(item)
+        return True
+
+    def take(self) -> tuple[Any, dict | None] | None:
+        """What a reading job gets: the latest value (kept), or the oldest queued (consumed)."""
+        if not self.fifo:
+            return self.item
+        return self.queue.popleft() if self.queue else None
+
+
+class Transmission:
+    """One message instance in flight."""
+
+    __slots__ = ("first_start", "frames_left", "hop", "msg", "origins", "sent", "seq", "value")
+
+    def __init__(self, msg: MessageRT, seq: int, value: Any, origins: dict | None, sent: int):
+        self.msg = msg
+        self.seq = seq
+        self.value = value
+        self.origins = origins
+        self.sent = sent
+        self.first_start = -1
+        self.frames_left = 0
+        self.hop = 0
+
+
+class MessageRT:
+    """A message stream from one task to another."""
+
+    def __init__(
+        self,
+        kernel: Kernel,
+        index: int,
+        name: str,
+        src: Activated,
+        dst: Activated,
+        bus: BusRT | None,
+        size: int,
+        priority: int,
+        mailbox: Mailbox,
+    ):
+        self.kernel = kernel
+        self.env = kernel.env
+        self.index = index
+        self.name = name
+        self.src = src
+        self.dst = dst
+        self.src_cpu = src.cpu.name
+        self.dst_cpu = dst.cpu.name
+        self.bus = bus
+        self.size = size
+        self.priority = priority
+        self.mailbox = mailbox
+        self.irq: IrqRT | None = None
+        #: the tasks a delivery releases (set by the simulator from the wiring)
+        self.triggers: list[Activated] = []
+        self.loss = 0.0
+        self.rng: Any = None
+        self.sent = 0
+        self.lost = 0
+        self.overflows = 0
+        self._rec = kernel.messages.add
+
+    def send(self, value: Any, origins: dict | None, now: int) -> None:
+        """The sender publishes ``value`` now (``origins``: chain start times it carries)."""
+        seq = self.sent
+        self.sent += 1
+        tx = Transmission(self, seq, value, origins, now)
+        if self.bus is None:
+            tx.first_start = now
+            self.deliver(tx, now)
+            return
+        if self.loss and self.rng.random() < self.loss:
+            self.lost += 1
+            self._rec(self.index, seq, now, -1, -1, MSG_LOST)
+            return
+        self.bus.submit(tx)
+
+    def arrive(self, tx: Transmission, propagation: int) -> None:
+        """``tx`` left its last bus port now; it is delivered after ``propagation``."""
+        if propagation:
+            ev = Timeout(self.env, propagation, tx)
+            ev.callbacks.append(self._arrived)
+        else:
+            self.deliver(tx, self.env.now)
+
+    def _arrived(self, ev: Timeout) -> None:
+        self.deliver(ev.value, self.env.now)
+        self.kernel.flush()
+
+    def deliver(self, tx: Transmission, now: int) -> None:
+        """``tx`` reaches the receiver now: mailbox, interrupt, triggered tasks."""
+        ok = self.mailbox.put((tx.value, tx.origins))
+        flags = 0
+        if not ok:
+            self.overflows += 1
+            flags = MSG_OVERFLOW
+        self._rec(self.index, tx.seq, tx.sent, tx.first_start, now, flags)
+        if self.irq is not None:
+            self.irq.fire(now)
+        for t in self.triggers:
+            t.release(now, tx.origins)

@@ -1,0 +1,315 @@
+"""Tasks: ``TaskRT`` releases a task's jobs (``Job``: its period from the CPU's release
+calendar, an ISR, a message delivery, a predecessor's completion), feeds them their inputs and
+publishes their outputs.
+
+A job reads its inputs and runs the task's code when it starts (at its release with LET) and
+publishes at completion (at its deadline with LET): messages sent, actuators commanded, sensors
+asked for a sample, followers released, end-to-end chains recorded. Miss policies: ``abort`` (a
+deadline event withdraws the job) and ``skip_next`` (a release is skipped while an older job of
+the task is past its deadline).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from simpy.events import Timeout
+
+from ..config import Task
+from ..contracts import ContractError, actuator_value, call_code, route, split_timed
+from ..errors import TaskCodeError
+from .device import ActuatorRT
+from .exectime import ExecSampler
+from .record import JOB_ABORTED, JOB_SPLIT, NO_DEADLINE
+from .streams import stream
+
+if TYPE_CHECKING:
+    from .cpu import CpuRT
+    from .device import SensorRT
+    from .message import MessageRT
+    from .services import Kernel
+
+__all__ = ["Job", "TaskRT"]
+
+
+class Job:
+    """One activation of a task."""
+
+    __slots__ = (
+        "aborted",
+        "core",  # global schedulers only (set by MultiCoreRT.add): the core running it, or -1
+        "deadline",
+        "done",
+        "index",
+        "key",
+        "last_core",  # global schedulers only: the core it last ran on, or -1
+        "origins",
+        "outputs",
+        "release",
+        "remaining",
+        "sends",
+        "split",
+        "start",
+        "task",
+        "trigger_data",
+    )
+    is_isr = False
+
+    def __init__(self, task: TaskRT, index: int, release: int, deadline: int, remaining: int, key: tuple | None):
+        self.task = task
+        self.index = index
+        self.release = release
+        self.deadline = deadline
+        self.remaining = remaining
+        self.start = -1
+        self.key = key
+        self.aborted = False
+        self.done = False
+        self.split = False
+        self.outputs: Any = None
+        self.sends: list[Any] | None = None  # per output of the task (messages, then actuators)
+        self.origins: dict[int, int] | None = None
+        self.trigger_data: Any = None
+
+
+class TaskRT:
+    """Runtime of a task: releases jobs, feeds them their inputs, publishes their outputs."""
+
+    def __init__(self, kernel: Kernel, index: int, model: Task, cpu: CpuRT, rank: int, speed: float, allow_nonfinite: bool = False):
+        self.kernel = kernel
+        self.env = kernel.env
+        self.index = index
+        self.model = model
+        self.name = model.name
+        self.cpu = cpu
+        self.rank = rank
+        self.period = model.period
+        self.offset = model.offset
+        self.jitter = model.jitter
+        self.rel_deadline = model.relative_deadline
+        rng = stream(kernel.seed, "exec", model.name) if model.execution_time is not None else None
+        self.sampler = ExecSampler(model.execution_time, model.wcet, speed, rng)
+        self.jitter_rng = stream(kernel.seed, "jitter", model.name) if model.jitter else None
+        self._jbuf: list[int] = []
+        self.jitter_trace = model.jitter_trace  # fixed jitters of successive releases (the last repeats)
+        self._jk = 0
+        self.let = model.io == "let"
+        self.policy = model.miss_policy
+        self.edf = cpu.policy.key == "deadline"  # job key: (deadline, ...) or (rank, ...); None: FIFO
+        self.rr = cpu.policy.key is None
+        self.code: Callable[..., Any] | None = None
+        self.in_msgs: list[MessageRT] = []
+        self.in_devs: list[SensorRT] = []
+        self.out_msgs: list[MessageRT] = []
+        self.out_devs: list[Any] = []
+        self.out_names: list[str] = []  # the keys its code must return: messages, then actuators
+        self.out_inputs: list[tuple[str, ...]] = []  # the plant inputs each output drives (() if none)
+        self.allow_nonfinite = allow_nonfinite
+        self.followers: list[TaskRT] = []
+        self.chain_head = False
+        self.chain_ends: list[tuple[int, int]] = []  # (chain index, head task index)
+        self.live: deque[Job] = deque()
+        self.count = 0
+        self.skipped = 0
+        self.needs_read = False
+        self.special = self.let or self.policy != "continue"
+        self.has_outputs = False
+        self.after_done = False  # completion needs more than recording (outputs, policies)
+        self.read_at_start = False
+        self.last_outputs: Any = None
+        self._rec_job = kernel.jobs.add
+        self._rec_chain = kernel.chain_log.add
+
+    # -------------------------------------------------------------- activation
+
+    def start(self) -> None:
+        """Put the task's first periodic release (if any) in its CPU's release calendar."""
+        if self.period is not None:
+            first = self.offset + self._jitter_draw()
+            if first < self.kernel.end:
+                self.cpu.add_periodic(self, self.index, first)
+
+    def _jitter_draw(self) -> int:
+        if self.jitter_trace:
+            k = self._jk
+            self._jk = k + 1
+            return self.jitter_trace[min(k, len(self.jitter_trace) - 1)]
+        if self.jitter_rng is None:
+            return 0
+        if not self._jbuf:
+            self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=4096).tolist()[::-1]
+        return self._jbuf.pop()
+
+    def periodic(self, now: int, k: int) -> int:
+        """Release job ``k`` of a periodic task now; the time of the next release, or -1."""
+        end = self.kernel.end
+        if self.special:
+            self.release(now)
+        else:  # the common case, inlined
+            c = self.count
+            self.count = c + 1
+            rd = self.rel_deadline
+            d = now + rd if rd is not None else NO_DEADLINE
+            fixed = self.sampler.fixed
+            key = (d, now, self.index, c) if self.edf else (None if self.rr else (self.rank, now, self.index, c))
+            self.cpu.add(Job(self, c, now, d, fixed if fixed is not None else (0 if self.sampler.from_code else self.sampler.draw()), key))
+        nominal = self.offset + (k + 1) * self.period
+        if nominal >= end:
+            return -1
+        nxt = nominal + self._jitter_draw() if self.jitter_rng is not None else nominal
+        if nxt < now:
+            nxt = now
+        return nxt if nxt < end else -1
+
+    def release(self, now: int, origins: dict | None = None, trigger_data: Any = None) -> None:
+        """Release a job now (a period tick, an ISR, a message, a predecessor's completion)."""
+        if now >= self.kernel.end:
+            return
+        if self.special:
+            if self.policy == "skip_next" and self.live and self.live[0].deadline <= now:
+                self.skipped += 1
+                return
+        k = self.count
+        self.count = k + 1
+        rd = self.rel_deadline
+        d = now + rd if rd is not None else NO_DEADLINE
+        if self.edf:
+            key = (d, now, self.index, k)
+        elif self.rr:
+            key = None
+        else:
+            key = (self.rank, now, self.index, k)
+        sampler = self.sampler
+        fixed = sampler.fixed
+        job = Job(self, k, now, d, fixed if fixed is not None else (0 if sampler.from_code else sampler.draw()), key)
+        if origins is not None or trigger_data is not None:
+            job.origins = origins
+            job.trigger_data = trigger_data
+        if self.special:
+            if self.policy == "skip_next":
+                self.live.append(job)
+            if self.let:
+                self.read(job, now)
+                ev = Timeout(self.env, d - now, job)
+                ev.callbacks.append(self._let_write)
+            if self.policy == "abort" and d != NO_DEADLINE:
+                ev = Timeout(self.env, d - now, job)
+                ev.callbacks.append(self._deadline)
+        self.cpu.add(job)
+
+    # -------------------------------------------------------------- I/O
+
+    def read(self, job: Job, now: int) -> None:
+        """The job reads its inputs and runs its code (zero virtual time)."""
+        if not self.needs_read:
+            return
+        code = self.code
+        inputs: dict[str, Any] | None = {} if code is not None else None
+        origins: dict[int, int] | None = None
+        if self.kernel.chains:
+            origins = {self.index: now} if self.chain_head else {}
+            up = job.origins
+            if up:
+                for h, t in up.items():
+                    if h not in origins or t < origins[h]:
+                        origins[h] = t
+        for msg in self.in_msgs:
+            item = msg.mailbox.take()
+            if item is None:
+                continue
+            if inputs is not None:
+                inputs[msg.name] = item[0]
+            if origins is not None and item[1]:
+                for h, t in item[1].items():
+                    if h not in origins or t < origins[h]:
+                        origins[h] = t
+        job.origins = origins
+        if code is None:
+            return
+        for dev in self.in_devs:
+            inputs[dev.name] = dev.read()
+        if job.trigger_data is not None:
+            inputs[job.trigger_data[0]] = job.trigger_data[1]
+        try:
+            result = call_code(code, now / 1e9, inputs)
+            if self.sampler.from_code:
+                result, seconds = split_timed(result)
+                job.remaining = self.sampler.from_seconds(seconds)
+            job.sends = self._route(result)
+        except ContractError as exc:
+            raise TaskCodeError(self.name, job.index, now, str(exc)) from None
+        job.outputs = result
+
+    def _route(self, outputs: Any) -> list[Any] | None:
+        """The value for each output of the task (see ``simparc.contracts``), commands checked."""
+        sends = route(outputs, self.out_names)
+        if sends is not None:
+            for i, inputs in enumerate(self.out_inputs):
+                if inputs and sends[i] is not None:
+                    sends[i] = actuator_value(sends[i], self.out_names[i], inputs, self.allow_nonfinite)
+        return sends
+
+    def write(self, job: Job, now: int) -> None:
+        """The job's outputs appear: messages sent, actuators commanded, followers released."""
+        outputs = job.outputs
+        self.last_outputs = outputs
+        if self.code is None:  # timing only: messages and commands without data
+            for msg in self.out_msgs:
+                msg.send(None, job.origins, now)
+            for dev in self.out_devs:
+                if isinstance(dev, ActuatorRT):
+                    dev.command(now, None)
+                else:
+                    dev.request(now)
+        else:
+            sends = job.sends  # None: the code returned None, nothing is sent
+            if sends is not None:
+                for msg, value in zip(self.out_msgs, sends):
+                    if value is not None:
+                        msg.send(value, job.origins, now)
+            k = len(self.out_msgs)
+            for dev in self.out_devs:
+                if isinstance(dev, ActuatorRT):
+                    if sends is not None and sends[k] is not None:
+                        dev.command(now, sends[k])
+                    k += 1
+                else:
+                    dev.request(now)
+        for f in self.followers:
+            f.release(now, job.origins, (self.name, outputs))
+        if self.chain_ends and job.origins:
+            for chain, head in self.chain_ends:
+                t0 = job.origins.get(head)
+                if t0 is not None:
+                    self._rec_chain(chain, job.index, t0, now)
+
+    def done(self, job: Job, now: int) -> None:
+        """``job`` completed at ``now`` (called by the CPU when the task has ``after_done``)."""
+        job.done = True
+        if self.special:
+            if self.policy == "skip_next":
+                self.live.remove(job)
+            if self.let and now <= job.deadline:
+                return  # written at the deadline
+        if self.has_outputs:
+            self.write(job, now)
+
+    def _let_write(self, ev: Timeout) -> None:
+        job = ev.value
+        if job.done and not job.aborted:
+            self.write(job, self.env.now)
+            self.kernel.flush()
+
+    def _deadline(self, ev: Timeout) -> None:
+        job = ev.value
+        if job.done:
+            return
+        now = self.env.now
+        job.aborted = True
+        if self.policy == "skip_next":
+            self.live.remove(job)
+        self.cpu.abort(job, now)
+        self._rec_job(self.index, job.index, job.release, job.start, now, JOB_ABORTED | (JOB_SPLIT if job.split else 0))
+        self.kernel.flush()
