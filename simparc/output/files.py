@@ -5,7 +5,7 @@ failed or interrupted write never leaves a half-written folder behind."""
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -13,8 +13,7 @@ import numpy as np
 
 from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
-from ..units import format_ns
-from .columns import chunks
+from .columns import chunks, csv_rows, flag_field, float_field, int_field, name_field, ns_field, slices
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
@@ -23,55 +22,67 @@ __all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_me
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted", "core")
 
 
-def _s(ns: int) -> str:
-    return format_ns(ns) if ns >= 0 else ""
-
-
 def write_jobs_csv(r: Result, path: Path) -> None:
     """One row per job; times in exact decimal seconds; ``core``: the core the job finished on
-    (or last ran on; 0 on single-core CPUs, empty if it never ran)."""
-    tasks = r.task_names
-    cpus = r.cpu_names
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write(",".join(JOB_COLUMNS) + "\n")
-        for part in chunks(r.jobs, ("task", "job", "cpu", "core", "release", "start", "finish", "deadline", "flags")):
-            f.writelines(_job_rows(tasks, cpus, part))
-
-
-def _job_rows(tasks: list[str], cpus: list[str], part: tuple[list[int], ...]) -> Iterator[str]:
-    for t, k, c, core, rel, st, fin, dl, fl in zip(*part):
-        done = finished(fin, fl)
-        yield (
-            f"{tasks[t]},{k},{cpus[c]},{format_ns(rel)},{_s(st)},{format_ns(fin) if done else ''},"
-            f"{format_ns(fin - rel) if done else ''},{format_ns(dl) if dl != NO_DEADLINE else ''},"
-            f"{1 if fl & JOB_MISSED else 0},{1 if fl & JOB_UNFINISHED else 0},{1 if fl & JOB_ABORTED else 0},{core if core >= 0 else ''}\n"
-        )
+    (or last ran on; 0 on single-core CPUs, empty if it never ran). Formatted a column at a
+    time (``columns``), written in blocks of rows."""
+    j = r.jobs
+    with open(path, "wb") as f:
+        f.write((",".join(JOB_COLUMNS) + "\n").encode("utf-8"))
+        for s in slices(len(j["task"])):
+            rel, st, fin, dl, fl, core = (j[c][s] for c in ("release", "start", "finish", "deadline", "flags", "core"))
+            undone = ~finished(fin, fl)
+            fields = [
+                name_field(r.task_names, j["task"][s]),
+                int_field(j["job"][s]),
+                name_field(r.cpu_names, j["cpu"][s]),
+                ns_field(rel),
+                ns_field(st, st < 0),
+                ns_field(fin, undone),
+                ns_field(fin - rel, undone),
+                ns_field(dl, dl == NO_DEADLINE),
+                flag_field(fl, JOB_MISSED),
+                flag_field(fl, JOB_UNFINISHED),
+                flag_field(fl, JOB_ABORTED),
+                int_field(core, core < 0),
+            ]
+            f.write(csv_rows(fields))
 
 
 def write_messages_csv(r: Result, path: Path) -> None:
-    """One row per message instance sent."""
+    """One row per message instance sent, ordered by send time, message, sequence number."""
     m = r.messages
     names = [x.name for x in r.model.messages]
     order = np.lexsort((m["seq"], m["message"], m["sent"]))
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write("message,seq,sent,tx_start,delivered,latency,lost,overflow\n")
-        cols = [m[c][order].tolist() for c in ("message", "seq", "sent", "tx_start", "delivered", "flags")]
-        for x, seq, sent, tx, dl, fl in zip(*cols):
-            ok = dl >= 0
-            f.write(
-                f"{names[x]},{seq},{format_ns(sent)},{_s(tx)},{_s(dl)},{format_ns(dl - sent) if ok else ''},"
-                f"{1 if fl & MSG_LOST else 0},{1 if fl & MSG_OVERFLOW else 0}\n"
-            )
+    with open(path, "wb") as f:
+        f.write(b"message,seq,sent,tx_start,delivered,latency,lost,overflow\n")
+        for s in slices(len(order)):
+            msg, seq, sent, tx, dl, fl = (m[c][order[s]] for c in ("message", "seq", "sent", "tx_start", "delivered", "flags"))
+            lost = dl < 0
+            fields = [
+                name_field(names, msg),
+                int_field(seq),
+                ns_field(sent),
+                ns_field(tx, tx < 0),
+                ns_field(dl, lost),
+                ns_field(dl - sent, lost),
+                flag_field(fl, MSG_LOST),
+                flag_field(fl, MSG_OVERFLOW),
+            ]
+            f.write(csv_rows(fields))
 
 
 def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
-    """The plant's timeseries: t in exact seconds, then every recorded signal (SI units)."""
+    """The plant's timeseries: t in exact seconds, then every recorded signal (SI units; a NaN
+    sample is an empty field)."""
     names = [n for n in ts if n != "t"]
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write(",".join(["t", *names]) + "\n")
-        cols = [ts[n].tolist() for n in names]
-        for i, t in enumerate(ts["t"].tolist()):
-            f.write(format_ns(t) + "," + ",".join("" if v != v else repr(v) for v in (c[i] for c in cols)) + "\n")
+    with open(path, "wb") as f:
+        f.write((",".join(["t", *names]) + "\n").encode("utf-8"))
+        for s in slices(len(ts["t"])):
+            t = ns_field(ts["t"][s])
+            # with no signals, each row is the time and one empty field (as the header has none)
+            signals = [float_field(ts[n][s]) for n in names] or [np.zeros((len(t), 1), dtype=np.uint8)]
+            f.write(csv_rows([t, *signals]))
 
 
 def summary_json(r: Result) -> str:
