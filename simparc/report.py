@@ -104,15 +104,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         t.add_column("run", justify="right")
         if ideal:
             t.add_column("ideal", justify="right")
-        for key, label in (
-            ("collided", "collided"),
-            ("min_altitude", "min altitude [m]"),
-            ("altitude_error.rms", "altitude error rms [m]"),
-            ("altitude_error_settled.max", "settled error max [m]"),
-            ("tube_violation_time", "outside the tube [s]"),
-            ("pitch_rate_variation", "pitch-rate variation [rad/s]"),
-            ("effort", "effort [N s]"),
-        ):
+        for key, label in _control_rows(c):
             row = [label, _fmt(_get(c, key))]
             if ideal:
                 row.append(_fmt(_get(ideal, key)))
@@ -121,6 +113,38 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
     for w in s["warnings"]:
         con.print(f"[yellow]warning:[/] {w}")
     con.print(f"outputs in {folder}/")
+
+
+#: labels (with units) of the metrics the shipped AUV reports, in the order they are shown
+_LABELS = {
+    "collided": "collided",
+    "min_altitude": "min altitude [m]",
+    "altitude_error.rms": "altitude error rms [m]",
+    "altitude_error_settled.max": "settled error max [m]",
+    "tube_violation_time": "outside the tube [s]",
+    "pitch_rate_variation": "pitch-rate variation [rad/s]",
+    "effort": "effort [N s]",
+}
+
+
+def _leaves(d: dict[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out += _leaves(v, f"{prefix}{k}.")
+        elif v is None or isinstance(v, (bool, int, float)):
+            out.append(f"{prefix}{k}")
+    return out
+
+
+def _control_rows(c: dict[str, Any]) -> list[tuple[str, str]]:
+    """The rows of the control table: what the plant actually reports (the AUV's known
+    metrics with their labels first, then every other scalar metric by its dotted name)."""
+    leaves = _leaves(c)
+    known = [(k, label) for k, label in _LABELS.items() if any(x == k or x.startswith(k + ".") for x in leaves) and k in leaves]
+    shown = {k for k, _ in known}
+    covered = {x for x in leaves if any(x == k or x.startswith(k.split(".")[0] + ".") for k in shown)}
+    return known + [(x, x) for x in leaves if x not in shown and x not in covered]
 
 
 def _get(d: dict[str, Any], dotted: str) -> Any:

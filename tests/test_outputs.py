@@ -106,3 +106,20 @@ def test_library_api_matches_the_cli(tmp_path):
     r = simparc.simulate(simparc.load(MINIMAL))
     p = cli("run", str(MINIMAL), "-o", str(tmp_path / "o"), "--json", "--no-plots")
     assert json.loads(p.stdout) == json.loads(json.dumps(r.summary))
+
+
+def test_the_control_table_shows_what_the_plant_reports(tmp_path):
+    import os
+
+    loop = ROOT / "architecture" / "timing" / "integrator_loop.yaml"
+    env = {**os.environ, "COLUMNS": "150"}
+    p = subprocess.run(
+        [sys.executable, "-m", "simparc.cli", "run", str(loop), "-o", str(tmp_path / "o"), "--no-plots"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert p.returncode == 0, p.stderr
+    table = p.stdout[p.stdout.index("control") :]
+    assert "growth" in table and "final" in table  # the reference plant's own metrics
+    assert "altitude" not in table and "pitch-rate" not in table  # no rows of another plant
