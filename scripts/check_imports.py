@@ -20,6 +20,8 @@ import sys
 from collections import deque
 from pathlib import Path
 
+from simparc.digest import import_from_base
+
 PACKAGES = ("simparc", "tasks", "plant")
 
 
@@ -50,14 +52,9 @@ def imports(name: str, path: Path, known: dict[str, Path]) -> dict[str, int]:
             for alias in node.names:
                 add(alias.name, node.lineno)
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = name.split(".") if is_package else name.split(".")[:-1]
-                if node.level - 1 > len(base):
-                    continue
-                base = base[: len(base) - (node.level - 1)]
-                parent = ".".join([*base, node.module] if node.module else base)
-            else:
-                parent = node.module or ""
+            parent = import_from_base(node, name, is_package)
+            if parent is None:
+                continue
             for alias in node.names:
                 sub = f"{parent}.{alias.name}" if parent else alias.name
                 if sub in known:

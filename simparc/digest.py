@@ -99,6 +99,18 @@ def _is_package(path: Path) -> bool:
     return path.name.startswith("__init__.")
 
 
+def import_from_base(node: ast.ImportFrom, module: str, package: bool) -> str | None:
+    """The absolute module a ``from X import ...`` statement in ``module`` (a package when
+    ``package``) names as X, relative levels resolved; ``None`` when it reaches above the top."""
+    if not node.level:
+        return node.module or ""
+    parts = module.split(".") if package else module.split(".")[:-1]
+    if node.level - 1 > len(parts):
+        return None
+    parts = parts[: len(parts) - (node.level - 1)]
+    return ".".join([*parts, node.module] if node.module else parts)
+
+
 def _imported_names(source: bytes, module: str, package: bool) -> set[str]:
     """The absolute names a module's ``import`` statements may load (a ``from a import b``
     gives ``a`` and ``a.b``, since ``b`` may be a submodule)."""
@@ -111,14 +123,7 @@ def _imported_names(source: bytes, module: str, package: bool) -> set[str]:
         if isinstance(node, ast.Import):
             names.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                parts = module.split(".") if package else module.split(".")[:-1]
-                if node.level - 1 > len(parts):
-                    continue
-                parts = parts[: len(parts) - (node.level - 1)]
-                base = ".".join([*parts, node.module] if node.module else parts)
-            else:
-                base = node.module or ""
+            base = import_from_base(node, module, package)
             if not base:
                 continue
             names.add(base)
