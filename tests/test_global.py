@@ -390,3 +390,21 @@ def test_kernel_matches_the_reference_job_by_job(case):
 @given(_case())
 def test_kernel_matches_the_reference_job_by_job_many(case):
     _compare(case, 400)
+
+
+def test_the_overload_warning_counts_the_cores():
+    from simparc.config import loads, warnings_for
+
+    text = """
+    duration: 20 ms
+    cpus: [{name: c, scheduler: global_edf, cores: CORES}]
+    tasks:
+      - {name: a, cpu: c, wcet: 2 ms, period: 4 ms}
+      - {name: b, cpu: c, wcet: 3 ms, period: 5 ms}
+      - {name: d, cpu: c, wcet: 4 ms, period: 10 ms}
+    """
+    # utilisation 0.5 + 0.6 + 0.4 = 1.5: fine on 2 cores, an overload on 1
+    import textwrap
+
+    assert not [w for w in warnings_for(loads(textwrap.dedent(text.replace("CORES", "2")))) if "overloaded" in w]
+    assert any("1.500 > 1 (overloaded)" in w for w in warnings_for(loads(textwrap.dedent(text.replace("CORES", "1")))))

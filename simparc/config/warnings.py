@@ -21,8 +21,9 @@ def warnings_for(m: Architecture) -> list[str]:
             demand[irq.cpu] = demand.get(irq.cpu, Fraction(0)) + Fraction(irq.handler, irq.period)
     for cpu in m.cpus:
         u = demand.get(cpu.name, Fraction(0)) / Fraction(cpu.speed)
-        if u > 1:
-            out.append(f"cpu {cpu.name!r}: periodic utilisation {float(u):.3f} > 1 (overloaded)")
+        cores = getattr(cpu, "cores", None) or 1  # a global scheduler's cores share the load
+        if u > cores:
+            out.append(f"cpu {cpu.name!r}: periodic utilisation {float(u):.3f} > {cores} (overloaded)")
     for t in m.tasks:
         d = t.relative_deadline
         if d is not None and t.wcet > d:
