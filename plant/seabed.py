@@ -11,7 +11,8 @@ of segments, each continuing from the end of the previous one:
   (the bottom falls away), a *corner* when d_alpha > 0 (a wall ahead), up to ±100 deg.
 
 Profiles are stored as a fine polyline (arcs at most 1 deg per chord). ``random_profile`` draws
-a seeded profile of lines, arcs, edges and corners.
+a seeded profile of lines, arcs, edges and corners
+(``{random: {seed, length, max_break, min_break, max_slope}}``).
 """
 
 from __future__ import annotations
@@ -94,7 +95,13 @@ class Seabed:
             max_break = _q(quantity, r.get("max_break", math.radians(45)), "angle", ("random", "max_break"))
             if not 0 <= max_break <= math.radians(100) + 1e-9:
                 raise ValueError(("random", "max_break"), "must be within 0 to 100 deg")
-            segs = random_segments(seed, length, max_break)
+            min_break = _q(quantity, r.get("min_break", -max_break), "angle", ("random", "min_break"))
+            if not -math.radians(100) - 1e-9 <= min_break <= 0:
+                raise ValueError(("random", "min_break"), "must be within -100 to 0 deg")
+            max_slope = _q(quantity, r.get("max_slope", math.radians(60)), "angle", ("random", "max_slope"))
+            if not 0 <= max_slope <= math.radians(90) + 1e-9:
+                raise ValueError(("random", "max_slope"), "must be within 0 to 90 deg")
+            segs = random_segments(seed, length, max_break, min_break, max_slope)
             return cls.from_segments(x0, z0, slope, segs)
         segs_in = spec.get("segments")
         if not isinstance(segs_in, Sequence) or isinstance(segs_in, str) or not segs_in:
@@ -247,8 +254,16 @@ def _seg_seg_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray
     return np.where(cross, -1.0, dist)
 
 
-def random_segments(seed: int, length: float, max_break: float) -> list[tuple[str, float, float | None]]:
-    """A seeded random profile: lines, arcs and slope breaks, total horizontal extent ~length."""
+def random_segments(
+    seed: int, length: float, max_break: float, min_break: float | None = None, max_slope: float = math.radians(60)
+) -> list[tuple[str, float, float | None]]:
+    """A seeded random profile: lines, arcs and slope breaks, total horizontal extent ~length.
+
+    Breaks are drawn in [min_break, max_break] (min_break defaults to -max_break: edges as deep
+    as corners) and clipped so that every slope stays within ±max_slope (arcs within ±45 deg
+    too)."""
+    lo = -max_break if min_break is None else min_break
+    arc_lim = min(math.radians(45), max_slope)
     rng = np.random.default_rng(seed)
     out: list[tuple[str, float, float | None]] = [("line", 150.0, 0.0)]
     total = 150.0
@@ -262,13 +277,13 @@ def random_segments(seed: int, length: float, max_break: float) -> list[tuple[st
         elif kind == "arc":
             R = float(rng.uniform(80, 300))
             phi = float(rng.uniform(-0.5, 0.5))
-            phi = max(-math.radians(45) - slope, min(math.radians(45) - slope, phi))
+            phi = max(-arc_lim - slope, min(arc_lim - slope, phi))
             out.append(("arc", R, phi))
             slope += phi
             total += R * abs(phi)
         else:
-            d = float(rng.uniform(-max_break, max_break))
-            new = max(-math.radians(60), min(math.radians(60), slope + d))
+            d = float(rng.uniform(lo, max_break))
+            new = max(-max_slope, min(max_slope, slope + d))
             out.append(("break", new - slope, None))
             slope = new
             L = float(rng.uniform(60, 150))
