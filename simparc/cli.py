@@ -145,9 +145,9 @@ def run(
 
     folder = Path(out) if out else Path("out") / m.name
     try:
-        from .digest import code_files, code_refs
+        from .digest import code_files, code_folders, code_refs
 
-        inputs = [Path(file), *code_files(code_refs(m)).values()]  # never replaced, even with --force
+        inputs = [Path(file), *code_files(code_refs(m), code_folders(m)).values()]  # never replaced, even with --force
         check_target(folder, force, inputs)  # refused before the run, not after it
     except SimparcError as exc:
         fail(exc)

@@ -23,7 +23,7 @@ import importlib.util
 import json
 import sys
 import sysconfig
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .config import Architecture
 
-__all__ = ["PARTS", "Digester", "RunDigest", "code_files", "code_refs", "model_digest", "simparc_digest"]
+__all__ = ["PARTS", "Digester", "RunDigest", "code_files", "code_folders", "code_refs", "model_digest", "simparc_digest"]
 
 #: the parts of a run's digest, in the order a change is reported
 PARTS = ("model", "code", "simparc")
@@ -65,14 +65,30 @@ def model_digest(model: Architecture) -> str:
     return _sha(text.encode())
 
 
-def code_refs(model: Architecture) -> list[str]:
-    """The module names of the local code a model loads: tasks' ``code`` and the plant's model."""
+def _local_refs(model: Architecture) -> list[str]:
     from .config import REMOTE_CODE
 
     refs = [t.code for t in model.tasks if t.code and not t.code.startswith(REMOTE_CODE)]
     if model.plant is not None:
         refs.append(model.plant.model)
-    return sorted({r.partition(":")[0] for r in refs})
+    return refs
+
+
+def code_refs(model: Architecture) -> list[str]:
+    """The module names of the local code a model loads: tasks' ``code`` and the plant's model
+    (a ``file.py:Name`` reference is the module named by the file's stem)."""
+    from .config.code import code_module
+
+    return sorted({code_module(r)[0] for r in _local_refs(model)})
+
+
+def code_folders(model: Architecture) -> list[str]:
+    """The folders searched first for a model's code: those of its file references, then its
+    ``python_path``."""
+    from .config.code import code_module
+
+    files = {str(p.parent) for r in _local_refs(model) if (p := code_module(r)[1]) is not None}
+    return [*sorted(files), *model.python_path]
 
 
 def _installed_roots() -> list[Path]:
@@ -131,10 +147,18 @@ def _imported_names(source: bytes, module: str, package: bool) -> set[str]:
     return names
 
 
-def code_files(modules: Iterable[str]) -> dict[str, Path]:
+def code_files(modules: Iterable[str], folders: Sequence[str] = ()) -> dict[str, Path]:
     """The source file of each named module and of every module it imports, transitively, that
     belongs to the same top-level package or is not installed (not under the interpreter's
-    standard library or site-packages). ``simparc`` itself is left to ``simparc_digest``."""
+    standard library or site-packages), ``folders`` searched first. ``simparc`` itself is left to
+    ``simparc_digest``."""
+    from .config.code import search_path
+
+    with search_path(folders):
+        return _code_files(modules)
+
+
+def _code_files(modules: Iterable[str]) -> dict[str, Path]:
     roots = _installed_roots()
     mods = sorted(set(modules))
     own = {m.split(".")[0] for m in mods}
@@ -204,14 +228,15 @@ class Digester:
 
     def __init__(self) -> None:
         self._simparc: str | None = None
-        self._code: dict[tuple[str, ...], str] = {}
+        self._code: dict[tuple[tuple[str, ...], tuple[str, ...]], str] = {}
 
     def code(self, model: Architecture) -> str:
         """The digest of the code ``model`` loads."""
         refs = tuple(code_refs(model))
-        if refs not in self._code:
-            self._code[refs] = _files_digest(code_files(refs))
-        return self._code[refs]
+        folders = tuple(code_folders(model))
+        if (refs, folders) not in self._code:
+            self._code[refs, folders] = _files_digest(code_files(refs, folders))
+        return self._code[refs, folders]
 
     def simparc(self) -> str:
         """The digest of simparc itself."""

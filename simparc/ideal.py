@@ -17,7 +17,7 @@ from __future__ import annotations
 import heapq
 from typing import Any
 
-from .config import Architecture
+from .config import Architecture, model_loader
 from .contracts import ContractError, actuator_value, call_code, route, split_timed
 from .errors import TaskCodeError
 from .kernel.plantrt import build_plant_rt
@@ -44,7 +44,8 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
     end = m.duration
     w = wiring(m)
     plant = build_plant_rt(None, m, seed, end)
-    codes = {t.name: instantiate(t.code, t.params) for t in m.tasks if t.code}
+    loader = model_loader(m)
+    codes = {t.name: instantiate(t.code, t.params, loader) for t in m.tasks if t.code}
     last_out: dict[str, Any] = {}
     latest: dict[str, Any] = {}  # device readings
     mailbox: dict[str, Any] = {}

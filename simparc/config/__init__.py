@@ -16,7 +16,7 @@ frames), ``code`` (importing task code), ``plant`` (the plant model and its chec
 from __future__ import annotations
 
 from ..errors import ConfigError, Issue
-from .code import resolve_code
+from .code import CodeLoader, model_loader, resolve_code
 from .loading import load, load_data, loads
 from .paths import apply_overrides
 from .plant import build_plant, plant_quantity
@@ -44,6 +44,7 @@ __all__ = [
     "Architecture",
     "Bus",
     "Chain",
+    "CodeLoader",
     "ConfigError",
     "Cpu",
     "Device",
@@ -62,6 +63,7 @@ __all__ = [
     "load",
     "load_data",
     "loads",
+    "model_loader",
     "plant_quantity",
     "resolve_code",
     "safe_file_name",

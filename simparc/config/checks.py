@@ -8,13 +8,14 @@ so far and name indexes built once, so validation stays linear in the size of th
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from ..errors import Issue
 from ..policy import BUS_KINDS, SCHEDULERS
 from ..units import MAX_DURATION_NS
 from ..yamlio import Lines, locate
-from .code import task_code_problem
+from .code import model_loader, task_code_problem
 from .framing import frames_problem
 from .issues import suggest
 from .plant import check_plant
@@ -63,6 +64,8 @@ class Context:
         self.data = data
         self.lines = lines
         self.issues: list[Issue] = []
+        #: imports the model's code (its folders first)
+        self.loader = model_loader(m)
         #: per section, each name's first index
         self.names: dict[str, dict[str, int]] = {}
         for section in SECTIONS:
@@ -190,7 +193,7 @@ def _check_task(ctx: Context, p: Path_, t: Task) -> None:
     if t.relative_deadline is None and (t.io == "let" or t.miss_policy != "continue"):
         key = "io" if t.io == "let" else "miss_policy"
         bad(p + (key,), f"{key}={getattr(t, key)!r} needs a deadline")
-    problem = task_code_problem(t)
+    problem = task_code_problem(t, ctx.loader)
     if problem is not None:
         bad(p + (problem[0],), problem[1])
     for key, end, verb in (("reads", "to", "addressed to"), ("writes", "from_", "sent by")):
@@ -382,12 +385,20 @@ def check_chains(ctx: Context) -> None:
                 ctx.bad(("chains", i, "tasks", j), f"{b!r} neither receives a message from {a!r} nor is triggered by it")
 
 
+def check_python_path(ctx: Context) -> None:
+    """Every ``python_path`` entry is a folder."""
+    for i, folder in enumerate(ctx.m.python_path):
+        if not Path(folder).is_dir():
+            ctx.bad(("python_path", i), f"no such folder: {folder}")
+
+
 def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     """Every check that needs more than one field: names, references, consistency."""
     ctx = Context(m, data, lines)
     check_names(ctx)
     check_interrupts(ctx)
     check_devices(ctx)
+    check_python_path(ctx)
     check_tasks(ctx)
     check_trigger_cycles(ctx)
     check_cpus(ctx)

@@ -40,8 +40,10 @@ def load_data(data: Any, lines: Lines, overrides: Sequence[str] = ()) -> Archite
     if "name" not in data:
         stem = Path(lines.file).stem
         data = {"name": safe_file_name(stem) if stem and not stem.startswith("<") else "model", **data}
+    source = Path(lines.file)
+    base_dir = source.resolve().parent if source.is_file() else Path.cwd()
     try:
-        model = Architecture.model_validate(data)
+        model = Architecture.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise ConfigError(pydantic_issues(exc, data, lines)) from None
     issues = check_references(model, data, lines)

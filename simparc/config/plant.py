@@ -8,7 +8,7 @@ from typing import Any
 from ..errors import Issue
 from ..units import parse_quantity
 from ..yamlio import Lines, locate
-from .code import resolve_code
+from .code import CodeLoader, model_loader, resolve_code
 from .issues import suggest
 from .schema import Architecture, PlantSpec
 
@@ -33,10 +33,10 @@ def plant_quantity(value: Any, dimension: str) -> float:
     return float(v) / 1e9 if dimension == "duration" else float(v)
 
 
-def build_plant(spec: PlantSpec) -> tuple[Any, dict[str, Any]]:
+def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any, dict[str, Any]]:
     """Instantiate the plant model and its sensor functions (``ValueError((path), msg)`` on a
-    bad parameter, the path relative to ``plant``)."""
-    cls = resolve_code(spec.model)
+    bad parameter, the path relative to ``plant``); ``loader`` imports its code (``model_loader(model)``)."""
+    cls = resolve_code(spec.model) if loader is None else loader.resolve(spec.model)
     try:
         model = cls.from_config(spec.params, spec.initial, plant_quantity)
     except ValueError as exc:
@@ -69,7 +69,8 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     sensors: dict[str, Any] = {}
     if m.plant is not None:
         try:
-            cls = resolve_code(m.plant.model)
+            loader = model_loader(m)
+            cls = loader.resolve(m.plant.model)
         except Exception as exc:
             bad(("plant", "model"), f"cannot import {m.plant.model!r}: {type(exc).__name__}: {exc}")
             return issues
@@ -85,7 +86,7 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                 f"would record {rows:,} timeseries rows (duration / record); at most {MAX_ROWS:,}: use a coarser record",
             )
         try:
-            _, sensors = build_plant(m.plant)
+            _, sensors = build_plant(m.plant, loader)
             if hasattr(cls, "check_metrics") and m.plant.metrics:
                 try:
                     cls.check_metrics(m.plant.metrics, plant_quantity)

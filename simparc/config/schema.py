@@ -12,6 +12,7 @@ from pydantic import Field, create_model
 
 from ..policy import BUS_KINDS, SCHEDULERS
 from .types import (
+    CodeDir,
     CodeRef,
     FileName,
     Model,
@@ -294,6 +295,9 @@ class Architecture(Model):
     messages: tuple[Message, ...] = ()
     chains: tuple[Chain, ...] = ()
     plant: PlantSpec | None = None
+    python_path: tuple[CodeDir, ...] = Field(
+        (), description="folders searched first for the run's code (relative: to the architecture file's folder)"
+    )
     allow_nonfinite: bool = Field(
         False, description="let NaN and infinite actuator commands and plant states through (default: an error at the instant)"
     )

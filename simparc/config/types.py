@@ -3,16 +3,19 @@ base model every section derives from."""
 
 from __future__ import annotations
 
+import os
 import re
 from fractions import Fraction
+from pathlib import Path
 from typing import Annotated
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, WithJsonSchema
 
 from ..units import MAX_SIZE_BITS, duration_ns, parse_quantity
 
 __all__ = [
     "REMOTE_CODE",
+    "CodeDir",
     "CodeRef",
     "Duration",
     "FileName",
@@ -105,18 +108,55 @@ def safe_file_name(text: str, default: str = "model") -> str:
 
 Name = Annotated[str, Field(pattern=_NAME, description="an identifier: letters, digits, '_' and '-'")]
 """The name of a CPU, bus, device, interrupt, task, message or chain."""
-CodeRef = Annotated[str, Field(pattern=r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$", description="a Python object as 'module:Name'")]
-"""A Python object as ``module:Name``."""
 #: a task's code served by a co-simulation node: ``zenoh://<key>`` (see docs/cosim-protocol.md)
 REMOTE_CODE = "zenoh://"
+#: a Python object: ``module:Name`` (a module on the import path) or ``path/to/file.py:Name`` (a
+#: file; a relative path is anchored at the architecture file's folder when the file is loaded)
+_CODE = r"(?:[A-Za-z_][\w.]*|[^:\s][^:]*\.py):[A-Za-z_]\w*"
+
+
+def _anchored(value: str, info: ValidationInfo) -> str:
+    """A ``file.py:Name`` reference made absolute against the loading context's ``base_dir`` (the
+    architecture file's folder); module references and remote code are left as they are."""
+    file, sep, attr = value.rpartition(":")
+    if not sep or not file.endswith(".py") or value.startswith(REMOTE_CODE):
+        return value
+    base = (info.context or {}).get("base_dir")
+    path = Path(file).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    return f"{os.path.normpath(path)}:{attr}"
+
+
+CodeRef = Annotated[
+    str,
+    Field(pattern=rf"^{_CODE}$", description="a Python object as 'module:Name' or 'path/to/file.py:Name'"),
+    AfterValidator(_anchored),
+]
+"""A Python object as ``module:Name`` or ``path/to/file.py:Name``."""
 TaskCodeRef = Annotated[
     str,
     Field(
-        pattern=r"^([A-Za-z_][\w.]*:[A-Za-z_]\w*|zenoh://[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*)$",
-        description="a Python object as 'module:Name', or remote code as 'zenoh://<key>'",
+        pattern=rf"^({_CODE}|zenoh://[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*)$",
+        description="a Python object as 'module:Name' or 'path/to/file.py:Name', or remote code as 'zenoh://<key>'",
     ),
+    AfterValidator(_anchored),
 ]
-"""A task's code: ``module:Name``, or ``zenoh://<key>`` for code served by a co-simulation node."""
+"""A task's code: ``module:Name``, ``path/to/file.py:Name``, or ``zenoh://<key>`` for code served
+by a co-simulation node."""
+
+
+def _anchored_dir(value: str, info: ValidationInfo) -> str:
+    """A ``python_path`` entry made absolute against the loading context's ``base_dir``."""
+    base = (info.context or {}).get("base_dir")
+    path = Path(value).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    return os.path.normpath(path)
+
+
+#: a folder added to the import path of the run's code (relative: to the architecture file's folder)
+CodeDir = Annotated[str, Field(min_length=1, max_length=4096), AfterValidator(_anchored_dir)]
 
 
 class Model(BaseModel):

@@ -18,7 +18,7 @@ from typing import Any
 
 from simpy.events import Timeout
 
-from ..config import Architecture, build_plant
+from ..config import Architecture, build_plant, model_loader
 from ..errors import PeerError
 from ..kernel.plantrt import PlantRT, build_plant_rt
 from ..plant_contracts import PlantModel
@@ -44,7 +44,7 @@ class RemotePlant:
         self.env = env
         self.spec = model.plant
         self.model: PlantModel
-        self.model, _ = build_plant(model.plant)  # for the metrics and the plots only
+        self.model, _ = build_plant(model.plant, model_loader(model))  # for the metrics and the plots only
         self.end = end
         self.link = link
         self.rows: list[dict[str, Any]] = []

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..config import Architecture, ExecCode
+from ..config import Architecture, ExecCode, model_loader
 from ..contracts import call_code, split_timed
 from ..errors import PeerError
 from ..kernel.sim import instantiate
@@ -66,6 +66,7 @@ class TaskNode:
         if task not in names:
             raise ValueError(f"{model.name}: no task {task!r} (tasks: {', '.join(names)})")
         self.spec = model.task(task)
+        self.loader = model_loader(model)
         if self.spec.code is None or self.spec.code.startswith("zenoh://"):
             raise ValueError(f"task {task!r} has no Python code to serve in {model.name}")
         self.timed = isinstance(self.spec.execution_time, ExecCode)
@@ -75,7 +76,7 @@ class TaskNode:
     def start(self, hello: dict[str, Any]) -> dict[str, Any]:
         if hello.get("task") not in (None, self.spec.name):
             raise PeerError(f"this node serves task {self.spec.name!r}, not {hello.get('task')!r}")
-        self.code = instantiate(self.spec.code, self.spec.params)  # type: ignore[arg-type]
+        self.code = instantiate(self.spec.code, self.spec.params, self.loader)  # type: ignore[arg-type]
         self.t = -1
         return {"node": "task", "task": self.spec.name}
 

@@ -289,11 +289,11 @@ class PlantActuator:
 def build_plant_rt(env: Any, model: Architecture, seed: int, end: int) -> PlantRT:
     """The plant of ``model`` with its sensor and actuator devices, on ``env``'s clock (``env``
     may be None when nothing records on its own, as in a co-simulation plant node)."""
-    from ..config import build_plant
+    from ..config import build_plant, model_loader
     from .streams import stream
 
     assert model.plant is not None
-    plant_model, fns = build_plant(model.plant)
+    plant_model, fns = build_plant(model.plant, model_loader(model))
     p = PlantRT(env, model.plant, plant_model, end, model.allow_nonfinite)
     for d in model.devices:
         if d.sensor is not None:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from ..config import Architecture, resolve_code
+from ..config import Architecture, CodeLoader, model_loader, resolve_code
 from ..errors import PeerError, RunError, SimparcError
 from ..policy import SCHEDULERS
 from ..wiring import wiring
@@ -178,6 +178,7 @@ class Simulator:
         msg_by = {x.name: x for x in self.msgs}
         for q, qw in zip(self.irqs, w.interrupts):
             q.activates.extend(task_by[n] for n in qw.activates)
+        loader = model_loader(m)
         for t, tm, tw in zip(self.tasks, m.tasks, w.tasks):
             if tm.name in self._codes:
                 t.code = self._codes[tm.name]
@@ -185,7 +186,7 @@ class Simulator:
                 if tm.code.startswith("zenoh://"):
                     raise SimulationError(f"task {tm.name!r}: its code is remote ({tm.code}): run with --cosim zenoh")
                 try:
-                    t.code = instantiate(tm.code, tm.params)
+                    t.code = instantiate(tm.code, tm.params, loader)
                 except Exception as exc:  # the user's constructor: anything
                     raise SimulationError(f"task {tm.name!r}: {tm.code} could not be created: {type(exc).__name__}: {exc}") from None
             t.followers = [task_by[n] for n in tw.followers]
@@ -274,10 +275,10 @@ def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
                 out[f"{prefix}.{k}[{i}]"] = float(x)
 
 
-def instantiate(ref: str, params: Mapping[str, Any]) -> Callable[..., Any]:
+def instantiate(ref: str, params: Mapping[str, Any], loader: CodeLoader | None = None) -> Callable[..., Any]:
     """Task code: a class (instantiated with ``params``; its ``step`` or the instance is called)
-    or a function ``f(t, inputs)``."""
-    obj = resolve_code(ref)
+    or a function ``f(t, inputs)``; ``loader`` imports it (``config.model_loader(model)``)."""
+    obj = resolve_code(ref) if loader is None else loader.resolve(ref)
     if isinstance(obj, type):
         inst = obj(**params)
         return inst.step if hasattr(inst, "step") else inst
