@@ -3,10 +3,10 @@
 Every other kernel module uses SimPy's public API (``env.now``, ``Timeout``, ``ev.value``) and,
 where the hot path needs more, what this module hands out: the ``Wake`` event, ``event_queue``
 (to look at the earliest queued time), ``make_push`` (to queue a triggered event directly),
-``run_ahead`` (to advance the clock without a queue round trip) and ``schedule_late``. Only this
-module knows the names of the internals (``Environment._queue``, ``_now``, ``_eid``,
-``Event._ok``/``_value``) and the layout of a queue entry, ``(time, priority, eid, event)``; a
-SimPy upgrade that changes them is fixed here.
+``run_ahead`` / ``run_fused`` (to advance the clock without a queue round trip) and
+``schedule_late``. Only this module knows the names of the internals (``Environment._queue``,
+``_now``, ``_eid``, ``Event._ok``/``_value``) and the layout of a queue entry, ``(time,
+priority, eid, event)``; a SimPy upgrade that changes them is fixed here.
 
 The hot path binds what it needs once (``event_queue``, ``make_push`` in a component's
 constructor) instead of calling through a wrapper per event.
@@ -21,7 +21,7 @@ from typing import Any
 from simpy.core import Environment
 from simpy.events import NORMAL, Event
 
-__all__ = ["LATE", "Wake", "event_queue", "make_push", "new_wake", "run_ahead", "schedule_late"]
+__all__ = ["LATE", "Wake", "event_queue", "make_push", "new_wake", "run_ahead", "run_fused", "schedule_late"]
 
 #: SimPy priority after NORMAL: dispatch decisions come last at an instant
 LATE = 2
@@ -70,6 +70,13 @@ def run_ahead(env: Environment, wake: Callable[[int], int]) -> None:
     while t >= 0:
         env._now = t
         t = wake(t)
+
+
+def run_fused(env: Environment, loop: Callable[[int], int]) -> None:
+    """Call ``loop(now)``: it processes its owner's wake-ups itself, each earlier than every
+    queued event (what ``run_ahead`` does, in one call instead of one per wake-up), and
+    returns the time of the last one; the clock is left there, as after as many ``env.step()``."""
+    env._now = loop(env._now)
 
 
 def schedule_late(env: Environment, callback: Callable[[Event], None]) -> None:

@@ -32,7 +32,8 @@ from heapq import heappop, heappush, heapreplace
 from typing import TYPE_CHECKING, Any
 
 from ..policy import SCHEDULERS
-from .clock import Wake, event_queue, make_push, new_wake, run_ahead
+from .clock import Wake, event_queue, make_push, new_wake, run_ahead, run_fused
+from .record import JOB_SPLIT
 
 if TYPE_CHECKING:
     from .services import IrqLine, Kernel
@@ -87,13 +88,20 @@ class CpuRT:
         self._job_pack = kernel.jobs.pack
         self._queue = event_queue(env)
         self._push = make_push(env)
+        #: a closed CPU (``use_plain``): its own fused loop, jobs as tuples (see ``_run_plain``)
+        self.plain = False
+        self._cur: tuple | None = None  # plain: the current job's entry (its fields 4-6 stale)
+        self._rem = 0  # plain: the current job's remaining work, start and split (live)
+        self._start = -1
+        self._split = False
 
     # ------------------------------------------------------------------ inputs
 
     def add_periodic(self, source: Any, order: int, first: int) -> None:
         """Put a periodic source in the release calendar; ``source.periodic(now, k)`` is called
-        at each of its instants and returns the next one (or -1)."""
-        heappush(self.calendar, (first, order, 0, source))
+        at each of its instants and returns the next one (or -1). On a plain CPU the entry
+        carries the task's ``plain_spec()`` instead."""
+        heappush(self.calendar, (first, order, 0, source.plain_spec() if self.plain else source))
 
     def add(self, job: Job) -> None:
         """A job is released on this CPU."""
@@ -330,10 +338,135 @@ class CpuRT:
             dirty.clear()
         return self._decide(now, True)
 
+    # ------------------------------------------------------------------ plain CPUs
+
+    def use_plain(self) -> None:
+        """Run this CPU on its fused loop (``_run_plain``). Only for a CPU that nothing but its
+        own calendar ever gives work: no interrupt line, a keyed heap (not round robin), and
+        only periodic tasks that no other component releases, with no code, inputs, outputs,
+        LET or miss policy. Called by the simulator before the tasks start."""
+        self.plain = True
+        self._wake_cb = self._on_wake_plain
+
+    def _on_wake_plain(self, ev: Wake) -> None:
+        self._spare = ev
+        if ev.token == self.token:
+            run_fused(self.env, self._run_plain)
+
+    def _run_plain(self, now: int) -> int:
+        """The wake-ups of a plain CPU from ``now`` on, in one loop, while each is earlier than
+        every queued event; the time of the last one processed.
+
+        The same decisions as ``_wake`` and ``_decide`` (completion, the calendar's releases
+        due, then the choice), fused: a job is a tuple ``(key0, release, task index, job
+        index, remaining, start, split, task)`` (its first four fields are its key, unique, so
+        heap comparisons never reach the rest); the running job's remaining work, start and
+        split live in locals. Its decision needs no same-instant deferral: nothing else
+        changes this CPU's state. Every dispatch is a context switch (no ISR ever interrupts
+        a job here, so a dispatched job is never the last one that ran)."""
+        cal = self.calendar
+        ready = self.ready
+        queue = self._queue
+        seg_write = self._seg_write
+        seg_pack = self._seg_pack
+        job_write = self._job_write
+        job_pack = self._job_pack
+        cpu = self.index
+        cs = self.cs
+        preemptive = self.preemptive
+        end = self.kernel.end
+        cur = self._cur
+        rem = self._rem
+        start = self._start
+        split = self._split
+        since = self.since
+        done_at = self.done_at
+        switches = self.switches
+        preemptions = self.preemptions
+        while True:
+            if done_at == now:  # the running job completes
+                if split:
+                    seg_write(seg_pack(cpu, 0, cur[2], cur[3], since, now))
+                    job_write(job_pack(cur[2], cur[3], cur[1], start, now, JOB_SPLIT))
+                else:
+                    job_write(job_pack(cur[2], cur[3], cur[1], start, now, 0))
+                cur = None
+                done_at = -1
+            if cal and cal[0][0] == now:  # releases due now
+                while True:
+                    _, order, k, spec = cal[0]
+                    ti, key0, rd, fixed, draw, period, offset, jitter, task = spec
+                    heappush(
+                        ready,
+                        (key0 if rd < 0 else now + rd, now, ti, k, fixed if fixed > 0 else draw(), -1, False, task),
+                    )
+                    nxt = offset + (k + 1) * period
+                    if nxt < end:
+                        if jitter is not None:
+                            nxt += jitter()
+                            if nxt < now:
+                                nxt = now
+                    if nxt < end:
+                        heapreplace(cal, (nxt, order, k + 1, spec))
+                    else:
+                        heappop(cal)
+                    task.count = k + 1
+                    if not cal or cal[0][0] != now:
+                        break
+            if ready and (cur is None or (preemptive and ready[0] < cur)):
+                if cur is not None:  # preempted
+                    elapsed = now - since
+                    if elapsed:
+                        rem -= elapsed
+                        split = True
+                        seg_write(seg_pack(cpu, 0, cur[2], cur[3], since, now))
+                    heappush(ready, (cur[0], cur[1], cur[2], cur[3], rem, start, split, cur[7]))
+                    preemptions += 1
+                cur = heappop(ready)
+                rem = cur[4] + cs
+                start = cur[5]
+                if start < 0:
+                    start = now
+                split = cur[6]
+                switches += 1
+                since = now
+                done_at = now + rem
+            t = done_at
+            if cal:
+                c0 = cal[0][0]
+                if t < 0 or c0 < t:
+                    t = c0
+            if t >= 0 and queue and t < queue[0][0]:
+                now = t
+                continue
+            break
+        self._cur = cur
+        self._rem = rem
+        self._start = start
+        self._split = split
+        self.since = since
+        self.done_at = done_at
+        self.switches = switches
+        self.preemptions = preemptions
+        self.token = token = self.token + 1
+        self.wake_at = t
+        if t >= 0:
+            ev = self._spare
+            if ev is None:
+                ev = new_wake()
+            else:
+                self._spare = None
+            ev.callbacks = [self._wake_cb]
+            ev.token = token
+            self._push(t, ev)
+        return now
+
     # ------------------------------------------------------------------ end of run
 
     def close(self, end: int) -> list[Job]:
         """Account the running item up to ``end``; the jobs left unfinished."""
+        if self.plain:
+            return self._close_plain(end)
         if self.running is not None:
             self._account(end)
             self.running = None
@@ -342,3 +475,17 @@ class CpuRT:
             left.append(self.current)
         left.extend(j for j in (self.ready if self.rr else (e[1] for e in self.ready)) if not j.aborted)
         return left
+
+    def _close_plain(self, end: int) -> list[Job]:
+        entries = list(self.ready)
+        cur = self._cur
+        if cur is not None:
+            rem, split = self._rem, self._split
+            elapsed = end - self.since
+            if elapsed:
+                rem -= elapsed
+                split = True
+                self._seg_write(self._seg_pack(self.index, 0, cur[2], cur[3], self.since, end))
+            entries.insert(0, (*cur[:4], rem, self._start, split, cur[7]))
+            self._cur = None
+        return [task.job_of(k, rel, rem, start, split) for _, rel, _, k, rem, start, split, task in entries]

@@ -211,6 +211,26 @@ class Simulator:
             t.read_at_start = t.needs_read and not t.let
             if t.policy == "abort":
                 t.cpu.aborts = True
+        self._plain_cpus()
+
+    def _plain_cpus(self) -> None:
+        """Put on their fused loop (``CpuRT.use_plain``) the CPUs that only their own calendar
+        gives work: no interrupt line, a keyed ready heap, and only periodic tasks that no other
+        component releases and that read, run and publish nothing (no code, inputs, outputs,
+        chains, LET or miss policy)."""
+        released = {id(t) for q in self.irqs for t in q.activates}
+        released |= {id(t) for x in self.msgs for t in x.triggers}
+        released |= {id(f) for t in self.tasks for f in t.followers}
+        busy = {id(q.cpu) for q in self.irqs}
+        for c in self.cpus:
+            if type(c) is not CpuRT or c.policy.runtime != "heap" or c.policy.key not in ("priority", "deadline") or id(c) in busy:
+                continue
+            mine = [t for t in self.tasks if t.cpu is c]
+            if all(
+                t.period is not None and id(t) not in released and not (t.special or t.after_done or t.needs_read or t.sampler.from_code)
+                for t in mine
+            ):
+                c.use_plain()
 
     def _probe(self) -> dict[str, Any]:
         """Signals recorded beside the plant state: sensor readings and task outputs."""

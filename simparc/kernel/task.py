@@ -142,6 +142,31 @@ class TaskRT:
             self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=4096).tolist()[::-1]
         return self._jbuf.pop()
 
+    def plain_spec(self) -> tuple:
+        """What a plain CPU's fused loop needs of this task at each release (``CpuRT._run_plain``):
+        (index, key0, rd, fixed, draw, period, offset, jitter, task). A job's key starts with
+        ``key0`` (the rank; on EDF without a deadline, ``NO_DEADLINE``) when ``rd`` is -1, else
+        with its release plus ``rd``; its work is ``fixed`` when > 0, else ``draw()``; ``jitter``
+        draws a release's delay (None: none)."""
+        rd = self.rel_deadline
+        if self.edf:
+            key0, rd = (NO_DEADLINE, -1) if rd is None else (0, rd)
+        else:
+            key0, rd = self.rank, -1
+        fixed = self.sampler.fixed
+        jitter = self._jitter_draw if self.jitter_rng is not None else None
+        return (self.index, key0, rd, fixed or 0, self.sampler.draw, self.period, self.offset, jitter, self)
+
+    def job_of(self, k: int, release: int, remaining: int, start: int, split: bool) -> Job:
+        """Job ``k`` of this task as a ``Job`` (a plain CPU keeps its jobs as tuples and hands
+        over those left unfinished this way)."""
+        rd = self.rel_deadline
+        d = release + rd if rd is not None else NO_DEADLINE
+        job = Job(self, k, release, d, remaining, (d if self.edf else self.rank, release, self.index, k))
+        job.start = start
+        job.split = split
+        return job
+
     def periodic(self, now: int, k: int) -> int:
         """Release job ``k`` of a periodic task now; the time of the next release, or -1."""
         end = self.kernel.end
