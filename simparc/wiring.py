@@ -26,9 +26,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from .config import Architecture
+from .config import Architecture, Memory, Message
 
-__all__ = ["DeviceWiring", "InterruptWiring", "MessageWiring", "TaskWiring", "Wiring", "message_priority", "wiring"]
+__all__ = ["DeviceWiring", "InterruptWiring", "MessageWiring", "TaskWiring", "Wiring", "message_priority", "shared_memory", "wiring"]
 
 #: what releases a task besides its period: (kind, name), kind "interrupt", "message" or "task"
 Source = tuple[str, str]
@@ -88,7 +88,7 @@ class MessageWiring:
     index: int
     sender: str
     receiver: str
-    #: the bus carrying it (None: delivered at once, shared memory)
+    #: the bus carrying it (None: on one CPU, or through a memory the two CPUs share)
     bus: str | None
     #: the interrupt its delivery raises at the receiver
     irq: str | None
@@ -96,6 +96,10 @@ class MessageWiring:
     priority: int
     #: the tasks its delivery releases (their ``trigger`` names it), in task order
     triggers: tuple[str, ...]
+    #: the shared memory carrying a bus-less message between two CPUs (None: on one CPU or a bus)
+    memory: str | None = None
+    #: a bus-less message's delivery delay (ns): its memory's latency, 0 on one CPU
+    latency: int = 0
 
 
 @dataclass(frozen=True)
@@ -162,6 +166,20 @@ class Wiring:
         return {t.name: t.rank for t in self.tasks}
 
 
+def shared_memory(model: Architecture, message: Message, cpu_of: Mapping[str, str] | None = None) -> Memory | None:
+    """The memory a bus-less message between tasks on two CPUs goes through: the first declared
+    that both CPUs share (``None``: it has a bus, its tasks share a CPU, or no memory links them;
+    validation refuses the last). ``cpu_of``: each task's CPU, when the caller has it."""
+    if message.bus is not None or not model.memory:
+        return None
+    if cpu_of is None:
+        cpu_of = {t.name: t.cpu for t in model.tasks}
+    a, b = cpu_of.get(message.from_), cpu_of.get(message.to)
+    if a is None or b is None or a == b:
+        return None
+    return next((m for m in model.memory if a in m.cpus and b in m.cpus), None)
+
+
 def message_priority(priority: int | None, index: int) -> int:
     """A message's effective arbitration priority: explicit, else its declaration index."""
     return priority if priority is not None else index
@@ -189,6 +207,7 @@ def wiring(model: Architecture) -> Wiring:
     irq_names = {q.name for q in irqs}
     msg_names = {x.name for x in msgs}
     ranks = _ranks(model)
+    cpu_of = {t.name: t.cpu for t in tasks}
 
     def triggered_by(name: str) -> tuple[str, ...]:
         return tuple(t.name for t in tasks if t.trigger == name)
@@ -244,6 +263,8 @@ def wiring(model: Architecture) -> Wiring:
             irq=x.irq,
             priority=message_priority(x.priority, i),
             triggers=triggered_by(x.name),
+            memory=mem.name if (mem := shared_memory(model, x, cpu_of)) is not None else None,
+            latency=mem.latency if mem is not None else 0,
         )
         for i, x in enumerate(msgs)
     )

@@ -466,11 +466,12 @@ def systems(draw):
         msgs.append(f"  - {{name: m2, from: r1, to: r2, bus: net, size: {draw(st.integers(1, 16))} B}}")
         tasks.append("  - {name: f2, cpu: c0, trigger: r2, wcet: 100 us, deadline: 20 ms}")
     msgs.append(f"  - {{name: m3, from: p10, to: p20, bus: net, size: {draw(st.integers(1, 16))} B}}")
-    msgs.append("  - {name: m4, from: p20, to: p00, size: 4 B}")
+    msgs.append("  - {name: m4, from: p20, to: p00, size: 4 B}")  # through the shared memory
+    latency = draw(st.integers(0, 50))
     return (
         f"duration: 300 ms\nseed: {seed}\ncpus:\n"
         + "\n".join(cpus)
-        + f"\nbuses:\n  - {bus}\ntasks:\n"
+        + f"\nbuses:\n  - {bus}\nmemory:\n  - {{name: shm, cpus: [c0, c1, c2], latency: {latency} us}}\ntasks:\n"
         + "\n".join(tasks)
         + "\nmessages:\n"
         + "\n".join(msgs)
@@ -555,6 +556,7 @@ def test_isr_triggered_task_inherits_the_isr_response_minus_its_handler():
     text = """
     duration: 200 ms
     cpus: [{name: c, scheduler: fixed_priority}, {name: d, scheduler: fixed_priority}]
+    memory: [{name: shm, cpus: [c, d]}]
     interrupts: [{name: rx, cpu: d, handler: 100 us, activates: [h]}]
     tasks:
       - {name: p, cpu: c, period: 10 ms, wcet: 1 ms, jitter: 2 ms}
@@ -581,6 +583,7 @@ def test_overloaded_cycle_and_cycle_without_periodic_source_say_why():
             """
             duration: 10 ms
             cpus: [{name: c0, scheduler: fixed_priority}, {name: c1, scheduler: fixed_priority}]
+            memory: [{name: shm, cpus: [c0, c1]}]
             tasks:
               - {name: x, cpu: c0, trigger: my, wcet: 1 ms, deadline: 10 ms}
               - {name: y, cpu: c1, trigger: mx, wcet: 1 ms, deadline: 10 ms}

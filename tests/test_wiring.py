@@ -17,6 +17,8 @@ cpus:
   - {name: b, scheduler: fixed_priority}
 buses:
   - {name: can0, kind: can, bandwidth: 500 kbit/s}
+memory:
+  - {name: dpram, cpus: [a, b], latency: 3 us}
 devices:
   - {name: s1, kind: sensor, period: 10 ms, irq: rx}
   - {name: s2, kind: sensor, latency: 1 ms}
@@ -53,6 +55,8 @@ def test_structure() -> None:
     assert w.interrupt("tick").activates == ("t4",) and w.interrupt("tick").messages == ("m3",)
     assert w.interrupt("rx").devices == ("s1",)
     assert w.message("m1").triggers == ("t3",)
+    assert (w.message("m1").memory, w.message("m1").latency) == (None, 0)  # on a bus
+    assert (w.message("m3").memory, w.message("m3").latency) == ("dpram", 3000)  # a -> b, no bus
     assert [x.priority for x in w.messages] == [0, 9, 2]
     assert message_priority(None, 4) == 4 and message_priority(7, 4) == 7
     assert w.device("s1").feeds == ("t1",) and w.device("act").writers == ("t1",)

@@ -193,9 +193,10 @@ class _Holistic:
         )
 
     def _l_min(self, x: Message) -> int:
-        """Best-case latency of a message (every frame sent at once, no wait)."""
+        """Best-case latency of a message (every frame sent at once, no wait); a bus-less one's is
+        its memory's latency (0 on one CPU)."""
         if x.bus is None:
-            return 0
+            return self.wiring.message(x.name).latency
         bus = self.bus_by[x.bus]
         frames = sum(self.frames[x.name])
         if bus.kind == "switched":
@@ -333,7 +334,8 @@ class _Holistic:
         for x in live_msgs:
             if x.bus is None:
                 a = self.act[("message", x.name)]
-                out[("message", x.name)] = a if isinstance(a, str) else Response(0, a.j)
+                lat = self.l_min[x.name]  # the memory's latency: a constant delay, no jitter added
+                out[("message", x.name)] = a if isinstance(a, str) else Response(lat, lat + a.j)
         for bus in m.buses:
             on = [x for x in live_msgs if x.bus == bus.name]
             out.update(BUS_KINDS[bus.kind].analyse(self, bus, on))

@@ -31,6 +31,7 @@ from .schema import (
     ExecNormal,
     ExecUniform,
     Interrupt,
+    Memory,
     Message,
     Task,
 )
@@ -51,7 +52,7 @@ __all__ = [
 ]
 
 #: the sections whose items have a name, in the order they are checked
-SECTIONS = ("cpus", "buses", "devices", "interrupts", "tasks", "messages", "chains")
+SECTIONS = ("cpus", "buses", "memory", "devices", "interrupts", "tasks", "messages", "chains")
 
 Path_ = tuple[str | int, ...]
 
@@ -84,6 +85,13 @@ class Context:
         self.interrupt_by: dict[str, Interrupt] = {n: m.interrupts[i] for n, i in self.names["interrupts"].items()}
         #: buses by name (the last one declared, when a name is repeated)
         self.bus_by: dict[str, Bus] = {b.name: b for b in m.buses}
+        #: the first memory shared by each pair of CPUs
+        self.memory_of: dict[frozenset[str], Memory] = {}
+        for mem in m.memory:
+            for a in mem.cpus:
+                for b in mem.cpus:
+                    if a != b:
+                        self.memory_of.setdefault(frozenset((a, b)), mem)
         self.actuators: set[str] = {d.name for d in m.devices if d.kind == "actuator"}
         #: tasks an interrupt activates
         self.activated: set[str] = {t for irq in m.interrupts for t in irq.activates if t in self.names["tasks"]}
@@ -111,6 +119,10 @@ class Context:
             return False
         return True
 
+    def memory_between(self, a: str, b: str) -> Memory | None:
+        """The first memory declared that CPUs ``a`` and ``b`` share (``None``: none)."""
+        return self.memory_of.get(frozenset((a, b)))
+
     def longest_slots(self, bus: Bus) -> dict[str, int]:
         """The longest slot of each cpu in ``bus``'s TDMA table."""
         out = self._slots.get(bus.name)
@@ -135,6 +147,17 @@ def check_names(ctx: Context) -> None:
             if n in owner:
                 ctx.bad((section, i, "name"), f"name {n!r} is used by both {owner[n]} and {section}; triggers could not tell them apart")
             owner.setdefault(n, section)
+
+
+def check_memory(ctx: Context) -> None:
+    """A memory's cpus exist and are distinct."""
+    for i, mem in enumerate(ctx.m.memory):
+        seen: set[str] = set()
+        for j, c in enumerate(mem.cpus):
+            ctx.ref(("memory", i, "cpus", j), c, "cpus")
+            if c in seen:
+                ctx.bad(("memory", i, "cpus", j), f"cpu {c!r} is listed twice")
+            seen.add(c)
 
 
 def check_interrupts(ctx: Context) -> None:
@@ -330,8 +353,11 @@ def check_buses(ctx: Context) -> None:
         for key, owners in BUS_OPTIONS.items():
             if key not in kind.keys and getattr(b, key) != Bus.model_fields[key].default:
                 ctx.bad(("buses", i, key), f"applies to {_owners(owners)} buses only")
+        for j, c in enumerate(b.cpus or ()):
+            ctx.ref(("buses", i, "cpus", j), c, "cpus")
         for j, s in enumerate(b.slots):
-            ctx.ref(("buses", i, "slots", j, "owner"), s.owner, "cpus")
+            if ctx.ref(("buses", i, "slots", j, "owner"), s.owner, "cpus") and b.cpus is not None and s.owner not in b.cpus:
+                ctx.bad(("buses", i, "slots", j, "owner"), f"cpu {s.owner!r} is not on bus {b.name!r} (its cpus: {', '.join(b.cpus)})")
         for path, message in kind.check(b, ("buses", i), cpus):
             ctx.bad(path, message)
 
@@ -351,6 +377,20 @@ def check_messages(ctx: Context) -> None:
             if irq_cpu != ctx.cpu_of.get(msg.to):
                 ctx.bad(p + ("irq",), f"interrupt {msg.irq!r} is on cpu {irq_cpu!r}, but the receiver runs on {ctx.cpu_of.get(msg.to)!r}")
         bus = ctx.bus_by.get(msg.bus) if msg.bus else None
+        ends = [(key, ctx.cpu_of[name]) for key, name, ok in (("from", msg.from_, ok_from), ("to", msg.to, ok_to)) if ok]
+        if bus is not None and bus.cpus is not None:
+            for key, cpu in ends:
+                if cpu not in bus.cpus:
+                    ctx.bad(
+                        p + (key,),
+                        f"task {getattr(msg, 'from_' if key == 'from' else 'to')!r} runs on cpu {cpu!r}, which is not on bus {bus.name!r} (its cpus: {', '.join(bus.cpus)})",
+                    )
+        if msg.bus is None and len(ends) == 2 and ends[0][1] != ends[1][1] and ctx.memory_between(ends[0][1], ends[1][1]) is None:
+            a, b = ends[0][1], ends[1][1]
+            ctx.bad(
+                p + ("bus",),
+                f"{msg.from_!r} (cpu {a!r}) and {msg.to!r} (cpu {b!r}) are on different CPUs: give the message a bus, or declare a memory shared by {a!r} and {b!r}",
+            )
         if bus is None:
             continue
         if msg.size <= 0:
@@ -396,6 +436,7 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     """Every check that needs more than one field: names, references, consistency."""
     ctx = Context(m, data, lines)
     check_names(ctx)
+    check_memory(ctx)
     check_interrupts(ctx)
     check_devices(ctx)
     check_python_path(ctx)

@@ -40,6 +40,7 @@ __all__ = [
     "Integrator",
     "Interrupt",
     "Mailbox",
+    "Memory",
     "Message",
     "PlantSpec",
     "Slot",
@@ -132,6 +133,16 @@ class Bus(Model):
     slots: tuple[Slot, ...] = ()
     switch_delay: NonNegativeDuration = 0
     loss: Annotated[float, Field(ge=0, lt=1, description="probability that a message is lost")] = 0.0
+    cpus: tuple[str, ...] | None = Field(None, description="the CPUs attached to the bus (default: every CPU)")
+
+
+class Memory(Model):
+    """Memory shared by CPUs (a dual-port RAM, a VME board): a message between tasks on two of
+    its CPUs without a ``bus`` is delivered through it, ``latency`` after it is sent."""
+
+    name: Name
+    cpus: Annotated[tuple[str, ...], Field(min_length=2, description="the CPUs that share it")]
+    latency: NonNegativeDuration = Field(0, description="from a write to the data readable by the other CPUs")
 
 
 class Device(Model):
@@ -243,7 +254,9 @@ class Message(Model):
     name: Name
     from_: str = Field(alias="from")
     to: str
-    bus: str | None = Field(None, description="none: delivered instantly (shared memory)")
+    bus: str | None = Field(
+        None, description="none: on one CPU, delivered at once; between CPUs, through a memory they share (its latency)"
+    )
     size: SizeBits = 0
     priority: Priority | None = Field(None, description="arbitration priority / CAN identifier; lower wins (default: declaration order)")
     mailbox: Mailbox = Mailbox()
@@ -289,6 +302,7 @@ class Architecture(Model):
     seed: Annotated[int, Field(ge=0, le=2**63 - 1, description="the run seed: a non-negative integer")] = 0
     cpus: Annotated[tuple[Cpu, ...], Field(min_length=1)]
     buses: tuple[Bus, ...] = ()
+    memory: tuple[Memory, ...] = Field((), description="memories shared by CPUs (bus-less messages between them)")
     devices: tuple[Device, ...] = ()
     interrupts: tuple[Interrupt, ...] = ()
     tasks: tuple[Task, ...] = ()

@@ -100,6 +100,8 @@ class MessageRT:
         #: the tasks a delivery releases (set by the simulator from the wiring)
         self.triggers: list[Activated] = []
         self.loss = 0.0
+        #: a bus-less message's delivery delay (ns): the latency of the memory between two CPUs
+        self.latency = 0
         self.rng: Any = None
         self.sent = 0
         self.lost = 0
@@ -113,7 +115,7 @@ class MessageRT:
         tx = Transmission(self, seq, value, origins, now)
         if self.bus is None:
             tx.first_start = now
-            self.deliver(tx, now)
+            self.arrive(tx, self.latency)
             return
         if self.loss and self.rng.random() < self.loss:
             self.lost += 1

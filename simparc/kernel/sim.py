@@ -168,6 +168,7 @@ class Simulator:
                 xw.priority,
                 Mailbox(x.mailbox.kind, x.mailbox.capacity),
             )
+            rt.latency = xw.latency
             if xw.irq:
                 rt.irq = irq_by[xw.irq]
             rt.triggers = [task_by[n] for n in xw.triggers]
