@@ -111,7 +111,10 @@ def allocate(tau: tuple[float, float, float], x_fore: float, x_aft: float) -> tu
 
 class Hydrodynamics:
     """The vehicle's rigid-body and hydrodynamic model, without environment: the plant's and
-    also a model-based controller's (feedback linearisation) view of the vehicle."""
+    also a model-based controller's (feedback linearisation) view of the vehicle.
+
+    The coefficients ``p`` are read once, at construction: the methods use constants derived
+    from them (the inverse mass matrix, the bias coefficients)."""
 
     def __init__(self, params: Mapping[str, float] | None = None):
         p = {k: v for k, (_, v) in PARAMS.items()}
@@ -121,11 +124,28 @@ class Hydrodynamics:
         det = m11 * m33 - m13 * m13
         # inverse of M = [[m11, 0, m13], [0, m22, 0], [m13, 0, m33]]
         self._mi = (m33 / det, -m13 / det, 1.0 / p["m22"], m11 / det)
+        self._mass = (m11, m13, p["m22"], m33)
+        #: the constants of ``bias``, in the order it unpacks them
+        self._bias_k = (
+            m11,
+            m13,
+            p["m22"],
+            -p["m22"],
+            p["d_u0"],
+            -p["d_u_exp"],
+            p["d_uu"],
+            p["d_w"],
+            p["d_ww"],
+            p["d_wu"],
+            p["d_q"],
+            p["d_qq"],
+            p["restoring"],
+        )
 
     def mass_times(self, a: tuple[float, float, float]) -> tuple[float, float, float]:
-        """M a."""
-        p = self.p
-        return p["m11"] * a[0] + p["m13"] * a[2], p["m22"] * a[1], p["m13"] * a[0] + p["m33"] * a[2]
+        """M a (the paper's eq. 32 and 36)."""
+        m11, m13, m22, m33 = self._mass
+        return m11 * a[0] + m13 * a[2], m22 * a[1], m13 * a[0] + m33 * a[2]
 
     def mass_solve(self, r: tuple[float, float, float]) -> tuple[float, float, float]:
         """M⁻¹ r."""
@@ -133,17 +153,17 @@ class Hydrodynamics:
         return a * r[0] + b * r[2], c * r[1], b * r[0] + d * r[2]
 
     def bias(self, theta: float, ur: float, wr: float, q: float) -> tuple[float, float, float]:
-        """C(ν) ν + D(ν) ν + g(η) at relative velocity (ur, wr, q) and pitch θ."""
-        p = self.p
-        m11, m13, m22 = p["m11"], p["m13"], p["m22"]
+        """C(ν) ν + D(ν) ν + g(η) at relative velocity (ur, wr, q) and pitch θ (eq. 32, 36)."""
+        m11, m13, m22, nm22, du0, ndexp, duu, dw, dww, dwu, dq, dqq, rest = self._bias_k
+        mq = m11 * ur + m13 * q
         c1 = m22 * wr * q
-        c2 = -(m11 * ur + m13 * q) * q
-        c3 = -m22 * wr * ur + (m11 * ur + m13 * q) * wr
+        c2 = -mq * q
+        c3 = nm22 * wr * ur + mq * wr
         au, aw, aq = abs(ur), abs(wr), abs(q)
-        d1 = (p["d_u0"] * math.exp(-p["d_u_exp"] * au) + p["d_uu"] * au) * ur
-        d2 = (p["d_w"] + p["d_ww"] * aw + p["d_wu"] * au) * wr
-        d3 = (p["d_q"] + p["d_qq"] * aq) * q
-        return c1 + d1, c2 + d2, c3 + d3 + p["restoring"] * math.sin(theta)
+        d1 = (du0 * math.exp(ndexp * au) + duu * au) * ur
+        d2 = (dw + dww * aw + dwu * au) * wr
+        d3 = (dq + dqq * aq) * q
+        return c1 + d1, c2 + d2, c3 + d3 + rest * math.sin(theta)
 
 
 class TorpedoAUV3DOF(Hydrodynamics):
@@ -172,6 +192,11 @@ class TorpedoAUV3DOF(Hydrodynamics):
         z_bottom = -1e6 + below
         z0 = z_bottom - init["altitude"] - p["radius"]
         self._initial = [x0, z0, init["pitch"], init["surge"], init["heave"], init["pitch_rate"]]
+        self._thrusters = (p["x_fore"], p["x_aft"])
+        self._make_dynamics()
+        if type(self).derivatives is not TorpedoAUV3DOF.derivatives and type(self).rk4_step is TorpedoAUV3DOF.rk4_step:
+            # a subclass with dynamics of its own: the fused step would integrate these ones
+            self.rk4_step = None  # type: ignore[assignment]
 
     # ------------------------------------------------------------------ configuration
 
@@ -277,17 +302,95 @@ class TorpedoAUV3DOF(Hydrodynamics):
         return list(self._initial)
 
     def derivatives(self, t: float, s: list[float], f: list[float]) -> list[float]:
-        """ds/dt for thrusts f = (axial, vert_fore, vert_aft) held constant."""
-        p = self.p
-        _, _, th, u, w, q = s
-        ct, st = math.cos(th), math.sin(th)
+        """ds/dt for thrusts f = (axial, vert_fore, vert_aft) held constant: the kinematics
+        η̇ = J(η) ν and ν̇ = M⁻¹ (τ − C(ν) ν − D(ν) ν − g(η)) of eq. 32, τ = B f."""
+        x_fore, x_aft = self._thrusters
+        dx, dz, du, dw, dq = self._accel(s[2], s[3], s[4], s[5], f[0], f[1] + f[2], -(x_fore * f[1] + x_aft * f[2]))
+        return [dx, dz, s[5], du, dw, dq]
+
+    def rk4_step(self, t: float, s: list[float], dt: float, f0: list[float], fm: list[float], f1: list[float]) -> list[float]:
+        """One classical Runge-Kutta 4 step of ``derivatives`` from ``t`` to ``t + dt``, the
+        thrusts f0 at t, fm at t + dt/2 and f1 at t + dt, fused: the same floating-point
+        operations as the four ``derivatives`` calls and the combination
+        s + dt/6 (k1 + 2 (k2 + k3) + k4), on floats in local variables (the position x, z,
+        which no derivative depends on, is combined only at the end)."""
+        return self._rk4(s, dt, f0, fm, f1)
+
+    def _make_dynamics(self) -> None:
+        """Bind ``_accel`` (η̇ and ν̇ of eq. 32 from θ, ν and τ) and ``_rk4`` (the fused step)
+        as closures over the model's constants."""
+        a_, b_, c_, d_ = self._mi
+        m11, m13, m22, nm22, du0, ndexp, duu, dw_, dww, dwu, dq_, dqq, rest = self._bias_k
         cx, cz = self.current
-        # relative velocity: the body-frame current subtracted (the paper's Γ_p)
-        ur = u - (cx * ct - cz * st)
-        wr = w - (cx * st + cz * ct)
-        b1, b2, b3 = self.bias(th, ur, wr, q)
-        du, dw, dq = self.mass_solve((f[0] - b1, f[1] + f[2] - b2, -(p["x_fore"] * f[1] + p["x_aft"] * f[2]) - b3))
-        return [u * ct + w * st, -u * st + w * ct, q, du, dw, dq]
+        x_fore, x_aft = self._thrusters
+        # without a current the relative velocity is ν itself: u - (0 cos θ - 0 sin θ) is u
+        # exactly (the subtracted zero is +0) whenever cos θ >= 0; else the general formula
+        still = cx == 0.0 and cz == 0.0 and math.copysign(1.0, cx) > 0 and math.copysign(1.0, cz) > 0
+        cos, sin, exp = math.cos, math.sin, math.exp
+
+        def accel(th: float, u: float, w: float, q: float, X: float, Z: float, M: float) -> tuple[float, float, float, float, float]:
+            # (ẋ, ż, u̇, ẇ, q̇) for generalised forces τ = (X, Z, M); θ̇ = q
+            ct = cos(th)
+            st = sin(th)
+            if still and ct >= 0.0:
+                ur = u
+                wr = w
+            else:
+                # relative velocity: the body-frame current subtracted (the paper's Γ_p)
+                ur = u - (cx * ct - cz * st)
+                wr = w - (cx * st + cz * ct)
+            # C(ν) ν + D(ν) ν + g(η), as in Hydrodynamics.bias
+            mq = m11 * ur + m13 * q
+            au = abs(ur)
+            r0 = X - (m22 * wr * q + (du0 * exp(ndexp * au) + duu * au) * ur)
+            r1 = Z - (-mq * q + (dw_ + dww * abs(wr) + dwu * au) * wr)
+            r2 = M - (nm22 * wr * ur + mq * wr + (dq_ + dqq * abs(q)) * q + rest * st)
+            # M⁻¹ (τ − bias)
+            return u * ct + w * st, -u * st + w * ct, a_ * r0 + b_ * r2, c_ * r1, b_ * r0 + d_ * r2
+
+        def rk4(s: list[float], dt: float, f0: list[float], fm: list[float], f1: list[float]) -> list[float]:
+            x, z, th, u, w, q = s
+            half = dt / 2
+            X0 = f0[0]
+            Z0 = f0[1] + f0[2]
+            M0 = -(x_fore * f0[1] + x_aft * f0[2])
+            if fm is f0 and f1 is f0:
+                Xm, Zm, Mm, X1, Z1, M1 = X0, Z0, M0, X0, Z0, M0
+            else:
+                Xm = fm[0]
+                Zm = fm[1] + fm[2]
+                Mm = -(x_fore * fm[1] + x_aft * fm[2])
+                X1 = f1[0]
+                Z1 = f1[1] + f1[2]
+                M1 = -(x_fore * f1[1] + x_aft * f1[2])
+            ax, az, au, aw, aq = accel(th, u, w, q, X0, Z0, M0)
+            th2 = th + half * q
+            u2 = u + half * au
+            w2 = w + half * aw
+            q2 = q + half * aq
+            bx, bz, bu, bw, bq = accel(th2, u2, w2, q2, Xm, Zm, Mm)
+            th3 = th + half * q2
+            u3 = u + half * bu
+            w3 = w + half * bw
+            q3 = q + half * bq
+            cx_, cz_, cu, cw, cq = accel(th3, u3, w3, q3, Xm, Zm, Mm)
+            th4 = th + dt * q3
+            u4 = u + dt * cu
+            w4 = w + dt * cw
+            q4 = q + dt * cq
+            dx, dz, du, dw, dq = accel(th4, u4, w4, q4, X1, Z1, M1)
+            sixth = dt / 6
+            return [
+                x + sixth * (ax + 2.0 * (bx + cx_) + dx),
+                z + sixth * (az + 2.0 * (bz + cz_) + dz),
+                th + sixth * (q + 2.0 * (q2 + q3) + q4),
+                u + sixth * (au + 2.0 * (bu + cu) + du),
+                w + sixth * (aw + 2.0 * (bw + cw) + dw),
+                q + sixth * (aq + 2.0 * (bq + cq) + dq),
+            ]
+
+        self._accel = accel
+        self._rk4 = rk4
 
     # ------------------------------------------------------------------ environment queries
 

@@ -18,6 +18,7 @@ a seeded profile of lines, arcs, edges and corners
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -45,7 +46,14 @@ def _plain(value: Any, dimension: str) -> float:
 
 
 class Seabed:
-    """A polyline bottom profile with ray casting and vertical distance queries."""
+    """A polyline bottom profile with ray casting and vertical distance queries.
+
+    The queries run once per sensor sample and per recorded row, on a few segments each: the
+    segments are kept as float tuples sorted by their smallest x, with the running maximum of
+    their largest x, so that two bisections give the segments overlapping an x-interval, and
+    each query computes in plain floats exactly what the vectorised formulas
+    (``_raycast_arrays``, ``_seg_seg_distance``, used for non-finite queries) compute on every
+    segment. The points are read at construction."""
 
     def __init__(self, points: np.ndarray, kinds: list[str] | None = None):
         pts = np.asarray(points, dtype=float)
@@ -59,6 +67,23 @@ class Seabed:
         self.xmax = np.maximum(self.a[:, 0], self.b[:, 0])
         #: per polyline segment: "line" or "arc" (what the profile's segment was)
         self.kinds = list(kinds) if kinds is not None else ["line"] * len(self.a)
+        # the index: (xmin, xmax, zmin, zmax, ax, az, bx, bz, abx, abz) by increasing xmin
+        segs = []
+        for (ax, az), (bx, bz), (abx, abz) in zip(self.a.tolist(), self.b.tolist(), self.ab.tolist()):
+            segs.append((min(ax, bx), max(ax, bx), min(az, bz), max(az, bz), ax, az, bx, bz, abx, abz))
+        segs.sort(key=lambda s: s[0])
+        self._segs = segs
+        self._xmins = [s[0] for s in segs]
+        run = -math.inf
+        self._xmax_run = []  # max of xmax over segs[: i + 1]: non-decreasing
+        for s in segs:
+            run = max(run, s[1])
+            self._xmax_run.append(run)
+
+    def _window(self, lo: float, hi: float) -> tuple[int, int]:
+        """Indices [i, j) of ``_segs`` holding every segment that overlaps [lo, hi] in x (and
+        maybe others, to skip by their xmax when the profile folds back)."""
+        return bisect_left(self._xmax_run, lo), bisect_right(self._xmins, hi)
 
     # ------------------------------------------------------------------ construction
 
@@ -187,12 +212,36 @@ class Seabed:
         hit within ``max_range``; ``None`` when nothing is hit."""
         ex = px + dx * max_range
         lo, hi = (px, ex) if px <= ex else (ex, px)
+        check = lo + hi + pz + dz + max_range
+        if check - check != 0:  # NaN or inf: the vectorised formulas say what that gives
+            return self._raycast_arrays(px, pz, dx, dz, max_range)
+        i, j = self._window(lo, hi)
+        best = None
+        # p + t d = a + s ab  ->  t = cross(a - p, ab) / cross(d, ab), s = cross(a - p, d) / cross(d, ab)
+        for _, xmax, _, _, ax, az, _, _, abx, abz in self._segs[i:j]:
+            if xmax < lo:
+                continue
+            den = dx * abz - dz * abx
+            if not abs(den) > 1e-12:
+                continue
+            apx = ax - px
+            apz = az - pz
+            s = (apx * dz - apz * dx) / den
+            if s >= -1e-12 and s <= 1 + 1e-12:
+                t = (apx * abz - apz * abx) / den
+                if t >= 0 and t <= max_range and (best is None or t < best):
+                    best = t
+        return None if best is None else float(best)
+
+    def _raycast_arrays(self, px: float, pz: float, dx: float, dz: float, max_range: float) -> float | None:
+        """``raycast`` on the numpy arrays, every overlapping segment at once."""
+        ex = px + dx * max_range
+        lo, hi = (px, ex) if px <= ex else (ex, px)
         cand = np.nonzero((self.xmax >= lo) & (self.xmin <= hi))[0]
         if cand.size == 0:
             return None
         a = self.a[cand]
         ab = self.ab[cand]
-        # p + t d = a + s ab  ->  t = cross(a - p, ab) / cross(d, ab), s = cross(a - p, d) / cross(d, ab)
         den = dx * ab[:, 1] - dz * ab[:, 0]
         apx = a[:, 0] - px
         apz = a[:, 1] - pz
@@ -210,18 +259,98 @@ class Seabed:
 
     def distance_to_segment(self, p: tuple[float, float], q: tuple[float, float]) -> float:
         """Smallest distance between the segment p-q (a hull axis) and the profile, negative
-        when the segment crosses the profile."""
+        when the segment crosses the profile.
+
+        The segments under the hull (overlapping it in x) first, which a crossing must be; then,
+        within the best distance d so far (in x, then by bounding boxes), the others: a segment
+        whose box is farther than d cannot be nearer."""
         px, pz = p
         qx, qz = q
-        cand = np.arange(len(self.a))
-        a = self.a[cand]
-        b = self.b[cand]
-        d = _seg_seg_distance(np.array([px, pz]), np.array([qx, qz]), a, b)
+        check = px + pz + qx + qz
+        if check - check != 0:  # NaN or inf
+            return self._distance_arrays(p, q)
+        lo, hi = (px, qx) if px <= qx else (qx, px)
+        zlo, zhi = (pz, qz) if pz <= qz else (qz, pz)
+        segs = self._segs
+        best = math.inf
+        i, j = self._window(lo, hi)
+        for k in range(i, j):
+            seg = segs[k]
+            if seg[1] >= lo:
+                d = _seg_seg(px, pz, qx, qz, seg)
+                if d < best:
+                    best = d
+                    if d < 0:
+                        return -1.0
+        # rounding slack on the bound (the distances are computed to ~1e-16 of the coordinates)
+        slack = 1e-6 + 1e-12 * (abs(px) + abs(pz) + abs(qx) + abs(qz))
+        reach = best + slack
+        i2, j2 = self._window(lo - reach, hi + reach)
+        for k in range(i2, j2):
+            seg = segs[k]
+            xmin, xmax, zmin, zmax = seg[0], seg[1], seg[2], seg[3]
+            if i <= k < j and xmax >= lo:
+                continue  # done above
+            gx = lo - xmax if xmax < lo else xmin - hi if xmin > hi else 0.0
+            gz = zlo - zmax if zmax < zlo else zmin - zhi if zmin > zhi else 0.0
+            reach = best + slack
+            if gx * gx + gz * gz > reach * reach:
+                continue
+            d = _seg_seg(px, pz, qx, qz, seg)
+            if d < best:
+                best = d
+        return float(best)
+
+    def _distance_arrays(self, p: tuple[float, float], q: tuple[float, float]) -> float:
+        """``distance_to_segment`` on the numpy arrays, every segment at once."""
+        d = _seg_seg_distance(np.array([p[0], p[1]]), np.array([q[0], q[1]]), self.a, self.b)
         return float(d.min())
 
     @property
     def x_range(self) -> tuple[float, float]:
         return float(self.points[:, 0].min()), float(self.points[:, 0].max())
+
+
+def _point_seg(px: float, pz: float, s0x: float, s0z: float, s1x: float, s1z: float) -> float:
+    """Distance from the point p to the segment s0-s1 (``_seg_seg_distance``'s point_seg, on floats)."""
+    dx = s1x - s0x
+    dz = s1z - s0z
+    L2 = dx * dx + dz * dz
+    if L2 < 1e-18:
+        L2 = 1e-18
+    t = ((px - s0x) * dx + (pz - s0z) * dz) / L2
+    if t < 0.0:
+        t = 0.0
+    elif t > 1.0:
+        t = 1.0
+    ex = px - (s0x + t * dx)
+    ez = pz - (s0z + t * dz)
+    return math.sqrt(ex * ex + ez * ez)
+
+
+def _seg_seg(px: float, pz: float, qx: float, qz: float, seg: tuple[float, ...]) -> float:
+    """Distance from the segment p-q to one indexed profile segment, -1 when they cross
+    (``_seg_seg_distance`` for one segment, the same operations on floats)."""
+    ax, az, bx, bz = seg[4], seg[5], seg[6], seg[7]
+    rx = qx - px
+    rz = qz - pz
+    sx = bx - ax
+    sz = bz - az
+    den = rx * sz - rz * sx
+    if abs(den) > 1e-12:
+        apx = ax - px
+        apz = az - pz
+        t = (apx * sz - apz * sx) / den
+        if 0 <= t <= 1:
+            u = (apx * rz - apz * rx) / den
+            if 0 <= u <= 1:
+                return -1.0
+    return min(
+        _point_seg(px, pz, ax, az, bx, bz),
+        _point_seg(qx, qz, ax, az, bx, bz),
+        _point_seg(ax, az, px, pz, qx, qz),
+        _point_seg(bx, bz, px, pz, qx, qz),
+    )
 
 
 def _seg_seg_distance(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ __all__ = [
     "PlantMetricSettings",
     "PlantModel",
     "PlantOutputs",
+    "PlantRK4Step",
     "PlantSensors",
     "Quantity",
     "SensorFunction",
@@ -63,7 +64,8 @@ class PlantModel(Protocol):
     ``clearance`` (``PlantClearance``: collision detection), ``outputs`` (``PlantOutputs``:
     recorded signals beside the state), ``check_metrics`` (``PlantMetricSettings``: the
     ``plant.metrics`` settings checked), ``control_metrics`` (``PlantControlMetrics``: the
-    run's control metrics) and ``figures`` (``PlantFigures``: the plots).
+    run's control metrics), ``figures`` (``PlantFigures``: the plots) and ``rk4_step``
+    (``PlantRK4Step``: a fused integration step).
     """
 
     STATE: Sequence[str]
@@ -110,6 +112,21 @@ class PlantOutputs(Protocol):
 
     def outputs(self, s: list[float]) -> dict[str, float]:
         """Named signals of the state ``s``."""
+        ...
+
+
+@runtime_checkable
+class PlantRK4Step(Protocol):
+    """Optional: one classical RK4 step of ``derivatives``, fused (no per-stage lists, no
+    per-call lookups), which the host's ``rk4`` integrator calls instead of its own step. It
+    must perform the host's operations, k1 = f(t, s, u0), k2 = f(t + dt/2, s + dt/2 k1, um),
+    k3 = f(t + dt/2, s + dt/2 k2, um), k4 = f(t + dt, s + dt k3, u1),
+    s + dt/6 (k1 + 2 (k2 + k3) + k4), so that results do not depend on which is used; the
+    ``solve_ivp`` integrator always calls ``derivatives``. A model may set it to ``None``."""
+
+    def rk4_step(self, t: float, s: list[float], dt: float, u0: list[float], um: list[float], u1: list[float]) -> list[float]:
+        """The state at ``t + dt`` from ``s`` at ``t``, the inputs ``u0`` at t, ``um`` at
+        t + dt/2 and ``u1`` at t + dt."""
         ...
 
 

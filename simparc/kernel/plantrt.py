@@ -46,6 +46,8 @@ class PlantRT:
         self.spec = spec
         self.model = model
         self.f = model.derivatives
+        #: the model's fused RK4 step (``PlantRK4Step``), used instead of four ``derivatives`` calls
+        self._rk4_step: Callable[..., list[float]] | None = getattr(model, "rk4_step", None)
         self.n = len(model.STATE)
         self.inputs_names = tuple(model.INPUTS)
         self.s = list(model.initial_state())
@@ -106,17 +108,21 @@ class PlantRT:
             # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step
             decay = [math.exp(-half / T) if T else 0.0 for T in self.tau]
             u1 = list(act0)
+        fused = self._rk4_step
         t = t0
         for _ in range(steps):
             if lag:
                 u0 = u1
                 um = [c + (a - c) * g for c, a, g in zip(cmd, u0, decay)]
                 u1 = [c + (a - c) * g for c, a, g in zip(cmd, um, decay)]
-            k1 = f(t, y, u0)
-            k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], um)
-            k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], um)
-            k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)], u1)
-            y = [a + sixth * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
+            if fused is not None:
+                y = fused(t, y, dt, u0, um, u1)
+            else:
+                k1 = f(t, y, u0)
+                k2 = f(t + half, [a + half * b for a, b in zip(y, k1)], um)
+                k3 = f(t + half, [a + half * b for a, b in zip(y, k2)], um)
+                k4 = f(t + dt, [a + dt * b for a, b in zip(y, k3)], u1)
+                y = [a + sixth * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(y, k1, k2, k3, k4)]
             t += dt
         self.integration_steps += steps
         return y
@@ -129,7 +135,7 @@ class PlantRT:
             return
         t0, t1 = self.t / 1e9, t_ns / 1e9
         y0 = self.s
-        act0 = list(self.act)
+        act0 = self.act  # replaced below, never changed in place before
         try:
             y1 = self._integrate(y0, t0, t1, act0)
             total = sum(y1)
