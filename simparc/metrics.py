@@ -147,6 +147,11 @@ def summarize(r: RunTables) -> dict[str, Any]:
     if "ideal" in r.extra:
         out["ideal"] = r.extra["ideal"]
     notes: list[str] = []
+    if m.plant is not None and r.timeseries is not None:
+        for spec in m.plant.signal_metrics:
+            lost = [s for s in (spec.signal, spec.reference) if isinstance(s, str) and s not in r.timeseries]
+            if lost:
+                notes.append(f"plant.metrics {spec.name or spec.signal!r}: no signal {lost[0]!r} was recorded; its metrics are null")
     out = finite_document(out, "", notes)
     out["warnings"] = list(r.warnings) + overruns + notes
     return out

@@ -125,7 +125,12 @@ def control_metrics(model: Any, ts: Columns, spec: Any, collided_at: int | None,
     out: dict[str, Any] = {}
     fn = getattr(model, "control_metrics", None)
     if fn is not None and ts["t"].size:  # a run stopped at t = 0 recorded nothing to measure
-        out.update(fn(ts, spec.metrics, plant_quantity, spec.record / 1e9))
+        out.update(fn(ts, spec.model_metrics, plant_quantity, spec.record / 1e9))
+    if spec.signal_metrics:
+        from .signal_metrics import signal_metrics
+
+        by_signal, _ = signal_metrics(ts, spec.signal_metrics)
+        out.update(by_signal)
     out["collided"] = collided_at is not None
     out["collision_time"] = None if collided_at is None else collided_at / 1e9
     out["min_clearance"] = None if not np.isfinite(min_clearance) else float(min_clearance)

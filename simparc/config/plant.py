@@ -5,12 +5,14 @@ from __future__ import annotations
 
 from typing import Any
 
+from pydantic import ValidationError
+
 from ..errors import Issue
 from ..units import parse_quantity
 from ..yamlio import Lines, locate
 from .code import CodeLoader, model_loader, resolve_code
 from .issues import suggest
-from .schema import Architecture, PlantSpec
+from .schema import FMU_MODEL, Architecture, PlantSpec, SignalMetric
 
 __all__ = ["build_plant", "check_plant", "plant_quantity"]
 
@@ -36,6 +38,8 @@ def plant_quantity(value: Any, dimension: str) -> float:
 def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any, dict[str, Any]]:
     """Instantiate the plant model and its sensor functions (``ValueError((path), msg)`` on a
     bad parameter, the path relative to ``plant``); ``loader`` imports its code (``model_loader(model)``)."""
+    if spec.fmu is not None:
+        return _build_fmu_plant(spec)
     cls = resolve_code(spec.model) if loader is None else loader.resolve(spec.model)
     try:
         model = cls.from_config(spec.params, spec.initial, plant_quantity)
@@ -58,6 +62,46 @@ def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any,
     return model, sensors
 
 
+def _build_fmu_plant(spec: PlantSpec) -> tuple[Any, dict[str, Any]]:
+    """The FMU plant of ``plant.fmu`` (``simparc.fmu``), instantiated and initialized, and its
+    sensor functions."""
+    from ..fmu import open_fmu_plant
+
+    model = open_fmu_plant(
+        spec.fmu,
+        interface=spec.interface,
+        inputs=spec.inputs,
+        outputs=spec.outputs,
+        parameters=spec.parameters,
+        initial=spec.initial,
+        max_step=spec.integrator.step / 1e9,
+    )
+    sensors = {}
+    for name, sspec in spec.sensors.items():
+        try:
+            sensors[name] = model.sensor(sspec, plant_quantity)
+        except ValueError as exc:
+            model.close()
+            path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
+            raise ValueError(("sensors", name, *path), msg) from None
+    return model, sensors
+
+
+def _plant_kind_key(spec: PlantSpec) -> tuple[str, str] | None:
+    """A key that does not suit the plant's kind (FMU keys without ``fmu``, a model's with it):
+    the key and the message."""
+    if spec.fmu is None:
+        for key in ("interface", "inputs", "outputs", "parameters"):
+            if getattr(spec, key):
+                return key, f"{key!r} is a key of an FMU plant (plant.fmu); a model class takes params and initial"
+        return None
+    if spec.model != FMU_MODEL:
+        return "model", "give either a model class (model) or an FMU (fmu), not both"
+    if spec.params:
+        return "params", "an FMU plant takes 'parameters' (FMU variables -> values), not params"
+    return None
+
+
 def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     """The plant section against its model, and devices against the plant."""
     issues: list[Issue] = []
@@ -66,8 +110,13 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
         issues.append(locate(lines, data, path, msg))
 
     plant_inputs: tuple[str, ...] = ()
+    outputs: list[str] = []
     sensors: dict[str, Any] = {}
     if m.plant is not None:
+        wrong = _plant_kind_key(m.plant)
+        if wrong is not None:
+            bad(("plant", wrong[0]), wrong[1])
+            return issues
         try:
             loader = model_loader(m)
             cls = loader.resolve(m.plant.model)
@@ -86,10 +135,14 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                 f"would record {rows:,} timeseries rows (duration / record); at most {MAX_ROWS:,}: use a coarser record",
             )
         try:
-            _, sensors = build_plant(m.plant, loader)
-            if hasattr(cls, "check_metrics") and m.plant.metrics:
+            model, sensors = build_plant(m.plant, loader)
+            outputs = _output_names(model)
+            if m.plant.fmu is not None:  # an FMU's states and inputs are its instance's
+                cls, plant_inputs = model, tuple(model.INPUTS)
+                model.close()
+            if hasattr(cls, "check_metrics") and m.plant.model_metrics:
                 try:
-                    cls.check_metrics(m.plant.metrics, plant_quantity)
+                    cls.check_metrics(m.plant.model_metrics, plant_quantity)
                 except ValueError as exc:
                     path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
                     raise ValueError(("metrics", *path), msg) from None
@@ -109,4 +162,55 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
                 break
             if inp not in plant_inputs:
                 bad(("devices", i, "inputs", j), f"the plant has no input {inp!r}; its inputs are {', '.join(plant_inputs)}")
+    if m.plant is not None:
+        _check_signal_metrics(m, [*cls.STATE, *cls.INPUTS, *outputs], bad)
     return issues
+
+
+def _output_names(model: Any) -> list[str]:
+    """The names of the signals a plant model's ``outputs`` records (none if it cannot say)."""
+    fn = getattr(model, "outputs", None)
+    if fn is None:
+        return []
+    try:
+        return [str(k) for k in fn(model.initial_state())]
+    except Exception:  # the model's own code: it may need a running state; the run will tell
+        return []
+
+
+def _check_signal_metrics(m: Architecture, recorded: list[str], bad: Any) -> None:
+    """The ``plant.metrics`` of named signals: valid entries naming a recorded signal (the plant's
+    states, inputs and outputs, a sensor device; a dotted name, a task's signal, is checked when
+    the run has recorded it)."""
+    assert m.plant is not None
+    raw = m.plant.metrics
+    base: tuple[str | int, ...] = ("plant", "metrics")
+    if isinstance(raw, dict) and "signals" in raw:
+        base += ("signals",)
+        items = raw["signals"]
+        if not isinstance(items, (list, tuple)):
+            bad(base, "expected a list of {signal, kind, reference, ...}")
+            return
+        specs = []
+        for i, item in enumerate(items):
+            try:
+                specs.append(SignalMetric.model_validate(item))
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                bad((*base, i, *err["loc"]), err["msg"].removeprefix("Value error, "))
+    else:
+        specs = list(m.plant.signal_metrics)
+    known = [*recorded, *(d.name for d in m.devices if d.kind == "sensor")]
+    names: set[str] = set()
+    for i, spec in enumerate(specs):
+        for key in ("signal", "reference"):
+            sig = getattr(spec, key)
+            if isinstance(sig, str) and "." not in sig and sig not in known:
+                bad(
+                    (*base, i, key),
+                    f"no signal {sig!r} is recorded (the plant's signals and sensors: {', '.join(known)})" + suggest(sig, known),
+                )
+        name = spec.name or spec.signal
+        if name in names:
+            bad((*base, i, "name"), f"two metrics are named {name!r}: give one a 'name'")
+        names.add(name)

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, create_model
+from pydantic import AfterValidator, Discriminator, Field, Tag, create_model, model_validator
 
 from ..policy import BUS_KINDS, SCHEDULERS
 from .types import (
@@ -23,6 +23,7 @@ from .types import (
     Rate,
     SizeBits,
     TaskCodeRef,
+    _anchored_dir,
 )
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "Memory",
     "Message",
     "PlantSpec",
+    "SignalMetric",
     "Slot",
     "Task",
 ]
@@ -282,16 +284,86 @@ class Integrator(Model):
     atol: Annotated[float, Field(gt=0)] = 1e-9
 
 
+class SignalMetric(Model):
+    """Control metrics of one recorded signal (``simparc.signal_metrics``): step figures as
+    python-control's ``step_info`` defines them and the error integrals, or (``tracking``) the
+    integrals, rms and max of the error to a reference signal."""
+
+    signal: Annotated[str, Field(min_length=1, max_length=200, description="a timeseries.csv column: a state, an input, a sensor, a task signal")]
+    kind: Literal["step", "tracking"] = "step"
+    reference: float | Annotated[str, Field(min_length=1, max_length=200)] = Field(
+        0.0, description="the value to reach (the signal's SI unit), or the name of another recorded signal"
+    )
+    start: NonNegativeDuration = Field(0, description="the step instant: metrics count from it")
+    settling: Annotated[float, Field(gt=0, lt=1, description="settling band, a fraction of the step (python-control: 0.02)")] = 0.02
+    rise: tuple[Annotated[float, Field(ge=0, le=1)], Annotated[float, Field(ge=0, le=1)]] = Field(
+        (0.1, 0.9), description="rise-time limits, fractions of the step"
+    )
+    name: Name | None = Field(None, description="the metrics' name in the summary (default: the signal)")
+
+    @model_validator(mode="after")
+    def _rise_order(self) -> SignalMetric:
+        if self.rise[0] >= self.rise[1]:
+            raise ValueError("rise: the lower limit must be below the upper one")
+        if self.kind == "step" and isinstance(self.reference, str):
+            raise ValueError("reference: a step's reference is a number (a signal reference is for kind: tracking)")
+        return self
+
+
+#: an FMU file (relative: to the architecture file's folder)
+FmuFile = Annotated[str, Field(min_length=1, max_length=4096), AfterValidator(_anchored_dir)]
+#: the ``model`` of an FMU plant (``simparc.fmu.FMU_MODEL``)
+FMU_MODEL = "simparc.fmu:FMUPlant"
+
+
 class PlantSpec(Model):
     """A continuous plant coupled to the devices, integrated lazily between I/O instants."""
 
-    model: CodeRef
+    model: CodeRef = Field(description="the model class, 'module:Name' or 'path/to/file.py:Name' (not with fmu)")
+    fmu: FmuFile | None = Field(None, description="an FMU (FMI 2.0 or 3.0) as the plant: its .fmu file (simparc[fmu])")
+    interface: Literal["co-simulation", "model-exchange"] | None = Field(
+        None, description="fmu: the interface used (default: co-simulation when the FMU has it)"
+    )
+    inputs: dict[str, str] | tuple[str, ...] | None = Field(
+        None, description="fmu: plant input name -> FMU input, or a list of FMU inputs (default: its real inputs)"
+    )
+    outputs: dict[str, str] | tuple[str, ...] | None = Field(
+        None, description="fmu: recorded name -> FMU variable, or a list of FMU variables (default: its real outputs)"
+    )
+    parameters: dict[str, Any] = Field(default_factory=dict, description="fmu: FMU parameter -> value (a unit is converted to the FMU's)")
     params: dict[str, Any] = Field(default_factory=dict, description="the model's parameters (its own schema)")
     initial: dict[str, Any] = Field(default_factory=dict, description="the model's initial values (its own schema)")
     sensors: dict[str, dict[str, Any]] = Field(default_factory=dict, description="named sensors: {kind: ..., model-specific keys}")
     integrator: Integrator = Integrator()
     record: PositiveDuration = Field(100_000_000, description="period of timeseries.csv rows")
-    metrics: dict[str, Any] = Field(default_factory=dict, description="settings of the model's control metrics")
+    metrics: Annotated[
+        Annotated[dict[str, Any], Tag("Mapping")] | Annotated[tuple[SignalMetric, ...], Tag("List")],
+        Discriminator(lambda v: "List" if isinstance(v, (list, tuple)) else "Mapping"),
+    ] = Field(
+        default_factory=dict,
+        description="settings of the model's control metrics (a mapping), or metrics of named signals (a list; in a mapping: its 'signals' key)",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fmu_model(cls, data: Any) -> Any:
+        """An FMU plant's model is the FMU adapter (``config.check_plant`` refuses both keys)."""
+        if isinstance(data, dict) and data.get("fmu") is not None and "model" not in data:
+            return {**data, "model": FMU_MODEL}
+        return data
+
+    @property
+    def model_metrics(self) -> dict[str, Any]:
+        """The settings of the model's own metrics (the mapping form, without ``signals``)."""
+        return {k: v for k, v in self.metrics.items() if k != "signals"} if isinstance(self.metrics, dict) else {}
+
+    @property
+    def signal_metrics(self) -> tuple[SignalMetric, ...]:
+        """The metrics of named signals (the list form, or the mapping's ``signals``; validated
+        when the file is loaded)."""
+        if isinstance(self.metrics, tuple):
+            return self.metrics
+        return tuple(SignalMetric.model_validate(x) for x in self.metrics.get("signals") or ())
 
 
 class Architecture(Model):
