@@ -30,6 +30,7 @@ __all__ = [
     "PlantOutputs",
     "PlantRK4Step",
     "PlantSensors",
+    "PlantStepper",
     "Quantity",
     "SensorFunction",
 ]
@@ -64,8 +65,9 @@ class PlantModel(Protocol):
     ``clearance`` (``PlantClearance``: collision detection), ``outputs`` (``PlantOutputs``:
     recorded signals beside the state), ``check_metrics`` (``PlantMetricSettings``: the
     ``plant.metrics`` settings checked), ``control_metrics`` (``PlantControlMetrics``: the
-    run's control metrics), ``figures`` (``PlantFigures``: the plots) and ``rk4_step``
-    (``PlantRK4Step``: a fused integration step).
+    run's control metrics), ``figures`` (``PlantFigures``: the plots), ``rk4_step``
+    (``PlantRK4Step``: a fused integration step) and ``step`` (``PlantStepper``: a model with
+    its own solver).
     """
 
     STATE: Sequence[str]
@@ -127,6 +129,18 @@ class PlantRK4Step(Protocol):
     def rk4_step(self, t: float, s: list[float], dt: float, u0: list[float], um: list[float], u1: list[float]) -> list[float]:
         """The state at ``t + dt`` from ``s`` at ``t``, the inputs ``u0`` at t, ``um`` at
         t + dt/2 and ``u1`` at t + dt."""
+        ...
+
+
+@runtime_checkable
+class PlantStepper(Protocol):
+    """Optional: a model with its own solver (a co-simulation FMU, ``simparc.fmu``). The host
+    calls ``step`` for every segment between I/O instants instead of integrating
+    ``derivatives`` (``plant.integrator`` then only bounds its sub-steps while inputs vary)."""
+
+    def step(self, t0: float, t1: float, s: list[float], inputs: Callable[[float], Sequence[float]]) -> list[float]:
+        """The state at ``t1`` (s) from ``s`` at ``t0``, with ``inputs(t)`` the inputs applied
+        at time ``t`` (held commands, through the actuators' lags)."""
         ...
 
 

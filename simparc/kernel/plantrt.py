@@ -55,6 +55,7 @@ class PlantRT:
         self.cmd = [0.0] * len(self.inputs_names)
         self.act = [0.0] * len(self.inputs_names)
         self.tau = [0.0] * len(self.inputs_names)  # lag time constants (s); 0: none
+        self._decays: dict[float, list[float]] = {}  # half step (s) -> e^(-half/T) per input
         self._has_lag = False
         self.h = spec.integrator.step / 1e9
         self.method = spec.integrator.method
@@ -83,6 +84,12 @@ class PlantRT:
     def _integrate(self, y: list[float], t0: float, t1: float, act0: Sequence[float]) -> list[float]:
         if t1 <= t0:
             return y
+        # a model with its own solver (a co-simulation FMU, ``simparc.fmu``) steps itself over
+        # the segment, given the inputs as a function of time (``plant_contracts.PlantStepper``)
+        stepper = getattr(self.model, "step", None)
+        if stepper is not None:
+            self.integration_steps += 1
+            return stepper(t0, t1, y, lambda t: self._inputs_at(act0, t0, t))
         f = self.f
         if self.method == "solve_ivp":
             from scipy.integrate import solve_ivp
@@ -105,8 +112,11 @@ class PlantRT:
         cmd = self.cmd
         u0 = um = u1 = cmd
         if lag:
-            # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step
-            decay = [math.exp(-half / T) if T else 0.0 for T in self.tau]
+            # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step (the
+            # segments between periodic I/O instants have a few lengths: computed once each)
+            decay = self._decays.get(half)
+            if decay is None:
+                decay = self._decays[half] = [math.exp(-half / T) if T else 0.0 for T in self.tau]
             u1 = list(act0)
         fused = self._rk4_step
         t = t0
@@ -278,6 +288,7 @@ class PlantActuator:
         for i in self.indices:
             plant.tau[i] = lag_s
         plant._has_lag = any(plant.tau)
+        plant._decays.clear()
 
     def apply(self, t_ns: int, value: Any) -> None:
         if value is None:
