@@ -134,7 +134,7 @@ def run(
     """Simulate FILE; write summary.json, jobs.csv, messages.csv, trace.json and plots.
 
     Exit status 2 for a mistake in the input or a fault of the task code or the plant during
-    the run, 3 when a co-simulation peer fails (for run-time faults what was simulated until
+    the run, 3 when a co-simulation peer or an FMU fails (for run-time faults what was simulated until
     then is written, marked incomplete in summary.json).
     """
     win = parse_window(window)
@@ -209,7 +209,7 @@ def run(
         peer = incomplete.get("kind", "peer") == "peer"  # else the reason names the instant itself
         when = f"run stopped at t = {incomplete['at']:.6f} s; " if peer else ""
         click.echo(f"error: {incomplete['reason']} ({when}outputs in {folder}/ are incomplete)", err=True)
-        sys.exit(EXIT_PEER if peer else EXIT_USER)
+        sys.exit(EXIT_PEER if peer or incomplete.get("kind") == "fmu" else EXIT_USER)
 
 
 @main.command()
