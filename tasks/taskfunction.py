@@ -20,14 +20,20 @@ from typing import Any
 from .features import Feature, Row, stack
 
 __all__ = [
+    "LAMBDA_SHAPES",
     "ContourFollowing",
     "CusumDetector",
+    "DedtEstimator",
     "JunctionPath",
+    "Line",
     "ObstacleAvoidance",
+    "SlopeBreak",
+    "SlopeTracker",
     "TaskValue",
     "control_law",
     "cost_function_combination",
     "hybrid",
+    "intersect",
     "lam",
     "switching_combination",
 ]
@@ -178,27 +184,40 @@ def cost_function_combination(
 # ---------------------------------------------------------------------------- switching
 
 
-def lam(u: float, tau: float) -> float:
-    """λ(u) = 1 − u³/τ³ on [0, τ] (eq. 22): 1 before the switch, 0 after it."""
+#: the shapes of the switching function λ: ``cubic`` is the paper's example (eq. 22), whose slope
+#: jumps from −3/τ to 0 at u = τ; ``quintic`` is 1 − (10 s³ − 15 s⁴ + 6 s⁵), s = u/τ, the C²
+#: function on the whole time axis that section 5.1 asks for (λ', λ'' are 0 at both ends)
+LAMBDA_SHAPES = ("cubic", "quintic")
+
+
+def lam(u: float, tau: float, shape: str = "cubic") -> float:
+    """λ(u), decreasing from λ(0) = 1 to λ(τ) = 0 (section 5.1): 1 − u³/τ³ for ``cubic``
+    (eq. 22), 1 − (10 s³ − 15 s⁴ + 6 s⁵), s = u/τ, for ``quintic``."""
     if u <= 0:
         return 1.0
     if u >= tau:
         return 0.0
-    return 1.0 - (u / tau) ** 3
+    s = u / tau
+    if shape == "quintic":
+        return 1.0 - s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    return 1.0 - s**3
 
 
-def dlam(u: float, tau: float) -> float:
-    """dλ/du."""
+def dlam(u: float, tau: float, shape: str = "cubic") -> float:
+    """dλ/du for the shape of ``lam``."""
     if u <= 0 or u >= tau:
         return 0.0
-    return -3.0 * u * u / tau**3
+    s = u / tau
+    if shape == "quintic":
+        return -30.0 * s * s * (1.0 - s) ** 2 / tau
+    return -3.0 * s * s / tau
 
 
-def switching_combination(a: TaskValue, b: TaskValue, u: float, tau: float) -> TaskValue:
+def switching_combination(a: TaskValue, b: TaskValue, u: float, tau: float, shape: str = "cubic") -> TaskValue:
     """e = λ(u) e¹ + (1 − λ(u)) e² (eq. 21, 25, 45) with J = λ J¹ + (1 − λ) J² (eq. 27) and the
     switch's own contribution λ̇ (e¹ − e²) to ∂e/∂t."""
-    L = lam(u, tau)
-    dL = dlam(u, tau)
+    L = lam(u, tau, shape)
+    dL = dlam(u, tau, shape)
     e = tuple(L * x + (1 - L) * y for x, y in zip(a.e, b.e))
     J = tuple(tuple(L * a.J[i][j] + (1 - L) * b.J[i][j] for j in range(2)) for i in range(2))
     dedt = tuple(L * x + (1 - L) * y + dL * (ea - eb) for x, y, ea, eb in zip(a.dedt, b.dedt, a.e, b.e))
@@ -210,10 +229,13 @@ class JunctionPath:
     """The circular junction path over an edge or a corner (eq. 41-44, 51-52).
 
     Radius R = y_d (tan β / tan(Δα/2) − 1) (eq. 41: R < 0 for an edge, Δα < 0; eq. 51: R > 0
-    for a corner), followed at u0 from the detection point A for T = |R| |Δα| / u0. The task
-    e² = k (z − z*(t), θ − θ*(t)) (eq. 44) with θ*(t) = θ_A + u0 t / R and the depth of the
-    circle through A tangent to the heading θ_A:
+    for a corner), followed at u0 from the point A for T = |R| |Δα| / u0 (the arc A-A' of
+    Figs. 10 and 14). The task e² = k (z − z*(t), θ − θ*(t)) (eq. 44) with θ*(t) = θ_A + u0 t / R
+    and the depth of the circle through A tangent to the heading θ_A:
     z*(t) = z_A − R (cos θ_A − cos θ*(t)) (the paper's z_A − R (1 − cos θ*) for θ_A = 0).
+    Before A (t < 0) and after A' (t > T) the reference runs on along the arc's tangents, so that
+    a switch centred on A or A' (u = t − t0 + τ/2, section 5.1) blends into a path that keeps
+    moving with the vehicle.
     """
 
     z_a: float
@@ -225,20 +247,36 @@ class JunctionPath:
 
     @staticmethod
     def radius_for(y_d: float, beta: float, d_alpha: float) -> float:
-        """R of eq. 41 / 51."""
+        """R of eq. 41 / 51: the arc tangent to both y_d offset lines of the break that starts
+        where the break is seen under the angle β (from the vertical at altitude y_d)."""
         return y_d * (math.tan(beta) / math.tan(d_alpha / 2) - 1.0)
+
+    @staticmethod
+    def start_distance(y_d: float, radius: float, d_alpha: float) -> float:
+        """How far before the break (along the first offset line) the arc of ``radius`` starts:
+        (y_d + R) tan(Δα/2), i.e. y_d tan β for the R of eq. 41 / 51 (negative: after it)."""
+        return (y_d + radius) * math.tan(d_alpha / 2)
 
     @property
     def duration(self) -> float:
+        """T = |R| |Δα| / u0, the time from A to A'."""
         return abs(self.radius * self.d_alpha) / self.u0
 
-    def value(self, t: float, z: float, theta: float) -> TaskValue:
-        tt = min(max(t, 0.0), self.duration)
+    def reference(self, t: float) -> tuple[float, float, float, float]:
+        """(z*, θ*, ż*, θ̇*) at time t from A (tangent lines before A and after A')."""
+        T = self.duration
+        tt = min(max(t, 0.0), T)
         th_star = self.theta_a + self.u0 * tt / self.radius
         z_star = self.z_a - self.radius * (math.cos(self.theta_a) - math.cos(th_star))
-        moving = 0.0 <= t <= self.duration
-        zdot_star = -self.u0 * math.sin(th_star) if moving else 0.0
-        thdot_star = self.u0 / self.radius if moving else 0.0
+        zdot_star = -self.u0 * math.sin(th_star)
+        # on the tangent lines: straight at the end heading, at u0
+        z_star += zdot_star * (t - tt)
+        thdot_star = self.u0 / self.radius if 0.0 <= t <= T else 0.0
+        return z_star, th_star, zdot_star, thdot_star
+
+    def value(self, t: float, z: float, theta: float) -> TaskValue:
+        """e², its Jacobian over (w, q) and ∂e²/∂t at time t from A, vehicle depth z, pitch θ."""
+        z_star, th_star, zdot_star, thdot_star = self.reference(t)
         e = (self.k * (z - z_star), self.k * (theta - th_star))
         # ż = −u sin θ + w cos θ, θ̇ = q: J over (w, q) and the surge's share in ∂e/∂t
         J = ((self.k * math.cos(theta), 0.0), (0.0, self.k))
@@ -278,3 +316,319 @@ class CusumDetector:
     def reset(self) -> None:
         self.g_pos = self.g_neg = 0.0
         self.n = self.zero_pos = self.zero_neg = 0
+
+
+# ---------------------------------------------------------------------------- estimation
+
+
+class DedtEstimator:
+    """The estimate ∂ê/∂t of eq. 35, after Santos & Chaumette (1992): the part of the measured
+    ė that the vehicle's own motion does not explain, ∂e/∂t = ė − Ĵ w, tracked by a Kalman
+    filter per component of e on the state (e, ∂e/∂t), a constant-velocity model driven by the
+    known input Ĵ w (w = the measured heave and pitch rates)::
+
+        e(k+1) = e(k) + Δt (Ĵ w(k) + d(k)),   d(k+1) = d(k) + ν(k),   y(k) = e(k) + ε(k)
+
+    For a contour-following task, d is the bottom's motion in the sensor frame: the range change
+    the held surge causes over a slope or a curve. ``noise`` is the standard deviation of ε (the
+    task's noise: k2 times the range noise), ``accel`` the intensity of ν (how fast ∂e/∂t may
+    change, units of e per s² per √Hz). A measurement further than ``gate`` standard deviations of
+    the innovation from its prediction (a range that jumps at an edge) restarts the filter on it,
+    with ∂e/∂t = 0.
+    """
+
+    def __init__(self, noise: float = 2.0, accel: float = 0.5, gate: float = 5.0):
+        self.noise = float(noise)
+        self.accel = float(accel)
+        self.gate = float(gate)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state: the next update starts again from its measurement."""
+        self.t: float | None = None
+        self.x: list[list[float]] = []  # per component: [e, d]
+        self.P: list[list[float]] = []  # per component: [p_ee, p_ed, p_dd]
+
+    def update(self, t: float, e: Sequence[float], Jw: Sequence[float]) -> Vec:
+        """Take the task's value ``e`` at time ``t`` and ``Jw`` = Ĵ w, its rate due to the vehicle's
+        measured motion; return the estimate of ∂e/∂t."""
+        r = self.noise**2
+        if self.t is None or len(self.x) != len(e) or t <= self.t:
+            if self.t is None or len(self.x) != len(e):
+                self.x = [[float(v), 0.0] for v in e]
+                self.P = [[r, 0.0, 1.0] for _ in e]
+                self.t = t
+            return tuple(x[1] for x in self.x)  # type: ignore[return-value]
+        dt = t - self.t
+        self.t = t
+        q = self.accel**2
+        for i, y in enumerate(e):
+            x, P = self.x[i], self.P[i]
+            # predict
+            e_p = x[0] + dt * (Jw[i] + x[1])
+            d_p = x[1]
+            pee = P[0] + 2 * dt * P[1] + dt * dt * P[2] + q * dt**3 / 3
+            ped = P[1] + dt * P[2] + q * dt * dt / 2
+            pdd = P[2] + q * dt
+            innov = y - e_p
+            s = pee + r
+            if innov * innov > self.gate**2 * s:
+                self.x[i] = [float(y), 0.0]
+                self.P[i] = [r, 0.0, 1.0]
+                continue
+            ke, kd = pee / s, ped / s
+            self.x[i] = [e_p + ke * innov, d_p + kd * innov]
+            self.P[i] = [(1 - ke) * pee, (1 - ke) * ped, pdd - kd * ped]
+        return tuple(x[1] for x in self.x)  # type: ignore[return-value]
+
+
+@dataclass
+class Line:
+    """A straight run of the bottom in the world frame (x forward, z down): a point and the
+    elevation angle α (positive: the bottom rises ahead), direction (cos α, −sin α)."""
+
+    x: float
+    z: float
+    alpha: float
+
+    @property
+    def direction(self) -> Vec:
+        return math.cos(self.alpha), -math.sin(self.alpha)
+
+    @property
+    def normal(self) -> Vec:
+        """The unit normal towards the water, (−sin α, −cos α)."""
+        return -math.sin(self.alpha), -math.cos(self.alpha)
+
+    def along(self, x: float, z: float) -> float:
+        """The coordinate of (x, z) along the line from its point."""
+        d = self.direction
+        return (x - self.x) * d[0] + (z - self.z) * d[1]
+
+    def height(self, x: float, z: float) -> float:
+        """The signed distance of (x, z) above the line (towards the water)."""
+        n = self.normal
+        return (x - self.x) * n[0] + (z - self.z) * n[1]
+
+    def ray_range(self, px: float, pz: float, dx: float, dz: float) -> float | None:
+        """The range along the unit ray (dx, dz) from (px, pz) to the line; None if the ray runs
+        away from it."""
+        n = self.normal
+        den = dx * n[0] + dz * n[1]
+        if den >= -1e-9:
+            return None
+        return self.height(px, pz) / -den
+
+    @staticmethod
+    def fit(points: Sequence[tuple[float, float]], ray: Vec) -> Line:
+        """The total-least-squares line through the impacts ``points`` of rays of (mean) unit
+        direction ``ray``, oriented forward: a ray going forward meets only a bottom that is
+        less steep than itself, so the line's direction has a positive component on the ray
+        turned by −90 deg."""
+        n = len(points)
+        mx = sum(p[0] for p in points) / n
+        mz = sum(p[1] for p in points) / n
+        sxx = sum((p[0] - mx) ** 2 for p in points)
+        szz = sum((p[1] - mz) ** 2 for p in points)
+        sxz = sum((p[0] - mx) * (p[1] - mz) for p in points)
+        phi = 0.5 * math.atan2(2 * sxz, sxx - szz)  # the direction of the largest spread
+        dx, dz = math.cos(phi), math.sin(phi)
+        if dx * ray[1] - dz * ray[0] < 0:
+            dx, dz = -dx, -dz
+        return Line(mx, mz, math.atan2(-dz, dx))
+
+
+def intersect(a: Line, b: Line) -> tuple[float, float] | None:
+    """The point where two lines cross (None if parallel)."""
+    da, db = a.direction, b.direction
+    den = da[0] * db[1] - da[1] * db[0]
+    if abs(den) < 1e-9:
+        return None
+    s = ((b.x - a.x) * db[1] - (b.z - a.z) * db[0]) / den
+    return a.x + s * da[0], a.z + s * da[1]
+
+
+@dataclass
+class SlopeBreak:
+    """A slope break located ahead: the point B, the bottom's line before it, and Δα (positive:
+    a corner, negative: an edge; None while the bottom beyond an edge is not seen yet — then
+    ``bound`` is the break it is at least, from the ray that passed over it)."""
+
+    x: float
+    z: float
+    before: Line
+    d_alpha: float | None
+    bound: float = 0.0
+    t: float = 0.0
+
+
+class SlopeTracker:
+    """Locates slope breaks ahead from the front ray (the remark after eq. 46: a CUSUM jump test
+    on the front range; Δα 'through geometrical reasoning' on the front ray's impacts).
+
+    The impacts of the front ray are placed in the world frame from the navigation (x, z, θ);
+    those since the last break are fitted by a line (the bottom ahead) once they span ``span``
+    metres (the last ``keep`` metres are kept). The residual of each new range against the range
+    to that line goes through a two-sided CUSUM (``drift``, ``threshold``, each residual clipped
+    to ±``clip``: a lost echo counts +``clip``). At an alarm, the impacts since the estimated
+    change are gathered until they span ``span`` metres (at most ``wait`` seconds); their line,
+    crossed with the line before, gives the break point B and Δα (the difference of the lines'
+    elevations). A break whose far side the ray does not meet (it passes over an edge) is
+    reported with Δα unknown and its bound, and completed when the ray has the bottom again.
+    """
+
+    def __init__(
+        self,
+        drift: float = 3.0,
+        threshold: float = 20.0,
+        clip: float = 8.0,
+        span: float = 12.0,
+        min_points: int = 10,
+        wait: float = 8.0,
+        keep: float = 40.0,
+        grazing: float = 10.0,
+        max_slope: float = 80.0,
+    ):
+        self.cusum = CusumDetector(drift, threshold)
+        self.grazing = math.radians(grazing)
+        self.max_slope = math.radians(max_slope)
+        self.clip = float(clip)
+        self.span = float(span)
+        self.min_points = int(min_points)
+        self.wait = float(wait)
+        self.keep = float(keep)
+        #: the impacts since the last break: (impact point, ray origin, ray direction)
+        self.points: list[tuple[tuple[float, float], tuple[float, float], Vec]] = []
+        self.line: Line | None = None
+        self.collecting: list[tuple[tuple[float, float], tuple[float, float], Vec]] | None = None
+        self.t_alarm = 0.0
+        self.ray: Vec = (0.0, 1.0)
+        self.sign = 0  # the last alarm's side: +1 ranges longer than the line's (an edge), -1 shorter
+        self.pending: SlopeBreak | None = None  # an edge whose far side is not seen yet
+
+    def _fit(self, points: Sequence[tuple[tuple[float, float], tuple[float, float], Vec]]) -> Line | None:
+        """The line of the impacts ``points`` ((impact, ray origin, ray) each) if there are
+        ``min_points`` of them, taken over ``span`` metres of the vehicle's travel."""
+        if len(points) < self.min_points:
+            return None
+        o0, o1 = points[0][1], points[-1][1]
+        if math.hypot(o1[0] - o0[0], o1[1] - o0[1]) < self.span:
+            return None
+        return self._line(points)
+
+    @staticmethod
+    def _line(points: Sequence[tuple[tuple[float, float], tuple[float, float], Vec]]) -> Line:
+        return Line.fit([p[0] for p in points], _mean_ray(points))
+
+    def _add(self, p: tuple[tuple[float, float], tuple[float, float], Vec]) -> None:
+        self.points.append(p)
+        line = self._fit(self.points)
+        if line is not None:
+            self.line = line
+            while len(self.points) > self.min_points and line.along(*self.points[-1][0]) - line.along(*self.points[0][0]) > self.keep:
+                self.points.pop(0)
+
+    def update(self, t: float, origin: tuple[float, float], ray: Vec, rng: float | None) -> SlopeBreak | None:
+        """Take one front range (``rng``, None: no echo) of the ray from ``origin`` along the unit
+        world direction ``ray``; return a break when one has just been located or completed."""
+        p = ((origin[0] + rng * ray[0], origin[1] + rng * ray[1]), origin, ray) if rng is not None else None
+        if self.collecting is not None:
+            if p is not None:
+                self.collecting.append(p)
+            else:
+                self.ray = ray
+            if self._fit(self.collecting) is not None or t - self.t_alarm >= self.wait:
+                return self._located(t)
+            return None
+        if self.line is None:
+            if p is not None:
+                self._add(p)
+                if self.pending is not None and self.line is not None:
+                    return self._complete()
+            return None
+        pred = self.line.ray_range(origin[0], origin[1], ray[0], ray[1])
+        if rng is None:
+            res = self.clip if pred is not None else 0.0  # no echo where the bottom was expected
+        elif pred is None:
+            res = -self.clip  # an echo where the line ahead gives none: the bottom rises
+        else:
+            res = max(-self.clip, min(self.clip, rng - pred))
+        alarm, back = self.cusum.update(res)
+        if alarm:
+            self.sign = alarm
+            keep = max(0, len(self.points) - max(back - 1, 0))
+            self.collecting = self.points[keep:] + ([p] if p is not None else [])
+            self.points = self.points[:keep]
+            self.t_alarm = t
+            self.ray = ray
+            return None
+        if p is not None:
+            self._add(p)
+        return None
+
+    def _located(self, t: float) -> SlopeBreak | None:
+        pts = self.collecting or []
+        self.collecting = None
+        self.cusum.reset()
+        before = self._fit(self.points) or self.line
+        after = self._fit(pts)
+        if before is None:
+            self.points, self.line = [], None
+            for q in pts:
+                self._add(q)
+            return None
+        ray = self.ray
+        if after is not None and len(pts) >= 2:
+            # impacts at grazing incidence (the ray nearly along the line) place no line: the
+            # bottom beyond is at least as steep as the ray
+            d = after.direction
+            mean_ray = _mean_ray(pts)
+            if abs(d[0] * mean_ray[1] - d[1] * mean_ray[0]) < math.sin(self.grazing):
+                after = None
+                pts = []
+                ray = mean_ray
+        if after is None and len(pts) < self.min_points // 2:
+            # the ray passed over an edge and finds (almost) nothing: B is at the last impact
+            last = self.points[-1][0] if self.points else (before.x, before.z)
+            bound = min(0.0, _wrap(math.atan2(-ray[1], ray[0]) - before.alpha))
+            if self.sign < 0:
+                self.points, self.line = list(pts), None
+                return None  # ranges shorter than the line's, yet nothing ahead: no edge
+            self.points, self.line = list(pts), None
+            self.pending = SlopeBreak(last[0], last[1], before, None, bound=bound, t=t)
+            return self.pending
+        if after is None:
+            # impacts, but not over ``span`` metres yet: use what they show if they are enough
+            if len(pts) < self.min_points:
+                self.points, self.line = list(pts), None
+                return None
+            after = self._line(pts)
+        self.points = list(pts)
+        self.line = after
+        b = intersect(before, after)
+        d_alpha = _wrap(after.alpha - before.alpha)
+        if b is None or d_alpha * self.sign > 0 or max(abs(before.alpha), abs(after.alpha)) > self.max_slope:
+            # a break against the side of the alarm (longer ranges over a corner, shorter over an
+            # edge) or a slope the bottom cannot have is an estimate gone wrong: no break
+            return None
+        return SlopeBreak(b[0], b[1], before, d_alpha, t=t)
+
+    def _complete(self) -> SlopeBreak | None:
+        brk = self.pending
+        self.pending = None
+        if brk is None or self.line is None:
+            return None
+        brk.d_alpha = _wrap(self.line.alpha - brk.before.alpha)
+        return brk
+
+
+def _mean_ray(points: Sequence[tuple[Any, Any, Vec]]) -> Vec:
+    n = len(points)
+    ux = sum(p[2][0] for p in points) / n
+    uz = sum(p[2][1] for p in points) / n
+    norm = math.hypot(ux, uz) or 1.0
+    return ux / norm, uz / norm
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi

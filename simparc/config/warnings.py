@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+from .code import resolve_code
 from .schema import Architecture
+from .types import REMOTE_CODE
 
 __all__ = ["warnings_for"]
 
@@ -28,8 +30,28 @@ def warnings_for(m: Architecture) -> list[str]:
         d = t.relative_deadline
         if d is not None and t.wcet > d:
             out.append(f"task {t.name!r}: wcet exceeds its deadline")
+    for t in m.tasks:
+        out += [f"task {t.name!r}: {w}" for w in _code_warnings(t.code, t.params)]
     raised = {d.irq for d in m.devices} | {x.irq for x in m.messages}
     for irq in m.interrupts:
         if irq.period is None and irq.name not in raised:
             out.append(f"interrupt {irq.name!r} is never raised (no period, no device or message raises it)")
     return out
+
+
+def _code_warnings(code: str | None, params: dict) -> list[str]:
+    """What a task code class says of its ``params`` through an optional static
+    ``param_warnings(params) -> list[str]`` (design constraints the values break, not errors)."""
+    if code is None or code.startswith(REMOTE_CODE):
+        return []
+    try:
+        obj = resolve_code(code)
+    except Exception:  # an import failure is reported by the checks as an error
+        return []
+    fn = getattr(obj, "param_warnings", None)
+    if not callable(fn):
+        return []
+    try:
+        return [str(w) for w in fn(dict(params))]
+    except Exception:  # user code: a failing check only loses its warnings
+        return []
