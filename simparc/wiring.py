@@ -22,9 +22,10 @@ Imports only ``simparc.config``: every layer may use it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 from .config import Architecture, Memory, Message
 
@@ -188,8 +189,10 @@ def message_priority(priority: int | None, index: int) -> int:
 def _ranks(model: Architecture) -> dict[str, int]:
     """Each task's fixed priority: explicit, or deadline monotonic (deadline, period, order)."""
     ranks: dict[str, int] = {}
-    for cpu in model.cpus:
-        on = [t for t in model.tasks if t.cpu == cpu.name]
+    by_cpu: dict[str, list[Any]] = {c.name: [] for c in model.cpus}
+    for t in model.tasks:
+        by_cpu.setdefault(t.cpu, []).append(t)
+    for on in by_cpu.values():
         if all(t.priority is not None for t in on):
             for t in on:
                 ranks[t.name] = t.priority  # type: ignore[assignment]
@@ -200,17 +203,35 @@ def _ranks(model: Architecture) -> dict[str, int]:
     return ranks
 
 
+def _grouped(pairs: Iterable[tuple[str | None, str]]) -> dict[str, list[str]]:
+    """``key -> [values]`` in the order of ``pairs`` (``None`` keys skipped)."""
+    out: dict[str, list[str]] = {}
+    for key, value in pairs:
+        if key is not None:
+            out.setdefault(key, []).append(value)
+    return out
+
+
 def wiring(model: Architecture) -> Wiring:
-    """The wiring of ``model`` (a validated architecture: every reference resolves)."""
+    """The wiring of ``model`` (a validated architecture: every reference resolves). Linear in
+    the model's size: every relation is grouped once by name."""
     tasks, irqs, msgs, devs = model.tasks, model.interrupts, model.messages, model.devices
     dev_by = {d.name: d for d in devs}
     irq_names = {q.name for q in irqs}
     msg_names = {x.name for x in msgs}
     ranks = _ranks(model)
     cpu_of = {t.name: t.cpu for t in tasks}
+    followers = _grouped((t.trigger, t.name) for t in tasks)
+    activated_by = _grouped((n, q.name) for q in irqs for n in dict.fromkeys(q.activates))
+    sent_by = _grouped((x.from_, x.name) for x in msgs)
+    sent_to = _grouped((x.to, x.name) for x in msgs)
+    raised_by_msg = _grouped((x.irq, x.name) for x in msgs)
+    raised_by_dev = _grouped((d.irq, d.name) for d in devs)
+    readers = _grouped((r, t.name) for t in tasks for r in dict.fromkeys(t.reads))
+    writers = _grouped((w, t.name) for t in tasks for w in dict.fromkeys(t.writes))
 
     def triggered_by(name: str) -> tuple[str, ...]:
-        return tuple(t.name for t in tasks if t.trigger == name)
+        return tuple(followers.get(name, ()))
 
     task_w = []
     for i, t in enumerate(tasks):
@@ -218,8 +239,8 @@ def wiring(model: Architecture) -> Wiring:
         if t.trigger is not None:
             kind = "interrupt" if t.trigger in irq_names else "message" if t.trigger in msg_names else "task"
             sources.append((kind, t.trigger))
-        sources += [("interrupt", q.name) for q in irqs if t.name in q.activates and q.name != t.trigger]
-        out_msgs = tuple(x.name for x in msgs if x.from_ == t.name)
+        sources += [("interrupt", q) for q in activated_by.get(t.name, ()) if q != t.trigger]
+        out_msgs = tuple(sent_by.get(t.name, ()))
         out_devs = tuple(w for w in t.writes if w in dev_by)
         acts = [w for w in out_devs if dev_by[w].kind == "actuator"]
         task_w.append(
@@ -229,7 +250,7 @@ def wiring(model: Architecture) -> Wiring:
                 period=t.period,
                 sources=tuple(sources),
                 followers=triggered_by(t.name),
-                in_messages=tuple(x.name for x in msgs if x.to == t.name),
+                in_messages=tuple(sent_to.get(t.name, ())),
                 in_devices=tuple(r for r in t.reads if r in dev_by),
                 out_messages=out_msgs,
                 out_devices=out_devs,
@@ -242,15 +263,16 @@ def wiring(model: Architecture) -> Wiring:
     irq_w = []
     for i, q in enumerate(irqs):
         activates = list(q.activates)
-        activates += [n for n in triggered_by(q.name) if n not in activates]
+        listed = set(activates)
+        activates += [n for n in triggered_by(q.name) if n not in listed]
         irq_w.append(
             InterruptWiring(
                 name=q.name,
                 index=i,
                 period=q.period,
                 activates=tuple(activates),
-                messages=tuple(x.name for x in msgs if x.irq == q.name),
-                devices=tuple(d.name for d in devs if d.irq == q.name),
+                messages=tuple(raised_by_msg.get(q.name, ())),
+                devices=tuple(raised_by_dev.get(q.name, ())),
             )
         )
     msg_w = tuple(
@@ -274,8 +296,8 @@ def wiring(model: Architecture) -> Wiring:
             index=i,
             kind=d.kind,
             period=d.period,
-            feeds=tuple(d.inputs) if d.kind == "actuator" else tuple(t.name for t in tasks if d.name in t.reads),
-            writers=tuple(t.name for t in tasks if d.name in t.writes),
+            feeds=tuple(d.inputs) if d.kind == "actuator" else tuple(readers.get(d.name, ())),
+            writers=tuple(writers.get(d.name, ())),
             irq=d.irq,
             plant_sensor=d.sensor,
         )
