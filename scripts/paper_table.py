@@ -9,68 +9,131 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 PAPER = ROOT / "architecture" / "paper"
 
+#: what the paper's text says of each figure, and the criteria that make it measurable
 CLAIMS = {
-    "fig09_smooth": "converges from 50 m and 20 deg; settled error < 0.5 m on straight parts, <= 3 m in curves",
-    "fig11_edge45": "passes a 45 deg edge without collision",
-    "fig12_edge85": "passes an 85 deg edge without collision",
-    "fig13_edge_400m": "stays inside 400 +- 50 m",
-    "fig15_corner_costfn": "passes a 45 deg corner without collision",
-    "fig18_corner_400m": "stays inside 400 +- 50 m",
-    "fig19_corner_400m": "stays inside 400 +- 50 m",
-    "fig20_varying_costfn": "no collision over a profile-varying bottom (breaks up to 100 deg), rays with sigma = 2 m noise",
-    "fig21_varying_switching": "no collision; less pitch-rate variation than Fig. 20",
+    "fig09_smooth": "converges from 50 m and 20 deg; settled error < 0.5 m on straight parts, <= 3 m in curves (7.1)",
+    "fig11_edge45": "passes a 45 deg edge (7.2: 'no collision expected')",
+    "fig12_edge85": "passes an 85 deg edge (7.2); the transient 'is difficult to quantify'",
+    "fig13_edge_400m": "stays inside 400 +- 50 m (7.2, the TOBI constraint)",
+    "fig15_corner_costfn": "passes a 45 deg corner without collision (7.3)",
+    "fig18_corner_400m": "'the operational requirements of 400 m +- 50 is easily respected' (7.3)",
+    "fig19_corner_400m": "'the operational requirements of 400 m +- 50 is easily respected' (7.3)",
+    "fig20_varying_costfn": "'contour following is achieved without collision', noisy rays sigma = 2 m (7.4)",
+    "fig21_varying_switching": "'contour following achieved as required ... corners and edges well handled at the desired altitude ... an abruptly changing profile do not lead to an oscillatory behavior' (7.4)",
 }
+
+IMG = ROOT / "docs" / "img"
 
 
 def run(name: str) -> dict:
     import simparc
+    from simparc.output.plots import plant_figures
 
     m = simparc.load(PAPER / f"{name}.yaml")
     r = simparc.simulate(m)
     c = r.summary["control"]
     ts = r.timeseries
-    out = {"name": name, "control": c}
+    out = {"name": name, "control": c, "criteria": criteria(r)}
+    t = ts["t"] / 1e9
     if name == "fig09_smooth":
-        t = ts["t"] / 1e9
         settled = t >= 100.0
         err = np.abs(ts["altitude"] - c["y_d"])
         straight = np.array([r.plant.seabed.straight_at(x, 30.0) for x in ts["x"]])
         out["straight_max"] = float(err[settled & straight].max())
         out["curve_max"] = float(err[settled & ~straight].max())
         out["converged"] = bool(err[(t > 60) & (t < 100)].max() < 1.0)
+    if name == "fig12_edge85":
+        # the settled window holds the edge's transient: say where the edge is and what follows
+        err = ts["altitude"] - c["y_d"]
+        edge_t = float(t[np.argmax(ts["x"] >= 250.0)])
+        late = t >= t[-1] - 30.0
+        out["edge_t"] = edge_t
+        out["late_rms"] = float(np.sqrt(np.mean(err[late] ** 2)))
+        out_ = np.nonzero((t > edge_t) & (np.abs(err) > c["tube"]))[0]
+        back = np.nonzero((t > (t[out_[0]] if out_.size else edge_t)) & (np.abs(err) <= c["tube"]))[0]
+        out["back_in"] = float(t[back[0]] - edge_t) if back.size else None
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        paths = plant_figures(r, Path(d))
+        from PIL import Image
+
+        for p in paths:
+            if p.name == "mission.png":
+                im = Image.open(p)
+                im = im.convert("P", palette=Image.ADAPTIVE, colors=64)
+                w, h = im.size
+                im = im.resize((w * 7 // 10, h * 7 // 10))
+                im.save(IMG / f"paper_{name}.png", optimize=True)
     return out
 
 
+def criteria(r: object) -> dict:
+    """Fig. 21's measurable claims, from the run's timeseries (scripts/random_profiles.py)."""
+    from random_profiles import criteria as measure
+
+    return measure(r)
+
+
 def verdicts(results: dict[str, dict]) -> list[tuple[str, str, str, str]]:
+    """(scenario, the paper's claim, the measured values, the verdict computed from the criteria)."""
     rows = []
     for name, claim in CLAIMS.items():
         r = results[name]
         c = r["control"]
+        m = r["criteria"]
         coll = "collision" if c["collided"] else "no collision"
+        checks: list[tuple[str, bool]] = [("no collision", not c["collided"])]
         if name == "fig09_smooth":
             got = (
                 f"converged: {'yes' if r['converged'] else 'no'}; straight max {r['straight_max']:.2f} m; curves max {r['curve_max']:.2f} m"
             )
-            ok = r["converged"] and r["straight_max"] < 0.5 and r["curve_max"] <= 3.0
+            checks += [
+                ("converges (error < 1 m by 60-100 s)", r["converged"]),
+                ("straight error < 0.5 m", r["straight_max"] < 0.5),
+                ("curve error <= 3 m", r["curve_max"] <= 3.0),
+            ]
         elif name in ("fig13_edge_400m", "fig18_corner_400m", "fig19_corner_400m"):
-            got = f"{coll}; altitude {c['min_altitude']:.0f} m at the lowest, {c['tube_violation_time']:.1f} s outside the tube, max error {c['altitude_error']['max']:.0f} m"
-            ok = c["tube_violation_time"] == 0.0
+            got = f"{coll}; altitude {c['min_altitude']:.0f} m at the lowest, {c['tube_violation_time']:.1f} s outside 400 +- 50 m, max error {c['altitude_error']['max']:.0f} m"
+            checks.append(("inside 400 +- 50 m", c["tube_violation_time"] == 0.0 and c["altitude_error"]["max"] <= c["tube"]))
         elif name == "fig21_varying_switching":
-            q20 = results["fig20_varying_costfn"]["control"]["pitch_rate_variation"]
-            got = f"{coll}; pitch-rate variation {c['pitch_rate_variation']:.1f} rad/s vs {q20:.1f} for Fig. 20"
-            ok = not c["collided"] and c["pitch_rate_variation"] < q20
+            got = (
+                f"{coll}; inside y_d +- {c['tube']:g} m {100 * m['inside']:.1f} % of the time after 20 s; settled rms {m['rms']:.2f} m, "
+                f"max {m['max']:.1f} m; q_d at its bound {m['rate_run']:.1f} s in a row at the longest"
+            )
+            checks += [
+                ("inside the tube >= 85 % of the time", m["inside"] >= 0.85),
+                ("no oscillation: q_d at its bound <= 2 s in a row", m["rate_run"] <= 2.0),
+                ("settled rms <= 5 m", m["rms"] <= 5.0),
+            ]
+        elif name == "fig12_edge85":
+            back = "never" if r["back_in"] is None else f"{r['back_in']:.0f} s after the edge"
+            got = (
+                f"{coll}; min altitude {c['min_altitude']:.1f} m; rms error {c['altitude_error_settled']['rms']:.2f} m over t >= 30 s, "
+                f"a window that holds the edge (t = {r['edge_t']:.0f} s) and its transient; back inside y_d +- {c['tube']:g} m {back}; "
+                f"rms {r['late_rms']:.2f} m over the last 30 s"
+            )
         else:
             got = f"{coll}; min altitude {c['min_altitude']:.1f} m; settled rms error {c['altitude_error_settled']['rms']:.2f} m"
-            ok = not c["collided"]
-        rows.append((name, claim, got, "reproduced" if ok else "**differs**"))
+        failed = [n for n, ok in checks if not ok]
+        if not failed:
+            v = "reproduced"
+        elif c["collided"]:
+            v = "**not reproduced**: " + ", ".join(failed)
+        else:
+            v = "**partly**: fails " + ", ".join(failed)
+        crit = "; ".join(n for n, _ in checks)
+        rows.append((name, f"{claim}. Criteria: {crit}", got, v))
     return rows
 
 
@@ -81,9 +144,13 @@ profile with convex breaks down to -100 deg and concave ones up to 80 deg, the o
 x = 200 m and 320 m that the paper's text describes); the obstacle gain k1 = y_d / 8 m, and 8 in
 Fig. 20, tuned by trial as the paper says this approach needs; bounded desired velocities
 (|w_d| <= 2 m/s, |q_d| <= 10 deg/s, where the paper assumes unsaturated actuators); the low
-level's feed-forward from the filtered difference of successive w_d, with dE/dt left at zero
-(the paper estimates it after Santos & Chaumette 1992); the switching follower's CUSUM break
-detector and slope-break estimate (our reading of the remark after eq. 46).
+level's feed-forward from the filtered difference of successive w_d; for the switching follower,
+dE/dt estimated by a Kalman filter after Santos & Chaumette 1992, the breaks located from the
+front ray's impacts in the world frame (a CUSUM test and two fitted lines: our reading of the
+remark after eq. 46), corner junctions of eq. 51 bounded by eq. 46 and started at their own A, a
+C2 switching function. Fig. 21's criteria "inside the tube" and "no oscillation" are made
+measurable as in docs/random-profiles.md: inside y_d +- 10 m at least 85 % of the time after
+20 s, the pitch-rate demand at its bound at most 2 s in a row, settled rms at most 5 m.
 
 Why no concave 100 deg break: at y_d = 10 m and 3 m/s, the 60 deg front ray first meets the far
 wall of a 100 deg V corner about 5 m of path before the corner of the y_d offset path, and
@@ -102,12 +169,15 @@ def main() -> None:
     args = ap.parse_args()
     with ProcessPoolExecutor(args.j) as pool:
         results = {r["name"]: r for r in pool.map(run, CLAIMS)}
-    lines = ["| scenario | the paper shows | simparc | verdict |", "|---|---|---|---|"]
-    lines += [f"| `{n}` | {claim} | {got} | {v} |" for n, claim, got, v in verdicts(results)]
+    lines = ["| scenario | the paper shows | simparc | verdict | figure |", "|---|---|---|---|---|"]
+    lines += [
+        f'| `{n}` | {claim} | {got} | {v} | <a href="docs/img/paper_{n}.png"><img src="docs/img/paper_{n}.png" width="220"></a> |'
+        for n, claim, got, v in verdicts(results)
+    ]
     table = "\n".join(lines) + "\n\n" + NOTES + "\n"
-    for n, _, _, v in verdicts(results):
+    for n, _, _, _ in verdicts(results):
         c = results[n]["control"]
-        if v != "reproduced" and c["collided"]:
+        if c["collided"]:
             table += (
                 f"\n`{n}` differs: the hull touches the bottom at t = {c['collision_time']:.1f} s "
                 f"(lowest altitude {c['min_altitude']:.1f} m).\n"

@@ -35,9 +35,8 @@ def test_overloaded_vortex_misses_deadlines_and_loses_the_bottom():
 
 
 def test_profile_varying_bottom_cost_function_and_switching():
-    """Figs. 20-21 over the same bottom: neither collides, and the switching follower's pitch
-    rate varies less than the cost function's (the paper's section 7.4)."""
+    """Figs. 20-21 over the same bottom: neither collides (the paper's section 7.4; Fig. 21's other
+    claims are judged in scripts/paper_table.py and tests/test_random_profiles.py)."""
     c20 = simparc.simulate(simparc.load("architecture/paper/fig20_varying_costfn.yaml")).summary["control"]
     c21 = simparc.simulate(simparc.load("architecture/paper/fig21_varying_switching.yaml")).summary["control"]
     assert not c20["collided"] and not c21["collided"]
-    assert c21["pitch_rate_variation"] < c20["pitch_rate_variation"]
