@@ -98,9 +98,11 @@ def build_fmu(
     out: str | Path,
     include_dirs: Sequence[str | Path] = (),
     defines: Mapping[str, str | int] | None = None,
+    flags: Sequence[str] = ("-O2",),
 ) -> Path:
     """Compile ``sources`` into the shared library named by the model description's
-    ``modelIdentifier`` and zip it with the description as the FMU ``out`` (replaced atomically).
+    ``modelIdentifier`` and zip it with the description as the FMU ``out`` (replaced atomically);
+    ``flags`` are extra compiler options.
 
     Raises ``BuildError`` when there is no C compiler or the compilation fails (with the
     compiler's message)."""
@@ -120,7 +122,7 @@ def build_fmu(
     folder = platform_folder(version)
     with tempfile.TemporaryDirectory(prefix="simparc-fmu-") as tmp:
         lib = Path(tmp) / f"{ident}{shared_suffix()}"
-        cmd = [*cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(lib)]
+        cmd = [*cc, "-shared", "-fPIC", *flags, "-fvisibility=hidden", "-o", str(lib)]
         cmd += [f"-I{d}" for d in include_dirs]
         cmd += [f"-D{k}={v}" for k, v in (defines or {}).items()]
         cmd += [str(s) for s in sources]

@@ -67,7 +67,7 @@ class Description:
             self.variables.setdefault(v.name, v)
         self.by_vr: dict[int, Any] = {}
         for v in md.modelVariables:
-            if v.alias is None:  # an FMI 3.0 alias shares its variable's value reference
+            if getattr(v, "alias", None) is None:  # an FMI 3.0 alias shares its variable's value reference
                 self.by_vr.setdefault(v.valueReference, v)
         self._units = {u.name: u for u in md.unitDefinitions}
 

@@ -66,10 +66,10 @@ class FMIFailure(Exception):
         self.log = log
         super().__init__(self.text())
 
-    def text(self) -> str:
-        """``fmi2DoStep returned Error ("the FMU's message")``."""
+    def text(self, where: str = "") -> str:
+        """``fmi2DoStep<where> returned Error ("the FMU's message")``."""
         said = f' ("{self.log}")' if self.log else ""
-        return f"{self.function} returned {self.status}{said}"
+        return f"{self.function}{where} returned {self.status}{said}"
 
 
 def _text(b: Any) -> str:

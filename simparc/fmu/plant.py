@@ -172,7 +172,7 @@ def _plan(
         plan.inputs = [
             (el.name, el)
             for v in md.modelVariables
-            if v.causality == "input" and v.alias is None and v.type in REAL_TYPES
+            if v.causality == "input" and getattr(v, "alias", None) is None and v.type in REAL_TYPES
             for el in desc.elements(v, sizes)
         ]
     else:
@@ -192,7 +192,7 @@ def _plan(
         plan.outputs = [
             (el.name, el)
             for v in md.modelVariables
-            if v.causality == "output" and v.alias is None and v.type in REAL_TYPES
+            if v.causality == "output" and getattr(v, "alias", None) is None and v.type in REAL_TYPES
             for el in desc.elements(v, sizes)
         ]
     else:
@@ -338,11 +338,11 @@ class FMUPlant:
 
     # ------------------------------------------------------------------ errors
 
-    def _fault(self, exc: Exception, t: float, what: str = "") -> FMUError:
+    def _fault(self, exc: Exception, t: float, where: str = "") -> FMUError:
         """An FMI failure at time ``t`` (s) as the run's ``FMUError``; the plant stops."""
         self.failed = True
         failure = exc if isinstance(exc, FMIFailure) else self._inst.failure(exc)  # type: ignore[union-attr]
-        return FMUError(round(t * 1e9), failure.text() + what, self.file)
+        return FMUError(round(t * 1e9), failure.text(where), self.file)
 
     def _nonfinite(self, t: float, names: Sequence[str], values: Sequence[float], function: str) -> FMUError:
         bad = next(i for i, v in enumerate(values) if not math.isfinite(v))
@@ -381,7 +381,7 @@ class FMUPlant:
             self._values(s, self._t)
             self._read(self._out)
         except Exception as exc:
-            raise self._fault(exc, self._t, " (reading the outputs)") from None
+            raise self._fault(exc, self._t) from None
         buf = self._out.buf
         out = {name: buf[i] for (name, _), i in zip(self.plan.outputs, self._out.index)}
         total = sum(out.values())
@@ -464,7 +464,7 @@ class FMUPlant:
                 self._values(s, t)
                 self._read(group)
             except Exception as exc:
-                raise self._fault(exc, t, " (a sensor reading)") from None
+                raise self._fault(exc, t) from None
             buf = group.buf
             vals = [factor * buf[i] + offset + (rng.normal(0.0, sigma) if sigma else 0.0) for i in group.index]
             return (vals[0] if one else vals), 0.0
@@ -564,7 +564,7 @@ class CoSimulationPlant(FMUPlant):
                     self._set_inputs(u)
                 result = self._do_step(t, tk - t)
             except Exception as exc:
-                raise self._fault(exc, tk, f" (the step from t = {t:.9g} s)") from None
+                raise self._fault(exc, tk, f" from t = {t:.9g} s") from None
             if result and result[1]:  # FMI 3.0: terminateSimulation
                 self.failed = True
                 raise FMUError(round(tk * 1e9), f"{self._step_fn} asked to terminate the simulation (from t = {t:.9g} s)", self.file)
@@ -573,7 +573,7 @@ class CoSimulationPlant(FMUPlant):
         try:
             y = self._read_states()
         except Exception as exc:
-            raise self._fault(exc, t1, " (reading the state)") from None
+            raise self._fault(exc, t1) from None
         total = sum(y)
         if total - total != 0:
             raise self._nonfinite(t1, self.STATE, y, self._step_fn)
