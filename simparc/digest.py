@@ -7,7 +7,8 @@ A run is determined by three things, each digested on its own so that a restarte
   JSON. Formatting, comments and spelling (``10 ms`` or ``10000 us``) do not count; values do.
 - ``code``: the source of every module a task's or the plant's ``module:Name`` names, and of the
   modules those import that are not installed packages (found by reading their ``import``
-  statements, without executing them); each file counts with its module name and bytes.
+  statements, without executing them); each file counts with its module name and bytes. An FMU
+  plant's ``.fmu`` file counts as code too.
 - ``simparc``: the package's version and the digest of its own sources (an edited kernel gives
   other numbers under the same version number).
 
@@ -228,15 +229,19 @@ class Digester:
 
     def __init__(self) -> None:
         self._simparc: str | None = None
-        self._code: dict[tuple[tuple[str, ...], tuple[str, ...]], str] = {}
+        self._code: dict[tuple[tuple[str, ...], tuple[str, ...], str | None], str] = {}
 
     def code(self, model: Architecture) -> str:
         """The digest of the code ``model`` loads."""
         refs = tuple(code_refs(model))
         folders = tuple(code_folders(model))
-        if (refs, folders) not in self._code:
-            self._code[refs, folders] = _files_digest(code_files(refs, folders))
-        return self._code[refs, folders]
+        fmu = model.plant.fmu if model.plant is not None else None
+        if (refs, folders, fmu) not in self._code:
+            files = code_files(refs, folders)
+            if fmu is not None:  # an FMU plant: its binary and model description are its code
+                files[f"fmu:{fmu}"] = Path(fmu)
+            self._code[refs, folders, fmu] = _files_digest(files)
+        return self._code[refs, folders, fmu]
 
     def simparc(self) -> str:
         """The digest of simparc itself."""
