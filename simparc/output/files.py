@@ -13,7 +13,7 @@ import numpy as np
 
 from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
-from .columns import chunks, csv_rows, flag_field, float_field, int_field, name_field, ns_field, slices
+from .columns import chunks, float_field, int_field, name_field, ns_field, records, slices
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
@@ -22,54 +22,79 @@ __all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_me
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted", "core")
 
 
+def _flag_table(bits: tuple[int, ...], before: str, after: str) -> list[str]:
+    """The text of every combination of the flag ``bits`` (index: ``flags & sum(bits)``), each
+    written ``0`` or ``1`` in order between ``before`` and ``after``."""
+    return [before + ",".join("1" if i & b else "0" for b in bits) + after for i in range(sum(bits) + 1)]
+
+
 def write_jobs_csv(r: Result, path: Path) -> None:
     """One row per job; times in exact decimal seconds; ``core``: the core the job finished on
     (or last ran on; 0 on single-core CPUs, empty if it never ran). Formatted a column at a
     time (``columns``), written in blocks of rows."""
     j = r.jobs
+    # the separators ride with the names, so the padding of a name and of the number after it
+    # is one run of zero bytes
+    tasks = [t + "," for t in r.task_names]
+    cpus = ["," + c + "," for c in r.cpu_names]
+    flags = _flag_table((JOB_MISSED, JOB_UNFINISHED, JOB_ABORTED), ",", ",")
+    mask = JOB_MISSED | JOB_UNFINISHED | JOB_ABORTED
     with open(path, "wb") as f:
         f.write((",".join(JOB_COLUMNS) + "\n").encode("utf-8"))
         for s in slices(len(j["task"])):
             rel, st, fin, dl, fl, core = (j[c][s] for c in ("release", "start", "finish", "deadline", "flags", "core"))
             undone = ~finished(fin, fl)
-            fields = [
-                name_field(r.task_names, j["task"][s]),
-                int_field(j["job"][s]),
-                name_field(r.cpu_names, j["cpu"][s]),
-                ns_field(rel),
-                ns_field(st, st < 0),
-                ns_field(fin, undone),
-                ns_field(fin - rel, undone),
-                ns_field(dl, dl == NO_DEADLINE),
-                flag_field(fl, JOB_MISSED),
-                flag_field(fl, JOB_UNFINISHED),
-                flag_field(fl, JOB_ABORTED),
-                int_field(core, core < 0),
-            ]
-            f.write(csv_rows(fields))
+            f.write(
+                records(
+                    [
+                        name_field(tasks, j["task"][s]),
+                        int_field(j["job"][s]),
+                        name_field(cpus, j["cpu"][s]),
+                        ns_field(rel),
+                        b",",
+                        ns_field(st, st < 0),
+                        b",",
+                        ns_field(fin, undone),
+                        b",",
+                        ns_field(fin - rel, undone),
+                        b",",
+                        ns_field(dl, dl == NO_DEADLINE),
+                        name_field(flags, fl & mask),
+                        int_field(core, core < 0),
+                        b"\n",
+                    ]
+                )
+            )
 
 
 def write_messages_csv(r: Result, path: Path) -> None:
     """One row per message instance sent, ordered by send time, message, sequence number."""
     m = r.messages
-    names = [x.name for x in r.model.messages]
+    names = [x.name + "," for x in r.model.messages]
+    flags = _flag_table((MSG_LOST, MSG_OVERFLOW), ",", "\n")
     order = np.lexsort((m["seq"], m["message"], m["sent"]))
     with open(path, "wb") as f:
         f.write(b"message,seq,sent,tx_start,delivered,latency,lost,overflow\n")
         for s in slices(len(order)):
             msg, seq, sent, tx, dl, fl = (m[c][order[s]] for c in ("message", "seq", "sent", "tx_start", "delivered", "flags"))
             lost = dl < 0
-            fields = [
-                name_field(names, msg),
-                int_field(seq),
-                ns_field(sent),
-                ns_field(tx, tx < 0),
-                ns_field(dl, lost),
-                ns_field(dl - sent, lost),
-                flag_field(fl, MSG_LOST),
-                flag_field(fl, MSG_OVERFLOW),
-            ]
-            f.write(csv_rows(fields))
+            f.write(
+                records(
+                    [
+                        name_field(names, msg),
+                        int_field(seq),
+                        b",",
+                        ns_field(sent),
+                        b",",
+                        ns_field(tx, tx < 0),
+                        b",",
+                        ns_field(dl, lost),
+                        b",",
+                        ns_field(dl - sent, lost),
+                        name_field(flags, fl & (MSG_LOST | MSG_OVERFLOW)),
+                    ]
+                )
+            )
 
 
 def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
@@ -79,10 +104,11 @@ def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
     with open(path, "wb") as f:
         f.write((",".join(["t", *names]) + "\n").encode("utf-8"))
         for s in slices(len(ts["t"])):
-            t = ns_field(ts["t"][s])
+            parts: list[bytes | np.ndarray] = [ns_field(ts["t"][s])]
+            for n in names:
+                parts += [b",", float_field(ts[n][s])]
             # with no signals, each row is the time and one empty field (as the header has none)
-            signals = [float_field(ts[n][s]) for n in names] or [np.zeros((len(t), 1), dtype=np.uint8)]
-            f.write(csv_rows([t, *signals]))
+            f.write(records([*parts, b"\n" if names else b",\n"]))
 
 
 def summary_json(r: Result) -> str:
@@ -107,7 +133,7 @@ def write_run(
         (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
         write_jobs_csv(r, tmp / "jobs.csv")
         write_messages_csv(r, tmp / "messages.csv")
-        write_chrome_trace(r, tmp / "trace.json")
+        write_chrome_trace(r, tmp / "trace.json", window=window)
         if r.timeseries is not None:
             write_timeseries_csv(r.timeseries, tmp / "timeseries.csv")
         if plots:

@@ -1,6 +1,12 @@
 """Chrome trace-event export (opens in Perfetto or chrome://tracing): one track per CPU core for
 tasks (``<cpu> tasks`` on a single-core CPU, ``<cpu> core <k>`` on a multi-core one), one per
-CPU for its ISRs, one per bus port; instants for releases and deadline misses."""
+CPU for its ISRs, one per bus port; instants for deadline misses.
+
+The events have a fixed shape, so they are encoded a column at a time (``columns.records``),
+byte for byte as ``json.dumps(event, separators=(",", ":"))`` writes them one by one (times in
+microseconds as ``repr(ns / 1000.0)``), in chunks of rows (bounded memory). The whole run is
+written unless a window narrows it (the events overlapping it) or ``max_events`` cuts it.
+"""
 
 from __future__ import annotations
 
@@ -9,115 +15,208 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..kernel.record import JOB_MISSED
 from ..result import Result
-from .columns import chunks
+from .columns import int_field, name_field, records, slices, us_field
 
-__all__ = ["MAX_EVENTS", "chrome_trace"]
+__all__ = ["TRACE_WARN_BYTES", "chrome_trace", "trace_chunks", "trace_size", "write_chrome_trace"]
 
-#: a trace beyond this many execution slices is cut (the tables keep everything)
-MAX_EVENTS = 400_000
+#: a trace estimated larger than this is worth a warning before it is written
+TRACE_WARN_BYTES = 1_000_000_000
 
-
-def _us(ns: int) -> float:
-    return ns / 1000.0
+Window = tuple[int, int] | None
 
 
-def chrome_trace(r: Result, max_events: int = MAX_EVENTS) -> dict[str, Any]:
-    """The trace document (``{"traceEvents": [...]}``; times in microseconds)."""
-    meta: dict[str, Any] = {}
-    events = list(trace_events(r, max_events, meta))
-    return {"traceEvents": events, "displayTimeUnit": "ns", "otherData": meta}
+def _dumps(ev: dict[str, Any]) -> str:
+    return json.dumps(ev, separators=(",", ":"))
 
 
-def write_chrome_trace(r: Result, path: Path, max_events: int = MAX_EVENTS) -> None:
-    """Stream the trace document to ``path`` (events are never all in memory at once)."""
-    meta: dict[str, Any] = {}
-    with open(path, "w", encoding="utf-8") as f:
-        f.write('{"traceEvents":[')
-        first = True
-        for ev in trace_events(r, max_events, meta):
-            if not first:
-                f.write(",")
-            f.write(json.dumps(ev, separators=(",", ":")))
-            first = False
-        f.write('],"displayTimeUnit":"ns","otherData":' + json.dumps(meta) + "}")
+class _Tracks:
+    """The trace's tracks (thread ids) and their metadata events."""
+
+    def __init__(self, r: Result):
+        m = r.model
+        self.meta: list[dict[str, Any]] = [
+            {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}},
+            {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}},
+        ]
+        cores = [getattr(c, "cores", 1) for c in m.cpus]
+        self.task = np.full((len(m.cpus), max(cores, default=1)), -1, dtype=np.int64)  # (cpu, core) -> tid
+        self.isr = np.full(max(len(m.cpus), 1), -1, dtype=np.int64)  # cpu -> tid
+        tid = 0
+        for i, c in enumerate(m.cpus):
+            for k in range(cores[i]):
+                self.task[i, k] = tid
+                label = f"{c.name} tasks" if cores[i] == 1 else f"{c.name} core {k}"
+                self.meta.append({"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": label}})
+                tid += 1
+            self.isr[i] = tid
+            self.meta.append({"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}})
+            tid += 1
+        self.port = np.full((max(len(r.bus_ports), 1), max((len(p) for p in r.bus_ports), default=1)), -1, dtype=np.int64)
+        tid = 0
+        for b, ports in enumerate(r.bus_ports):
+            for p, (name, _, _) in enumerate(ports):
+                self.port[b, p] = tid
+                label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
+                self.meta.append({"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}})
+                tid += 1
 
 
-def trace_events(r: Result, max_events: int, meta: dict[str, Any]) -> Iterator[dict[str, Any]]:
-    """The trace's events in order; ``meta`` receives the document's ``otherData``."""
+def _json_names(names: list[str]) -> list[str]:
+    """Each name as a JSON string literal (quotes included)."""
+    return [json.dumps(n) for n in names]
 
-    m = r.model
-    tasks = r.task_names
-    irqs = [q.name for q in m.interrupts]
-    msgs = [x.name for x in m.messages]
-    meta.update({"model": m.name, "seed": r.seed, "truncated": False})
-    yield {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}}
-    yield {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}}
-    task_tid: dict[tuple[int, int], int] = {}  # (cpu, core) -> track
-    isr_tid: dict[int, int] = {}
-    for i, c in enumerate(m.cpus):
-        cores = getattr(c, "cores", 1)
-        for k in range(cores):
-            task_tid[(i, k)] = tid = len(task_tid) + len(isr_tid)
-            label = f"{c.name} tasks" if cores == 1 else f"{c.name} core {k}"
-            yield {"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": label}}
-        isr_tid[i] = tid = len(task_tid) + len(isr_tid)
-        yield {"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}}
-    port_tid: dict[tuple[int, int], int] = {}
-    for b, ports in enumerate(r.bus_ports):
-        for p, (name, _, _) in enumerate(ports):
-            port_tid[(b, p)] = tid = len(port_tid)
-            label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
-            yield {"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}}
-    n = 0
-    for part in chunks(r.segments, ("cpu", "kind", "owner", "index", "start", "end", "core")):
-        for cpu, kind, owner, idx, start, end, core in zip(*part):
-            if n >= max_events:
-                meta["truncated"] = True
-                return
-            n += 1
-            if kind == 0:
-                yield {
-                    "ph": "X",
-                    "pid": 1,
-                    "tid": task_tid[(cpu, core)],
-                    "name": tasks[owner],
-                    "ts": _us(start),
-                    "dur": _us(end - start),
-                    "args": {"job": idx},
-                }
-            else:
-                yield {
-                    "ph": "X",
-                    "pid": 1,
-                    "tid": isr_tid[cpu],
-                    "name": irqs[owner],
-                    "ts": _us(start),
-                    "dur": _us(end - start),
-                    "args": {"n": idx},
-                }
-    for part in chunks(r.bus_frames, ("bus", "port", "message", "seq", "frame", "start", "end")):
-        for b, p, msg, seq, frame, start, end in zip(*part):
-            if n >= max_events:
-                meta["truncated"] = True
-                return
-            n += 1
-            yield {
-                "ph": "X",
-                "pid": 2,
-                "tid": port_tid[(b, p)],
-                "name": msgs[msg],
-                "ts": _us(start),
-                "dur": _us(end - start),
-                "args": {"seq": seq, "frame": frame},
-            }
+
+def _selection(r: Result, window: Window) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The rows of the trace: segments, bus frames, missed jobs (indices, in order) and the
+    misses' instants."""
+    s, f, j = r.segments, r.bus_frames, r.jobs
+    missed = np.flatnonzero((j["flags"] & JOB_MISSED) != 0)
+    fin = j["finish"][missed]
+    when = np.where(fin >= 0, fin, r.end)
+    if window is None:
+        return np.arange(len(s["start"])), np.arange(len(f["start"])), missed, when
+    a, b = window
+    seg = np.flatnonzero((s["end"] > a) & (s["start"] < b))
+    frames = np.flatnonzero((f["end"] > a) & (f["start"] < b))
+    inside = (when >= a) & (when <= b)
+    return seg, frames, missed[inside], when[inside]
+
+
+def trace_chunks(r: Result, max_events: int | None = None, window: Window = None) -> Iterator[bytes]:
+    """The trace document (``{"traceEvents": [...], "displayTimeUnit": "ns", "otherData": ...}``)
+    in pieces of bounded size: the execution slices, then the bus frames, then the deadline
+    misses, at most ``max_events`` of them (``otherData.truncated`` tells); with ``window``
+    (ns) only the events overlapping it."""
+    tracks = _Tracks(r)
+    seg, frames, missed, when = _selection(r, window)
+    counts = [len(seg), len(frames), len(missed)]
+    truncated = max_events is not None and sum(counts) > max_events
+    if max_events is not None:
+        left = max_events
+        for i, c in enumerate(counts):
+            counts[i] = min(c, left)
+            left -= counts[i]
+    yield ('{"traceEvents":[' + ",".join(map(_dumps, tracks.meta))).encode("ascii")
+
+    tasks = _json_names(r.task_names)
+    irqs = _json_names([q.name for q in r.model.interrupts])
+    owners = tasks + irqs
+    s = r.segments
+    for part in slices(counts[0]):
+        rows = seg[part]
+        kind, owner, cpu, core = (s[c][rows] for c in ("kind", "owner", "cpu", "core"))
+        start, end = s["start"][rows], s["end"][rows]
+        isr = kind != 0
+        if isr.any():
+            tid = np.where(isr, tracks.isr[cpu], tracks.task[cpu, np.where(isr, 0, core)])
+            name = name_field(owners, owner + isr * len(tasks))
+            key: bytes | np.ndarray = name_field([',"args":{"job":', ',"args":{"n":'], isr)
+        else:
+            tid, name, key = tracks.task[cpu, core], name_field(tasks, owner), b',"args":{"job":'
+        yield records(
+            [
+                b',{"ph":"X","pid":1,"tid":',
+                int_field(tid),
+                b',"name":',
+                name,
+                b',"ts":',
+                us_field(start),
+                b',"dur":',
+                us_field(end - start),
+                key,
+                int_field(s["index"][rows]),
+                b"}}",
+            ]
+        )
+    f = r.bus_frames
+    msgs = _json_names([x.name for x in r.model.messages])
+    for part in slices(counts[1]):
+        rows = frames[part]
+        start = f["start"][rows]
+        yield records(
+            [
+                b',{"ph":"X","pid":2,"tid":',
+                int_field(tracks.port[f["bus"][rows], f["port"][rows]]),
+                b',"name":',
+                name_field(msgs, f["message"][rows]),
+                b',"ts":',
+                us_field(start),
+                b',"dur":',
+                us_field(f["end"][rows] - start),
+                b',"args":{"seq":',
+                int_field(f["seq"][rows]),
+                b',"frame":',
+                int_field(f["frame"][rows]),
+                b"}}",
+            ]
+        )
     j = r.jobs
-    missed = (j["flags"] & JOB_MISSED) != 0
-    for t, k, cpu, core, fin in zip(*(j[c][missed].tolist() for c in ("task", "job", "cpu", "core", "finish"))):
-        if n >= max_events:
-            meta["truncated"] = True
-            return
-        n += 1
-        tid = task_tid[(cpu, max(core, 0))]
-        yield {"ph": "i", "pid": 1, "tid": tid, "name": f"miss {tasks[t]}#{k}", "ts": _us(fin if fin >= 0 else r.end), "s": "t"}
+    bare = [t[1:-1] for t in tasks]  # inside the miss event's name
+    for part in slices(counts[2]):
+        rows = missed[part]
+        yield records(
+            [
+                b',{"ph":"i","pid":1,"tid":',
+                int_field(tracks.task[j["cpu"][rows], np.maximum(j["core"][rows], 0)]),
+                b',"name":"miss ',
+                name_field(bare, j["task"][rows]),
+                b"#",
+                int_field(j["job"][rows]),
+                b'","ts":',
+                us_field(when[part]),
+                b',"s":"t"}',
+            ]
+        )
+    meta: dict[str, Any] = {"model": r.model.name, "seed": r.seed, "truncated": truncated}
+    if window is not None:
+        meta["window_ns"] = [int(window[0]), int(window[1])]
+    yield ('],"displayTimeUnit":"ns","otherData":' + json.dumps(meta) + "}").encode("ascii")
+
+
+def write_chrome_trace(r: Result, path: Path, max_events: int | None = None, window: Window = None) -> None:
+    """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time."""
+    with open(path, "wb") as f:
+        for piece in trace_chunks(r, max_events, window):
+            f.write(piece)
+
+
+def chrome_trace(r: Result, max_events: int | None = None, window: Window = None) -> dict[str, Any]:
+    """The trace document as a dict (``{"traceEvents": [...]}``; times in microseconds)."""
+    return json.loads(b"".join(trace_chunks(r, max_events, window)))
+
+
+def _digits_upper(x: np.ndarray) -> int:
+    """Digits of the largest magnitude in ``x`` (1 for an empty column)."""
+    return len(str(int(np.abs(x).max()))) if len(x) else 1
+
+
+def trace_size(r: Result, window: Window = None) -> int:
+    """An estimate of the bytes of ``trace.json`` (slightly above the real size: every time is
+    counted with the digits of the largest), without encoding it."""
+    seg, frames, missed, when = _selection(r, window)
+    s, f, j = r.segments, r.bus_frames, r.jobs
+    # constant text of each event (its separator included) beside its names, numbers and times
+    total = 200 + 80 * (len(r.task_names) + len(r.model.interrupts) + sum(len(p) for p in r.bus_ports))
+    if len(seg):
+        start, dur = s["start"][seg], s["end"][seg] - s["start"][seg]
+        names = np.array([len(n) for n in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])] or [0])
+        owner = s["owner"][seg] + (s["kind"][seg] != 0) * len(r.task_names)
+        total += len(seg) * (len(',{"ph":"X","pid":1,"tid":,"name":,"ts":.,"dur":.,"args":{"job":}}') + 2)
+        total += int(names[owner].sum()) + len(seg) * (
+            _digits_upper(start // 1000) + _digits_upper(dur // 1000) + 6 + _digits_upper(s["index"][seg])
+        )
+    if len(frames):
+        start, dur = f["start"][frames], f["end"][frames] - f["start"][frames]
+        names = np.array([len(n) for n in _json_names([x.name for x in r.model.messages])] or [0])
+        total += len(frames) * (len(',{"ph":"X","pid":2,"tid":,"name":,"ts":.,"dur":.,"args":{"seq":,"frame":}}') + 2)
+        total += int(names[f["message"][frames]].sum())
+        total += len(frames) * (_digits_upper(start // 1000) + _digits_upper(dur // 1000) + 6 + _digits_upper(f["seq"][frames]) + 1)
+    if len(missed):
+        names = np.array([len(n) for n in r.task_names] or [0])
+        total += len(missed) * (len(',{"ph":"i","pid":1,"tid":,"name":"miss #","ts":.,"s":"t"}') + 2)
+        total += int(names[j["task"][missed]].sum()) + len(missed) * (_digits_upper(j["job"][missed]) + _digits_upper(when // 1000) + 3)
+    return total
