@@ -514,3 +514,36 @@ def test_without_fmpy_one_line_says_how_to_install_it(tmp_path, monkeypatch):
     fmu.write_bytes(b"")
     msg = config_error(_plant(fmu, "record: 1 s\n"))
     assert msg == "arch.yaml:4: plant.fmu: FMU plants need FMPy, which is not installed: pip install simparc[fmu]"
+
+
+def test_interface_default_and_renamed_inputs_and_outputs(fmus):
+    from simparc.config import build_plant
+    from simparc.fmu import CoSimulationPlant, ModelExchangePlant
+
+    body = 'inputs: {first: "u[1]", third: "u[3]"}\noutputs: {out1: "y[1]"}\nrecord: 10 ms\n'
+    devices = "devices: [{name: m, kind: actuator, inputs: [first, third]}]\n"
+    m = simparc.loads(_plant(fmus["StateSpace3"], body, devices), "s.yaml")
+    model, _ = build_plant(m.plant)
+    try:
+        assert isinstance(model, CoSimulationPlant)  # the FMU has both: co-simulation by default
+        assert model.INPUTS == ("first", "third")
+    finally:
+        model.close()
+    r = simparc.simulate(m)
+    assert {"x[1]", "out1", "first", "third"} <= set(r.timeseries) and "y[2]" not in r.timeseries
+    me = simparc.loads(_plant(fmus["StateSpace3"], body + "interface: model-exchange\n", devices), "s.yaml")
+    model, _ = build_plant(me.plant)
+    assert isinstance(model, ModelExchangePlant)
+    model.close()
+
+
+def test_a_rebuilt_fmu_changes_the_code_digest(fmus, tmp_path):
+    from simparc.digest import Digester
+
+    fmu = tmp_path / "model.fmu"
+    shutil.copy(fmus["Dahlquist3"], fmu)
+    m = simparc.loads(_plant(fmu, "record: 100 ms\n"), "d.yaml")
+    before = Digester().code(m)
+    assert Digester().code(m) == before
+    shutil.copy(fmus["VanDerPol3"], fmu)
+    assert Digester().code(m) != before

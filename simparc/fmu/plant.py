@@ -299,12 +299,11 @@ class FMUPlant:
             inst.configure(plan.structural)
         for var, values in plan.starts:
             inst.set_values(var, values)
-        # simparc's inputs are 0 until an actuator commands them
         self._in = _Group(desc, [el for _, el in plan.inputs], plan.sizes)
         self._out = _Group(desc, [el for _, el in plan.outputs], plan.sizes)
         self._st = _Group(desc, [el for el, _ in plan.states], plan.sizes)
         self._bind(inst)
-        if self._in.nvr:
+        if self._in.nvr:  # simparc's inputs are 0 until an actuator commands them
             _fill_starts(self._in, desc, [el for _, el in plan.inputs], plan.sizes)
             for i in self._in.index:
                 self._in.buf[i] = 0.0
@@ -608,4 +607,8 @@ def open_fmu_plant(
     except FMIFailure as exc:
         plant.close()
         raise ValueError(("fmu",), f"{desc.file}: {exc.text()}") from None
+    except Exception as exc:  # FMPy and the FMU's binary can raise anything while loading
+        plant.close()
+        text = " ".join(str(exc).split())
+        raise ValueError(("fmu",), f"{desc.file}: {type(exc).__name__}: {text}") from None
     return plant
