@@ -33,7 +33,30 @@ _MAX_NUMBER = 64
 _DEFAULT_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
 
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(_BaseLoader):  # type: ignore[misc, valid-type]
+    """The safe loader with its tag resolution memoised per read: ``resolve`` is a pure
+    function of its arguments (the safe resolver has no path resolvers), and long lists repeat
+    their literals."""
+
+    def __init__(self, stream: Any):
+        super().__init__(stream)
+        self._resolved: dict[tuple[Any, str, Any], str] = {}
+
+    def resolve(self, kind: Any, value: str, implicit: Any) -> str:
+        key = (kind, value, implicit)
+        tag = self._resolved.get(key)
+        if tag is None:
+            tag = self._resolved[key] = super().resolve(kind, value, implicit)
+        return tag
+
+
+#: a scalar list longer than this keeps its items' lines in one list, not one entry each
+_LONG = 64
+_STR_TAG = "tag:yaml.org,2002:str"
+_INT_TAG = "tag:yaml.org,2002:int"
 
 
 class Lines:
@@ -42,6 +65,8 @@ class Lines:
     def __init__(self, file: str):
         self.file = file
         self.by_path: dict[Path_, int] = {}
+        #: the items' lines of long lists of scalars, by the list's path
+        self.items: dict[Path_, list[int]] = {}
         #: paths whose value came from a ``--set`` override rather than the file
         self.overridden: set[Path_] = set()
 
@@ -59,6 +84,9 @@ class Lines:
         while path:
             if path in self.by_path:
                 return self.by_path[path]
+            items = self.items.get(path[:-1])
+            if items is not None and isinstance(path[-1], int) and 0 <= path[-1] < len(items):
+                return items[path[-1]]
             path = path[:-1]
         return self.by_path.get(())
 
@@ -71,7 +99,9 @@ def _expanded_size(node: yaml.Node, file: str, memo: dict[int, int], depth: int 
     if depth > MAX_DEPTH:
         raise ConfigError([Issue(file, node.start_mark.line + 1, "", f"nesting deeper than {MAX_DEPTH} levels")])
     n = 1
-    if isinstance(node, yaml.MappingNode):
+    if isinstance(node, yaml.SequenceNode) and all(type(v) is yaml.ScalarNode for v in node.value):
+        n += len(node.value)
+    elif isinstance(node, yaml.MappingNode):
         for k, v in node.value:
             n += _expanded_size(k, file, memo, depth + 1) + _expanded_size(v, file, memo, depth + 1)
     elif isinstance(node, yaml.SequenceNode):
@@ -103,7 +133,11 @@ def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str, scalar: An
             out[key] = _construct(value_node, path + (key,), lines, file, scalar)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_construct(item, path + (i,), lines, file, scalar) for i, item in enumerate(node.value)]
+        items = node.value
+        if len(items) > _LONG and all(type(v) is yaml.ScalarNode for v in items):
+            lines.items[path] = [v.start_mark.line + 1 for v in items]
+            return [scalar(v) for v in items]
+        return [_construct(item, path + (i,), lines, file, scalar) for i, item in enumerate(items)]
     return scalar(node)
 
 
@@ -112,6 +146,11 @@ def _scalar_reader(file: str) -> Any:
     constructor = yaml.constructor.SafeConstructor()
 
     def scalar(node: yaml.ScalarNode) -> Any:
+        tag, value = node.tag, node.value
+        if tag == _STR_TAG:
+            return value  # what SafeConstructor.construct_yaml_str returns
+        if tag == _INT_TAG and value.isascii() and value.isdigit() and (value[0] != "0" or value == "0") and len(value) <= _MAX_NUMBER:
+            return int(value)  # a plain decimal (a leading 0 is YAML 1.1 octal: left to the constructor)
         if node.tag in _NUMBER_TAGS and len(node.value) > _MAX_NUMBER:
             raise ConfigError(
                 [

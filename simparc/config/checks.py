@@ -246,10 +246,10 @@ def _check_execution_time(ctx: Context, p: Path_, t: Task) -> None:
         if et.min > hi:
             bad(p + ("execution_time", "min"), "min exceeds max")
     elif isinstance(et, ExecEmpirical):
-        for j, s in enumerate(et.samples):
-            if s > t.wcet:
-                bad(p + ("execution_time", "samples", j), "exceeds the task's wcet")
-                break
+        over = [j for j, s in enumerate(et.samples) if s > t.wcet]
+        if over:
+            more = f" (and {len(over) - 1:,} more)" if len(over) > 1 else ""
+            bad(p + ("execution_time", "samples"), f"item {over[0]} exceeds the task's wcet{more}")
     elif isinstance(et, ExecCode) and t.code is None:
         bad(p + ("execution_time",), "distribution 'code' needs the task to have code")
 

@@ -14,6 +14,7 @@ from ..policy import BUS_KINDS, SCHEDULERS
 from .types import (
     CodeDir,
     CodeRef,
+    DurationSamples,
     FileName,
     Model,
     Name,
@@ -198,7 +199,7 @@ class ExecNormal(Model):
 
 class ExecEmpirical(Model):
     distribution: Literal["empirical"]
-    samples: Annotated[tuple[PositiveDuration, ...], Field(min_length=1)]
+    samples: DurationSamples = Field(description="measured execution times: a list, or {file: times.csv, unit: us}")
 
 
 class ExecCode(Model):

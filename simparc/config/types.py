@@ -7,17 +7,18 @@ import os
 import re
 from fractions import Fraction
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, WithJsonSchema
 
-from ..units import MAX_SIZE_BITS, duration_ns, parse_quantity
+from ..units import MAX_DURATION_NS, MAX_SIZE_BITS, duration_ns, parse_quantity
 
 __all__ = [
     "REMOTE_CODE",
     "CodeDir",
     "CodeRef",
     "Duration",
+    "DurationSamples",
     "FileName",
     "Model",
     "Name",
@@ -59,6 +60,102 @@ def _size_bits(v: object) -> int:
     if abs(bits) > MAX_SIZE_BITS:
         raise ValueError(f"size {v!r} is out of range (at most 2^62 - 1 bits)")
     return int(bits)
+
+
+#: the nanoseconds of one unit of a samples file's values
+_UNIT_NS = {"s": 10**9, "ms": 10**6, "us": 10**3, "µs": 10**3, "ns": 1}
+
+
+def _header_lines(path: Path, column: int) -> int:
+    """The lines to skip before the numbers: comments and blank lines, and the first other line
+    when its ``column`` is not a number (a header)."""
+    with path.open(encoding="utf-8") as f:
+        for n, line in enumerate(f):
+            text = line.split("#", 1)[0].strip()
+            if not text:
+                continue
+            fields = text.split(",")
+            try:
+                float(fields[column])
+            except (ValueError, IndexError):
+                return n + 1
+            return n
+    return 0
+
+
+def _samples_file(spec: dict[str, Any], info: ValidationInfo) -> tuple[int, ...]:
+    """The durations of a text file, one number per line (``#`` comments, a header line
+    skipped), in ``unit``, rounded to the nanosecond."""
+    import numpy as np
+
+    unknown = set(spec) - {"file", "unit", "column"}
+    if unknown:
+        raise ValueError(f"unknown key {sorted(unknown)[0]!r}; a samples file takes file, unit, column")
+    file, unit, column = spec.get("file"), spec.get("unit", "s"), spec.get("column", 0)
+    if not isinstance(file, str) or not file:
+        raise ValueError("file: expected the path of a text file of numbers, one per line")
+    if unit not in _UNIT_NS:
+        raise ValueError(f"unit: {unit!r} is not one of {', '.join(_UNIT_NS)}")
+    if not isinstance(column, int) or isinstance(column, bool) or not 0 <= column < 10_000:
+        raise ValueError("column: expected a column index (0 is the first)")
+    path = Path(file).expanduser()
+    base = (info.context or {}).get("base_dir")
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    if not path.is_file():
+        raise ValueError(f"file: no such file: {path}")
+    try:
+        skip = _header_lines(path, column)
+        values = np.loadtxt(path, dtype=np.float64, comments="#", delimiter=",", usecols=column, ndmin=1, skiprows=skip)
+    except (ValueError, IndexError) as exc:
+        problem = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"file: {path}: {problem}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"file: cannot read {path}: {exc}") from None
+    if values.size == 0:
+        raise ValueError(f"file: {path} holds no numbers")
+    ns = np.rint(values * _UNIT_NS[unit])
+    bad = np.nonzero(~np.isfinite(ns) | (ns <= 0) | (ns > MAX_DURATION_NS))[0]
+    if bad.size:
+        raise ValueError(
+            f"file: {path}: value {float(values[bad[0]])!r} (number {bad[0] + 1}) is not a positive duration within the clock's range"
+        )
+    return tuple(ns.astype(np.int64).tolist())
+
+
+def _duration_samples(v: object, info: ValidationInfo) -> tuple[int, ...]:
+    """Positive durations from a list (each distinct literal converted once) or from a file
+    (``{file, unit, column}``)."""
+    if isinstance(v, dict):
+        return _samples_file(v, info)
+    if not isinstance(v, (list, tuple)):
+        raise ValueError("expected a list of durations, or {file: ..., unit: ...}")
+    if not v:
+        raise ValueError("expected at least one sample")
+    seen: dict[tuple[type, object], int] = {}
+    out = []
+    for i, x in enumerate(v):
+        key = (type(x), x)
+        ns = seen.get(key) if not isinstance(x, (list, dict)) else None
+        if ns is None:
+            try:
+                ns = duration_ns(x)
+            except ValueError as exc:
+                raise ValueError(f"item {i}: {exc}") from None
+            if ns <= 0:
+                raise ValueError(f"item {i}: must be positive")
+            if not isinstance(x, (list, dict)):
+                seen[key] = ns
+        out.append(ns)
+    return tuple(out)
+
+
+#: positive durations: a list, or a text file of numbers ``{file: times.csv, unit: us}``
+DurationSamples = Annotated[
+    tuple[int, ...],
+    BeforeValidator(_duration_samples),
+    WithJsonSchema({"description": "a list of durations, or {file: path, unit: s|ms|us|ns, column: 0}"}),
+]
 
 
 def _rate(v: object) -> Fraction:
