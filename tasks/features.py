@@ -69,10 +69,14 @@ class AltimeterFeature:
     beta: float
     mount: tuple[float, float] = (0.0, 0.5)
 
+    def __post_init__(self) -> None:
+        # sin β and cos β, computed once (a task evaluates its features at every job)
+        object.__setattr__(self, "_n", (math.sin(self.beta), math.cos(self.beta)))
+
     @property
     def direction(self) -> tuple[float, float]:
         """n = (sin β, cos β), the ray's unit direction in the body frame."""
-        return math.sin(self.beta), math.cos(self.beta)
+        return self._n  # type: ignore[attr-defined, no-any-return]
 
     def signal(self, delta: float) -> float:
         """s = δ: the measured range is the signal (eq. 14, f(δ) = δ)."""
@@ -80,7 +84,7 @@ class AltimeterFeature:
 
     def reference(self, y_d: float) -> float:
         """δ* = y_d / cos β (eq. 38): the range seen on a flat bottom at altitude y_d."""
-        return y_d / math.cos(self.beta)
+        return y_d / self._n[1]  # type: ignore[attr-defined]
 
     def interaction(self, delta: float) -> Row:
         """The approximated interaction screw (eq. 14-15), as the row over (u, w, q).
@@ -89,9 +93,10 @@ class AltimeterFeature:
         u_j = n_t and H_j(O) = OP_j ∧ u_j, P_j = S_j + δ n the impact point, so
         δ̇ = ⟨n_t, V(O)⟩ + ⟨ω, OP_j ∧ n_t⟩ = −n_x u − n_z w + (P_x n_z − P_z n_x) q.
         """
-        nx, nz = self.direction
-        px = self.mount[0] + delta * nx
-        pz = self.mount[1] + delta * nz
+        nx, nz = self._n  # type: ignore[attr-defined]
+        mx, mz = self.mount
+        px = mx + delta * nx
+        pz = mz + delta * nz
         return -nx, -nz, px * nz - pz * nx
 
     def interaction_exact(self, delta: float, normal: tuple[float, float]) -> Row:

@@ -106,9 +106,10 @@ class ContourFollowing:
     def value(self, measurements: Sequence[Any]) -> TaskValue:
         """e, J and ∂e/∂t for the features' measurements (in the order of ``features``)."""
         errors, rows = stack(self.features, measurements, self.y_d)
-        e = tuple(self.k2 * x for x in errors)
-        J = tuple(tuple(self.k2 * x for x in _wq(r)) for r in rows)
-        dedt = tuple(self.k2 * r[0] * self.u0 for r in rows) if self.surge_feedforward else (0.0,) * len(rows)
+        k2 = self.k2
+        e = tuple([k2 * x for x in errors])
+        J = tuple([(k2 * r[1], k2 * r[2]) for r in rows])
+        dedt = tuple([k2 * r[0] * self.u0 for r in rows]) if self.surge_feedforward else (0.0,) * len(rows)
         if len(rows) == 2:
             return TaskValue(e, J, dedt)  # type: ignore[arg-type]
         # C = L (2 x p, the stacked (w, q) rows as columns): e = L e_p, J = L (k2 Lᵀ), ∂e/∂t = L ∂e_p/∂t
@@ -168,16 +169,35 @@ def cost_function_combination(
     g_s = (err1 * l1[0], err1 * l1[1])
     e1 = hybrid(l3, ep1, g_s, alpha)
     # Jacobian of e¹: dep1 · l3 l3ᵀ along l3 (W⁺W L1 ∂e_p/∂r) + α (I − P) l1 l1ᵀ
-    n2 = l3[0] ** 2 + l3[1] ** 2
-    P = ((l3[0] * l3[0] / n2, l3[0] * l3[1] / n2), (l3[1] * l3[0] / n2, l3[1] * l3[1] / n2)) if n2 > 1e-18 else ((0.0, 0.0), (0.0, 0.0))
-    IP = ((1 - P[0][0], -P[0][1]), (-P[1][0], 1 - P[1][1]))
-    L11 = ((l1[0] * l1[0], l1[0] * l1[1]), (l1[1] * l1[0], l1[1] * l1[1]))
-    A = tuple(tuple(dep1 * l3[i] * l3[j] + alpha * sum(IP[i][k] * L11[k][j] for k in range(2)) for j in range(2)) for i in range(2))
-    J2 = contour.J
+    a0, a1 = l3
+    b0, b1 = l1
+    n2 = a0**2 + a1**2
+    if n2 > 1e-18:
+        P00, P01, P10, P11 = a0 * a0 / n2, a0 * a1 / n2, a1 * a0 / n2, a1 * a1 / n2
+    else:
+        P00 = P01 = P10 = P11 = 0.0
+    I00, I01, I10, I11 = 1 - P00, -P01, -P10, 1 - P11
+    L00, L01, L10, L11 = b0 * b0, b0 * b1, b1 * b0, b1 * b1
+    # A = dep1 l3 l3ᵀ + α (I − P) L11; each sum over k written out as Python's sum() adds,
+    # from 0.0: (0.0 + x0) + x1, so that the floats are the same as with sum()
+    A00 = dep1 * a0 * a0 + alpha * (0.0 + I00 * L00 + I01 * L10)
+    A01 = dep1 * a0 * a1 + alpha * (0.0 + I00 * L01 + I01 * L11)
+    A10 = dep1 * a1 * a0 + alpha * (0.0 + I10 * L00 + I11 * L10)
+    A11 = dep1 * a1 * a1 + alpha * (0.0 + I10 * L01 + I11 * L11)
+    (J00, J01), (J10, J11) = contour.J
+    c0, c1 = contour.e
+    d0, d1 = contour.dedt
+    f0, f1 = e1
     # e = A ᵀ e¹ + J2ᵀ e² ; Jacobian ≈ Aᵀ A + J2ᵀ J2
-    e = tuple(sum(A[k][i] * e1[k] for k in range(2)) + sum(J2[k][i] * contour.e[k] for k in range(2)) for i in range(2))
-    Jm = tuple(tuple(sum(A[k][i] * A[k][j] + J2[k][i] * J2[k][j] for k in range(2)) for j in range(2)) for i in range(2))
-    dedt = tuple(sum(J2[k][i] * contour.dedt[k] for k in range(2)) for i in range(2))
+    e = (
+        (0.0 + A00 * f0 + A10 * f1) + (0.0 + J00 * c0 + J10 * c1),
+        (0.0 + A01 * f0 + A11 * f1) + (0.0 + J01 * c0 + J11 * c1),
+    )
+    Jm = (
+        (0.0 + (A00 * A00 + J00 * J00) + (A10 * A10 + J10 * J10), 0.0 + (A00 * A01 + J00 * J01) + (A10 * A11 + J10 * J11)),
+        (0.0 + (A01 * A00 + J01 * J00) + (A11 * A10 + J11 * J10), 0.0 + (A01 * A01 + J01 * J01) + (A11 * A11 + J11 * J11)),
+    )
+    dedt = (0.0 + J00 * d0 + J10 * d1, 0.0 + J01 * d0 + J11 * d1)
     return TaskValue(e, Jm, dedt)  # type: ignore[arg-type]
 
 

@@ -1,7 +1,7 @@
-"""The plant's fast paths compute exactly what their plain counterparts compute: the AUV's fused
-RK4 step against the host's generic step on ``derivatives``, the sea bottom's indexed queries
-against the vectorised formulas on every segment, and the kernel's plant host with and without
-the fused step."""
+"""The closed loop's fast paths compute exactly what their plain counterparts compute: the AUV's
+fused RK4 step against the host's generic step on ``derivatives``, the sea bottom's indexed
+queries against the vectorised formulas on every segment, the kernel's plant host with and
+without the fused step, the cost-function combination written out against its sum() form."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from plant.auv import TorpedoAUV3DOF
 from plant.seabed import Seabed
 from simparc.kernel.plantrt import build_plant_rt
 from simparc.plant_contracts import PlantRK4Step
+from tasks.taskfunction import TaskValue, cost_function_combination, hybrid
 
 SEABED = {"start": [0, 100], "segments": [{"line": 300}, {"break": 0.6}, {"line": 80}, {"arc": 100, "angle": -0.8}, {"line": 400}]}
 
@@ -118,3 +119,37 @@ def test_the_host_gives_the_same_run_with_and_without_the_fused_step():
             states.append(list(p.s))
         runs.append(states)
     assert repr(runs[0]) == repr(runs[1])
+
+
+def cost_function_combination_sums(contour, obstacle, secondary, alpha):
+    """``cost_function_combination`` as first written, with sum() over k."""
+    ep1, dep1, l3 = obstacle
+    err1, l1 = secondary
+    g_s = (err1 * l1[0], err1 * l1[1])
+    e1 = hybrid(l3, ep1, g_s, alpha)
+    n2 = l3[0] ** 2 + l3[1] ** 2
+    P = ((l3[0] * l3[0] / n2, l3[0] * l3[1] / n2), (l3[1] * l3[0] / n2, l3[1] * l3[1] / n2)) if n2 > 1e-18 else ((0.0, 0.0), (0.0, 0.0))
+    IP = ((1 - P[0][0], -P[0][1]), (-P[1][0], 1 - P[1][1]))
+    L11 = ((l1[0] * l1[0], l1[0] * l1[1]), (l1[1] * l1[0], l1[1] * l1[1]))
+    A = tuple(tuple(dep1 * l3[i] * l3[j] + alpha * sum(IP[i][k] * L11[k][j] for k in range(2)) for j in range(2)) for i in range(2))
+    J2 = contour.J
+    e = tuple(sum(A[k][i] * e1[k] for k in range(2)) + sum(J2[k][i] * contour.e[k] for k in range(2)) for i in range(2))
+    Jm = tuple(tuple(sum(A[k][i] * A[k][j] + J2[k][i] * J2[k][j] for k in range(2)) for j in range(2)) for i in range(2))
+    dedt = tuple(sum(J2[k][i] * contour.dedt[k] for k in range(2)) for i in range(2))
+    return TaskValue(e, Jm, dedt)
+
+
+def test_cost_function_combination_is_its_sum_form():
+    rnd = random.Random(13)
+
+    def x():
+        return rnd.choice([rnd.uniform(-30, 30), 0.0, -0.0, 1.0, -1.0])
+
+    for _ in range(20000):
+        contour = TaskValue((x(), x()), ((x(), x()), (x(), x())), (x(), x()))
+        obstacle = (x(), x(), (x(), x()))
+        secondary = (x(), (x(), x()))
+        alpha = rnd.choice([0.5, 0.0, 2.0])
+        assert repr(cost_function_combination(contour, obstacle, secondary, alpha)) == repr(
+            cost_function_combination_sums(contour, obstacle, secondary, alpha)
+        )
