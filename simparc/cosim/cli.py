@@ -44,7 +44,7 @@ def _serve(session: Any, key: str, node: Any, once: bool, what: str) -> None:
 def _session(listen: tuple[str, ...], connect: tuple[str, ...], zenoh_config: str | None, default: dict[str, str]) -> Any:
     """A zenoh session; without endpoints or a config, ``default`` (``{"listen": EP}`` or
     ``{"connect": EP}``). A session that cannot open is exit status 3."""
-    from ..errors import PeerError
+    from ..errors import ConfigError, PeerError
     from .link import open_session
 
     if not listen and not connect and not zenoh_config:
@@ -52,6 +52,8 @@ def _session(listen: tuple[str, ...], connect: tuple[str, ...], zenoh_config: st
         connect = (default["connect"],) if "connect" in default else ()
     try:
         return open_session(listen, connect, zenoh_config)
+    except ConfigError as exc:
+        fail(exc)
     except PeerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_PEER)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..contracts import ContractError
-from ..errors import PeerError
+from ..errors import ConfigError, Issue, PeerError
 from .protocol import PROTOCOL_VERSION, decode, encode
 
 __all__ = ["Link", "Node", "open_session", "serve"]
@@ -27,8 +28,9 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (), config
     """A zenoh peer session: on ``listen`` endpoints, connecting to ``connect`` ones, multicast
     scouting off (peers are found by their endpoints; a router is one more endpoint)."""
     zenoh = _zenoh()
+    conf = _config_file(zenoh, config) if config else None
     try:
-        conf = zenoh.Config.from_file(config) if config else zenoh.Config()
+        conf = conf if conf is not None else zenoh.Config()
         if not config:
             conf.insert_json5("mode", '"peer"')
             conf.insert_json5("scouting/multicast/enabled", "false")
@@ -42,6 +44,35 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (), config
         raise PeerError(f"cannot open a zenoh session ({where}): {exc}") from None
 
 
+#: the longest peer error message kept whole (the rest is cut, with a note)
+MAX_ERROR = 500
+#: a node refuses another simulator's hello while its run had a request this recently (s)
+ACTIVE_S = 30.0
+
+
+def shorten(text: str, limit: int = MAX_ERROR) -> str:
+    """``text`` on one line, cut at ``limit`` characters with a note of how much was left out."""
+    flat = " ".join(text.split())
+    if len(flat) <= limit:
+        return flat
+    return f"{flat[:limit]}... ({len(flat) - limit:,} more characters)"
+
+
+def _config_file(zenoh: Any, path: str) -> Any:
+    """A zenoh configuration file, read; a bad one is a ``ConfigError`` naming its line."""
+    try:
+        return zenoh.Config.from_file(path)
+    except Exception as exc:  # zenoh's ZError, with a multi-line parser report
+        text = str(exc)
+        m = re.search(r"-->\s*(\d+):(\d+)", text)
+        notes = [ln.strip()[1:].strip() for ln in text.splitlines() if ln.strip().startswith("=")]
+        why = notes[0] if notes else (text.splitlines() or [""])[0]
+        why = re.sub(r"\s+at\s+\S+\.rs:\d+\.?$", "", why).strip() or type(exc).__name__
+        raise ConfigError(
+            [Issue(path, int(m.group(1)) if m else None, "", f"not a valid zenoh configuration: {shorten(why, 200)}")]
+        ) from None
+
+
 class Link:
     """The master's side: sequenced requests to one peer's queryable, retried until ``timeout``.
 
@@ -49,11 +80,13 @@ class Link:
     sends the same reply again instead of stepping twice.
     """
 
-    def __init__(self, session: Any, key: str, who: str, timeout: float):
+    def __init__(self, session: Any, key: str, who: str, timeout: float, master: str | None = None):
         self.session = session
         self.key = key
         self.who = who
         self.timeout = timeout
+        #: the simulator's id, sent with every request (a node tells two simulators apart)
+        self.master = master
         self.seq = 0
         self.exchanges = 0
 
@@ -61,6 +94,8 @@ class Link:
         """Send ``doc`` (its ``seq`` is set here) and return the peer's reply, checked."""
         doc["seq"] = self.seq
         doc["v"] = PROTOCOL_VERSION
+        if self.master is not None:
+            doc["master"] = self.master
         try:
             payload = encode(doc)
         except (TypeError, ValueError) as exc:
@@ -75,7 +110,10 @@ class Link:
                 time.sleep(min(0.02, max(0.0, deadline - time.monotonic())))
                 continue
             if len(replies) > 1:
-                raise PeerError(f"{len(replies)} nodes answer on {self.key}: give each co-simulation its own --run-id")
+                repliers = {str(getattr(r, "replier_id", None) or i) for i, r in enumerate(replies)}
+                if len(repliers) > 1:
+                    raise PeerError(f"{len(repliers)} nodes answer on {self.key}: give each co-simulation its own --run-id")
+                # one node's reply delivered twice (it resumed after a stop): the same answer
             rep = replies[0]
             if rep.ok is None:
                 why = rep.err.payload.to_bytes().decode(errors="replace")[:200]
@@ -84,9 +122,10 @@ class Link:
                 raise PeerError(f"{self.who} failed: {why}")
             out = decode(rep.ok.payload.to_bytes(), self.who)
             if "error" in out:
+                why = shorten(str(out["error"]))
                 if out.get("fault") == "code":  # the peer is fine; the user's code on it failed
-                    raise ContractError(f"{out['error']} (on {self.who})")
-                raise PeerError(f"{self.who}: {out['error']}")
+                    raise ContractError(f"{why} (on {self.who})")
+                raise PeerError(f"{self.who}: {why}")
             if out.get("seq") != self.seq:
                 raise PeerError(f"{self.who} answered request {out.get('seq')!r} instead of {self.seq}")
             self.seq += 1
@@ -124,6 +163,9 @@ class Node:
         self.last: tuple[int, bytes] | None = None
         self.done = threading.Event()
         self.runs = 0
+        #: the simulator of the current run (its ``master`` id) and when it was last heard
+        self.master: str | None = None
+        self.heard = 0.0
 
     def handle(self, data: bytes) -> bytes:
         seq: Any = None
@@ -133,8 +175,17 @@ class Node:
             op = doc.get("op")
             if not isinstance(seq, int):
                 raise PeerError("request without an integer 'seq'")
+            master = doc.get("master")
+            now = time.monotonic()
             if op == "hello":
+                idle = now - self.heard
+                if self.running and master is not None and self.master not in (None, master) and idle < ACTIVE_S:
+                    raise PeerError(
+                        f"another simulator is running on this node (run id {doc.get('run')!r}, its last request {idle:.1f} s ago): "
+                        "give each simulator its own --run-id"
+                    )
                 body = self.start(doc)
+                self.master = master
                 self.running = True
                 self.runs += 1
                 self.done.clear()
@@ -142,10 +193,14 @@ class Node:
             else:
                 if not self.running:
                     raise PeerError(f"'{op}' before 'hello'")
+                if master is not None and self.master is not None and master != self.master:
+                    raise PeerError(
+                        "another simulator has started a run on this node with the same run id: give each simulator its own --run-id"
+                    )
                 if self.last is not None and seq == self.last[0]:
                     return self.last[1]  # a retried request: the same answer, no second step
                 if seq != self.expect:
-                    raise PeerError(f"request {seq} out of order (expected {self.expect})")
+                    raise PeerError(f"request {seq} out of order (expected {self.expect}): is another simulator using the same run id?")
                 if op == "step":
                     body = self.step(doc)
                 elif op == "bye":
@@ -156,6 +211,7 @@ class Node:
                     raise PeerError(f"unknown op {op!r}")
                 self.expect += 1
             out = encode({"v": PROTOCOL_VERSION, "seq": seq, **body})
+            self.heard = now
         except Exception as exc:  # a bad request, or the node's plant or code failing on it: an error reply, never silence
             fault = {"fault": "code"} if isinstance(exc, ContractError) else {}
             return encode({"v": PROTOCOL_VERSION, "seq": seq, "error": str(exc) or type(exc).__name__, **fault})
