@@ -38,6 +38,7 @@ import difflib
 import hashlib
 import itertools
 import json
+import math
 import os
 import signal
 import time
@@ -49,7 +50,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError
+from pydantic import Discriminator, Field, Tag, ValidationError
 
 from .config import load_data
 from .config.issues import pydantic_issues
@@ -83,12 +84,16 @@ MAX_WORKERS_PER_CORE = 4
 WORKER_DIED = "the worker process died (os._exit, a crash or out of memory)"
 
 
+#: the most runs one study may hold (grid points x seeds)
+MAX_RUNS = 1_000_000
+
+
 class Range(Model):
     """``num`` values from ``from`` to ``to`` (both included), evenly or logarithmically spaced."""
 
     from_: Any = Field(alias="from")
     to: Any
-    num: Annotated[int, Field(ge=2)]
+    num: Annotated[int, Field(ge=2, le=100_000, description="how many values (2 to 100,000)")]
     scale: Literal["linear", "log"] = "linear"
 
 
@@ -96,9 +101,18 @@ class StudySpec(Model):
     """A study file."""
 
     architecture: str
-    vary: Annotated[dict[str, list[Any] | Range], Field(min_length=1)]
+    vary: Annotated[
+        dict[
+            str,
+            Annotated[
+                Annotated[list[Any], Tag("List")] | Annotated[Range, Tag("Range")],
+                Discriminator(lambda v: "Range" if isinstance(v, (dict, Range)) else "List"),
+            ],
+        ],
+        Field(min_length=1),
+    ]
     combine: Literal["product", "zip"] = "product"
-    seeds: Annotated[int, Field(ge=1)] = 1
+    seeds: Annotated[int, Field(ge=1, le=100_000)] = 1
     metrics: Annotated[tuple[str, ...], Field(min_length=1)]
     set: dict[str, Any] = Field(default_factory=dict, description="fixed overrides for every run (e.g. duration: 200 s)")
 
@@ -323,6 +337,18 @@ def load_study(path: str | Path) -> Study:
         except ValueError as exc:
             raise ConfigError([locate(lines, data, ("vary", name), str(exc))]) from None
     names = list(values)
+    count = math.prod(len(v) for v in values.values()) if spec.combine == "product" else max(len(v) for v in values.values())
+    if count * spec.seeds > MAX_RUNS:
+        raise ConfigError(
+            [
+                locate(
+                    lines,
+                    data,
+                    ("vary",),
+                    f"the grid has {count:,} points x {spec.seeds} seed(s) = {count * spec.seeds:,} runs; at most {MAX_RUNS:,}: narrow it",
+                )
+            ]
+        )
     if spec.combine == "zip":
         lengths = {len(v) for v in values.values()}
         if len(lengths) != 1:
