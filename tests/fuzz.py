@@ -309,6 +309,10 @@ def check_mutant(data: bytes, name: str, time_bound: float = 30.0) -> str:
         assert "Traceback" not in err, err[-2000:]
         if code == 2:
             assert err.strip(), "exit 2 with no message"
+            located = re.compile(rf"^({re.escape(str(f))}:\d+: |--set: )")
+            unlocated = [ln for ln in err.splitlines() if ln.strip() and not located.match(ln)]
+            if unlocated:
+                raise Unlocated(unlocated[0][:300])
         before = _tree(work)
         with time_limit(time_bound):
             rcode, _, rerr = cli_in_process("run", str(f), "-o", str(out), "--no-plots", "--set", "duration=20ms")
@@ -321,6 +325,10 @@ def check_mutant(data: bytes, name: str, time_bound: float = 30.0) -> str:
             summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
             assert summary.get("complete") is False, "a complete-looking output folder after exit 2"
         return "error" if code == 2 or rcode == 2 else "ok"
+
+
+class Unlocated(Exception):
+    """A validation error without the file and line it is about."""
 
 
 def max_rss_mb() -> float:
@@ -346,6 +354,9 @@ def campaign(n: int, seed: int, memory_mb: float = 1000.0) -> int:
         except Timeout as exc:
             table["hang"] += 1
             broken.append((i, src.name, ops, str(exc)))
+        except Unlocated as exc:
+            table["unlocated"] += 1
+            broken.append((i, src.name, ops, f"unlocated: {exc}"))
         except AssertionError as exc:
             table["rule broken"] += 1
             broken.append((i, src.name, ops, str(exc).splitlines()[-1][:300] if str(exc) else "assertion"))
@@ -354,7 +365,7 @@ def campaign(n: int, seed: int, memory_mb: float = 1000.0) -> int:
             broken.append((i, src.name, ops, f"{type(exc).__name__}: {exc}"[:300]))
     print(f"{n} mutants of {len(SHIPPED)} shipped files, seed {seed}, {time.monotonic() - t0:.0f} s, peak RSS {max_rss_mb():.0f} MB")
     print("| outcome | count |\n|---|---|")
-    for k in ("error", "ok", "traceback", "hang", "memory blowup", "rule broken"):
+    for k in ("error", "ok", "traceback", "hang", "memory blowup", "unlocated", "rule broken"):
         print(f"| {k} | {table[k]} |")
     for b in broken[:50]:
         print("  ", *b)
