@@ -56,16 +56,18 @@ def _ndigits(v: int) -> int:
 def _group_digits(part: np.ndarray, out: np.ndarray, pad_from: int, higher: np.ndarray | None) -> None:
     """Write the ``out.shape[1]`` decimal digits of the int32 ``part`` into ``out`` (right-aligned,
     zero-filled); in the columns left of ``pad_from`` a digit with nothing but zeros left of it is
-    padding (a zero byte) unless ``higher`` (int32 0/1: the value has digits left of this group)."""
+    padding (a zero byte) unless ``higher`` (int32 0/1: the value has digits left of this group).
+    ``part`` is not modified."""
     width = out.shape[1]
+    scratch = (np.empty_like(part), np.empty_like(part))
+    d = np.empty_like(part)
+    f = np.empty_like(part) if pad_from > 0 else None
     y = part
-    q = np.empty_like(y)
-    d = np.empty_like(y)
-    f = np.empty_like(y) if pad_from > 0 else None
     for k in range(width - 1, -1, -1):
         if k == 0 and f is None:  # y < 10: the digit itself
             np.add(y, _ZERO, out=out[:, 0], casting="unsafe")
             break
+        q = scratch[k % 2]
         np.floor_divide(y, 10, out=q)
         np.multiply(q, 10, out=d)
         np.subtract(y, d, out=d)
@@ -80,11 +82,11 @@ def _group_digits(part: np.ndarray, out: np.ndarray, pad_from: int, higher: np.n
             np.copyto(out[:, k], d, casting="unsafe")
         else:
             np.add(d, _ZERO, out=out[:, k], casting="unsafe")
-        y, q = q, y
+        y = q
 
 
 def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | None = None) -> None:
-    """Write the decimal digits of the non-negative int64 ``x`` right-aligned into the
+    """Write the decimal digits of the non-negative integers ``x`` right-aligned into the
     ``(rows, width)`` ``out`` (``width`` at least the digits of ``x.max()``). With ``pad`` the
     leading zeros are padding (0 stays ``0``), else they are written; ``shortest`` (the digits of
     ``x.min()``, computed when not given) limits the columns where padding can occur."""
@@ -98,7 +100,7 @@ def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | No
     else:
         pad_cols = 0
     if width <= _GROUP:
-        _group_digits(x.astype(np.int32), out, pad_cols, None)
+        _group_digits(x.astype(np.int32, copy=False), out, pad_cols, None)
         return
     # groups of nine digits from the right; a group's leading zeros are padding only where the
     # value has no digits left of the group
@@ -120,32 +122,37 @@ def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | No
 def _number(a: np.ndarray, empty: np.ndarray | None, fraction: bool) -> np.ndarray:
     """The field of the integers ``a`` (``fraction``: nanoseconds as seconds with nine decimals)."""
     a = np.asarray(a, dtype=np.int64)
-    if empty is not None:
-        empty = np.asarray(empty, dtype=bool)
-        a = np.where(empty, 0, a)  # their text is dropped; keep them from widening the column
     n = len(a)
     if n == 0:
         return np.zeros((0, 1), dtype=np.uint8)
+    if empty is not None:
+        empty = np.asarray(empty, dtype=bool)
+        if empty.any():
+            a = np.where(empty, 0, a)  # their text is dropped; keep them from widening the column
+        else:
+            empty = None
     lo, hi = int(a.min()), int(a.max())
     signed = lo < 0
     mag = np.abs(a) if signed else a
     top = max(hi, -lo)
+    if top < 2**31:
+        mag = mag.astype(np.int32)
+    bottom = 0 if signed else lo  # the smallest magnitude, as far as padding goes
     if fraction:
         whole = mag // _NS_PER_S
-        w = _ndigits(top // _NS_PER_S)
-        shortest = 1 if signed else _ndigits(lo // _NS_PER_S)
+        frac = (mag - whole * _NS_PER_S).astype(np.int32, copy=False)
+        w, shortest = _ndigits(top // _NS_PER_S), _ndigits(bottom // _NS_PER_S)
     else:
-        whole = mag
-        w = _ndigits(top)
-        shortest = 1 if signed else _ndigits(lo)
+        whole, frac = mag, None
+        w, shortest = _ndigits(top), _ndigits(bottom)
     sign = int(signed)
     m = np.empty((n, sign + w + (10 if fraction else 0)), dtype=np.uint8)
     if signed:
         np.multiply(a < 0, ord("-"), out=m[:, 0], casting="unsafe")
     _digits(whole, m[:, sign : sign + w], pad=True, shortest=shortest)
-    if fraction:
+    if frac is not None:
         m[:, sign + w] = ord(".")
-        _digits(mag - whole * _NS_PER_S, m[:, sign + w + 1 :], pad=False)
+        _digits(frac, m[:, sign + w + 1 :], pad=False)
     if empty is not None:
         m[empty] = 0
     return m
@@ -177,28 +184,32 @@ def us_field(ns: np.ndarray) -> np.ndarray:
     n = len(a)
     if n == 0:
         return np.zeros((0, 1), dtype=np.uint8)
-    odd = (a < 0) | (a >= _US_EXACT)
-    other = bool(odd.any())
-    if other:
+    lo, hi = int(a.min()), int(a.max())
+    odd = None
+    if lo < 0 or hi >= _US_EXACT:
+        odd = (a < 0) | (a >= _US_EXACT)
         a = np.where(odd, 0, a)
+        lo, hi = int(a.min()), int(a.max())
+    if hi < 2**31:
+        a = a.astype(np.int32)
     whole = a // 1000
-    frac = (a - whole * 1000).astype(np.int32)
-    w = _ndigits(int(whole.max()))
-    # decimals needed by the chunk: 3 if any value has a third, else 2 if any has a second, else 1
-    fw = 3 if (frac % 10).any() else 2 if (frac % 100).any() else 1
-    m = np.empty((n, w + 1 + fw), dtype=np.uint8)
-    _digits(whole, m[:, :w], pad=True)
-    m[:, w] = ord(".")
+    frac = (a - whole * 1000).astype(np.int32, copy=False)
     d1 = frac // 100
+    rest = frac - d1 * 100  # the last two decimals
+    d2 = rest // 10
+    d3 = rest - d2 * 10
+    # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1
+    fw = 3 if d3.any() else 2 if d2.any() else 1
+    w = _ndigits(hi // 1000)
+    m = np.empty((n, w + 1 + fw), dtype=np.uint8)
+    _digits(whole, m[:, :w], pad=True, shortest=_ndigits(lo // 1000))
+    m[:, w] = ord(".")
     np.add(d1, _ZERO, out=m[:, w + 1], casting="unsafe")
-    if fw > 1:
-        rest = frac - d1 * 100  # the last two decimals; the second is text when either is not 0
-        d2 = rest // 10
+    if fw > 1:  # the second decimal is text when it or the third is not 0
         np.copyto(m[:, w + 2], (d2 + _ZERO) * (rest > 0), casting="unsafe")
-        if fw > 2:
-            d3 = rest - d2 * 10
-            np.copyto(m[:, w + 3], (d3 + _ZERO) * (d3 > 0), casting="unsafe")
-    if other:
+    if fw > 2:
+        np.copyto(m[:, w + 3], (d3 + _ZERO) * (d3 > 0), casting="unsafe")
+    if odd is not None:
         rows = np.flatnonzero(odd)
         text = _bytes_matrix(np.array([repr(v / 1000.0) for v in np.asarray(ns, dtype=np.int64)[rows].tolist()], dtype="S"))
         if text.shape[1] > m.shape[1]:
@@ -282,8 +293,10 @@ def records(parts: Sequence[Part]) -> bytes | np.ndarray:
     out[:] = template
     a = 0
     for p, w in zip(parts, widths):
-        if not isinstance(p, bytes):
-            out[:, a : a + w] = p
+        if not isinstance(p, bytes) and w:
+            # copied as one w-byte item per row (a uint8 slab is copied byte by byte)
+            src = np.ascontiguousarray(p).view(f"V{w}")[:, 0]
+            out[:, a : a + w].view(f"V{w}")[:, 0] = src
         a += w
     return _strip_zeros(out)
 
