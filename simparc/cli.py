@@ -16,7 +16,18 @@ from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, parse
 from .cosim.cli import cosim as cosim_group
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Commands(click.Group):
+    """The command group: an interrupt that a command does not handle itself (while a file is
+    read or validated, say) ends it with one line and 130 or 143, never click's ``Aborted!``."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            stopped(exc)
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="simparc")
 def main() -> None:
     """Simulate multiprocessor controllers: CPUs, interrupts, buses and devices on one virtual clock."""
@@ -63,11 +74,11 @@ def schema() -> None:
     click.echo(json.dumps(doc, indent=2))
 
 
-def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
+def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all") -> Any:
     import simparc
 
     if not show_progress:
-        return simparc.simulate(m, cosim=cosim)
+        return simparc.simulate(m, cosim=cosim, record=record)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     started = time.monotonic()
@@ -91,7 +102,7 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
         state["bar"].update(state["id"], completed=frac)
 
     try:
-        return simparc.simulate(m, progress=progress, cosim=cosim)
+        return simparc.simulate(m, progress=progress, cosim=cosim, record=record)
     finally:
         if "bar" in state:
             state["bar"].stop()
@@ -110,6 +121,13 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None) -> Any:
 @click.option("--timeout", default=10.0, show_default=True, metavar="SECONDS", help="With --cosim: how long a peer may take to answer.")
 @click.option("--no-telemetry", is_flag=True, help="With --cosim: do not publish live telemetry.")
 @click.option("--force", is_flag=True, help="Replace the output folder even if simparc did not make it.")
+@click.option(
+    "--record",
+    type=click.Choice(["all", "jobs", "none"]),
+    default="all",
+    show_default=True,
+    help="What the run keeps: all; jobs (no execution slices: no trace.json, gantt.png); none (no job rows either: no jobs.csv, no p99).",
+)
 @cosim_options
 @set_option
 def run(
@@ -125,6 +143,7 @@ def run(
     timeout: float,
     no_telemetry: bool,
     force: bool,
+    record: str,
     connect: tuple[str, ...],
     listen: tuple[str, ...],
     run_id: str,
@@ -140,7 +159,7 @@ def run(
     win = parse_window(window)
     m = load_model(file, overrides, seed)
     from .errors import PeerError, SimparcError
-    from .output.files import summary_json, write_run
+    from .output.files import not_recorded, summary_json, write_run
     from .output.folder import check_target
 
     folder = Path(out) if out else Path("out") / m.name
@@ -168,7 +187,7 @@ def run(
     quiet = contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext()
     try:
         with quiet:
-            result = _simulate(m, show_progress=stderr_tty, cosim=options)
+            result = _simulate(m, show_progress=stderr_tty, cosim=options, record=record)
     except KeyboardInterrupt as exc:
         stopped(exc)
     except PeerError as exc:
@@ -198,6 +217,9 @@ def run(
         fail(exc)
     except KeyboardInterrupt as exc:
         stopped(exc)
+    skipped = {f: why for f, why in not_recorded(result).items() if f != "gantt.png" or not no_plots}
+    if skipped:
+        click.echo(f"note: --record {record}: not written: " + ", ".join(f"{f} ({why})" for f, why in skipped.items()), err=True)
     incomplete = result.extra.get("incomplete")
     if as_json:
         click.echo(summary_json(result), nl=False)
