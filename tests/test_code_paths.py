@@ -137,3 +137,12 @@ def test_python_path_entries_are_relative_to_the_file(tmp_path):
     m = simparc.load(f)
     assert m.python_path == (str(tmp_path / "lib"),)
     assert textwrap.dedent(m.task("ctl").code) == f"{tmp_path / 'ctl.py'}:Push"
+
+
+def test_a_plant_node_elsewhere_agrees_on_a_plant_file_by_its_content(tmp_path):
+    from simparc.cosim.plant import plant_digest
+
+    here, there = project(tmp_path / "here", gain=1.0), project(tmp_path / "there", gain=1.0)
+    assert plant_digest(simparc.load(here)) == plant_digest(simparc.load(there))  # another folder: the same plant
+    (tmp_path / "there" / "plantmodel.py").write_text(PLANT.replace("self.k * u[0]", "2 * self.k * u[0]"))
+    assert plant_digest(simparc.load(here)) != plant_digest(simparc.load(there))  # another plant

@@ -14,6 +14,7 @@ import hashlib
 import json
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from simpy.events import Timeout
@@ -27,12 +28,28 @@ from .link import Link
 __all__ = ["PlantNode", "RemotePlant", "plant_digest"]
 
 
+def _file_identity(path: str) -> str:
+    """A file named by its base name and the SHA-256 of its bytes (the same on every machine
+    that has the same file, wherever it is)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError:
+        data = b""
+    return f"{Path(path).name}#{hashlib.sha256(data).hexdigest()}"
+
+
 def plant_digest(model: Architecture) -> str:
-    """A fingerprint of what a plant node must agree on: the plant section and the devices."""
-    doc = {
-        "plant": model.plant.model_dump(mode="json") if model.plant is not None else None,
-        "devices": [d.model_dump(mode="json") for d in model.devices],
-    }
+    """A fingerprint of what a plant node must agree on: the plant section and the devices
+    (``docs/cosim-protocol.md`` gives the algorithm). Files (a ``file.py:Name`` model, an FMU)
+    count by name and content, not by where they are."""
+    plant = model.plant.model_dump(mode="json") if model.plant is not None else None
+    if plant is not None:
+        target, sep, attr = str(plant.get("model", "")).rpartition(":")
+        if sep and target.endswith(".py"):
+            plant["model"] = f"{_file_identity(target)}:{attr}"
+        if plant.get("fmu"):
+            plant["fmu"] = _file_identity(plant["fmu"])
+    doc = {"plant": plant, "devices": [d.model_dump(mode="json") for d in model.devices]}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
