@@ -81,9 +81,9 @@ def plant_figures(r: Result, folder: Path) -> list[Path]:
         return []
     plt = _pyplot()
 
-    from ..config import build_plant
+    from ..config import build_plant, model_loader
 
-    _, sensors = build_plant(r.model.plant)
+    _, sensors = build_plant(r.model.plant, model_loader(r.model))
     rays = {d.name: sensors[d.sensor].geometry for d in r.model.devices if d.sensor and hasattr(sensors[d.sensor], "geometry")}
     ideal = r.extra.get("ideal_timeseries")
     out = []
