@@ -6,10 +6,27 @@ import math
 
 import numpy as np
 
-from simparc.output.columns import csv_rows, flag_field, float_field, int_field, name_field, ns_field
+from simparc.output.columns import csv_rows, flag_field, float_field, int_field, name_field, ns_field, records, us_field
 from simparc.units import format_ns
 
-EDGES = [0, 1, 9, 10, 999_999_999, 1_000_000_000, 1_000_000_001, 600 * 10**9 + 7, 2**62, -1, -1500, -(10**9), -(2**62)]
+EDGES = [
+    0,
+    1,
+    9,
+    10,
+    999_999_999,
+    1_000_000_000,
+    1_000_000_001,
+    600 * 10**9 + 7,
+    10**18,
+    10**18 + 1,
+    2**62,
+    2**63 - 1,
+    -1,
+    -1500,
+    -(10**9),
+    -(2**62),
+]
 
 
 def _lines(*fields: np.ndarray) -> list[str]:
@@ -37,3 +54,52 @@ def test_float_name_and_flag_fields() -> None:
 
 def test_empty_columns_give_no_rows() -> None:
     assert csv_rows([ns_field(np.array([], dtype=np.int64)), float_field(np.array([]))]) == b""
+
+
+def test_us_field_matches_repr_of_microseconds() -> None:
+    edges = [
+        0,
+        1,
+        9,
+        10,
+        99,
+        100,
+        999,
+        1000,
+        1001,
+        1500,
+        7_000_000,
+        1_234_567,
+        10**12,
+        10**15 - 1,
+        10**15,
+        10**15 + 1,
+        10**18,
+        2**62,
+        -1,
+        -1500,
+    ]
+    rng = np.random.default_rng(2)
+    for scale in (10**3, 10**6, 10**9, 10**12, 10**15, 10**17):
+        for vals in (
+            edges,
+            rng.integers(0, scale, 2000).tolist(),
+            (rng.integers(0, scale // 1000, 2000) * 1000).tolist(),
+            (rng.integers(0, scale // 100, 2000) * 100).tolist(),
+        ):
+            a = np.array(vals, dtype=np.int64)
+            assert _lines(us_field(a), int_field(a)) == [f"{v / 1000.0!r},{v}" for v in vals]
+
+
+def test_one_value_columns_and_constant_parts() -> None:
+    for v in (0, 1, 10**9, 10**18, -1):
+        a = np.array([v, v], dtype=np.int64)
+        assert (
+            bytes(records([b"<", ns_field(a), b"|", int_field(a), b"|", us_field(a), b">\n"]))
+            == f"<{format_ns(v)}|{v}|{v / 1000.0!r}>\n".encode() * 2
+        )
+
+
+def test_empty_columns_give_no_rows_anywhere() -> None:
+    e = np.array([], dtype=np.int64)
+    assert records([b"x", ns_field(e), int_field(e), us_field(e), name_field(["a"], e), flag_field(e, 1), b"\n"]) == b""

@@ -23,7 +23,19 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["chunks", "csv_rows", "flag_field", "float_field", "int_field", "name_field", "ns_field", "records", "slices", "us_field"]
+__all__ = [
+    "CHUNK_ROWS",
+    "chunks",
+    "csv_rows",
+    "flag_field",
+    "float_field",
+    "int_field",
+    "name_field",
+    "ns_field",
+    "records",
+    "slices",
+    "us_field",
+]
 
 _NS_PER_S = 1_000_000_000
 _ZERO = ord("0")
@@ -42,8 +54,13 @@ def chunks(columns: dict[str, np.ndarray], names: tuple[str, ...], size: int = 6
         yield tuple(columns[c][a : a + size].tolist() for c in names)
 
 
-def slices(n: int, size: int = 32768) -> Iterator[slice]:
-    """Row slices of at most ``size`` rows covering ``range(n)`` (bounded memory)."""
+#: rows formatted at a time by the writers (bounded memory; about 3 MB of text)
+CHUNK_ROWS = 32768
+
+
+def slices(n: int, size: int | None = None) -> Iterator[slice]:
+    """Row slices of at most ``size`` (``CHUNK_ROWS``) rows covering ``range(n)``."""
+    size = size or CHUNK_ROWS
     for a in range(0, n, size):
         yield slice(a, min(a + size, n))
 
