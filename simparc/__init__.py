@@ -39,24 +39,33 @@ def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> A
 
 
 def simulate(
-    model: Architecture, seed: int | None = None, progress: Callable[[float], None] | None = None, cosim: CosimOptions | None = None
+    model: Architecture,
+    seed: int | None = None,
+    progress: Callable[[float], None] | None = None,
+    cosim: CosimOptions | None = None,
+    record: str = "all",
 ) -> Result:
     """Run ``model`` for its duration and return the ``Result`` (``seed`` overrides the file's).
 
     With ``cosim``, the plant and the ``zenoh://`` tasks run on co-simulation nodes
     (``simparc.cosim``); a peer lost mid-run ends it early, ``summary["incomplete"]`` says why.
+
+    ``record`` is what the result keeps: ``"all"`` (every table); ``"jobs"`` (no execution
+    slices: no ``segments``, so no trace or Gantt chart); ``"none"`` (no job rows either: the
+    summary's per-task figures are totalled during the run, without p99). ``result.recorded``
+    says which.
     """
     from .config import warnings_for
 
     if cosim is not None:
         from .cosim.run import simulate_cosim
 
-        result = simulate_cosim(model, cosim, seed=seed, progress=progress)
+        result = simulate_cosim(model, cosim, seed=seed, progress=progress, record=record)
         result.warnings = warnings_for(model)
         return result
     from .kernel.sim import Simulator
 
-    result = Simulator(model, seed=seed).run(progress=progress)
+    result = Simulator(model, seed=seed, record=record).run(progress=progress)
     result.warnings = warnings_for(model)
     return result
 

@@ -1,7 +1,9 @@
 """Timing metrics of a ``Result``: the ``summary.json`` document.
 
 Times are in seconds (floats); the exact nanosecond values stay in the tables. ``p99`` is the
-nearest-rank 99th percentile, so it is always an observed value.
+nearest-rank 99th percentile, so it is always an observed value. A run that kept no job rows
+(``record="none"``) reports its per-task figures from the tally made during the run: the same
+counts, misses, min and max, means from exact sums, and no p99 (null, with a note).
 """
 
 from __future__ import annotations
@@ -36,17 +38,111 @@ class RunTables(Protocol):
     control: dict[str, Any] | None
     warnings: list[str]
     extra: dict[str, Any]
+    #: what the run kept ("all", "jobs", "none"); with "none", the per-task figures' tally
+    recorded: str
+    job_tally: Any
 
 
 def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
     """min/mean/max(/p99) in seconds of a sample of ns durations; ``None`` for an empty sample."""
+    return _sorted_stats(np.sort(values_ns), p99)
+
+
+def _sorted_stats(v: np.ndarray, p99: bool = True) -> dict[str, float | None]:
+    """``stats`` of a sample already sorted."""
     keys = ("min", "mean", "max", "p99") if p99 else ("min", "mean", "max")
-    if values_ns.size == 0:
+    if v.size == 0:
         return {k: None for k in keys}
-    v = np.sort(values_ns)
     out: dict[str, float | None] = {"min": int(v[0]) / 1e9, "mean": float(v.mean()) / 1e9, "max": int(v[-1]) / 1e9}
     if p99:
         out["p99"] = int(v[max(0, math.ceil(0.99 * v.size) - 1)]) / 1e9
+    return out
+
+
+#: the summary's note on a run that kept no job rows
+NONE_NOTE = (
+    "record none: no job rows were kept; per-task counts, misses and response-time min and max are "
+    "exact, means are the exact sums over the counts, response_time.p99 is null"
+)
+
+#: rows per slice when the job columns are read piecewise (bounded temporaries)
+_SLICE = 1 << 20
+
+
+def _task_figures(r: RunTables) -> list[dict[str, Any]]:
+    """Per task: completed, response_time, response_jitter, start_latency, deadline_misses,
+    unfinished, aborted; from the job rows a slice at a time (the only whole-size temporaries
+    are one task's sorted sample), or from the run's tally when it kept no job rows."""
+    tally = r.job_tally
+    out: list[dict[str, Any]] = []
+    if tally is not None:
+        for i in range(len(r.model.tasks)):
+            resp, lat = tally.response[i], tally.start_latency[i]
+            out.append(
+                {
+                    "completed": resp.count,
+                    "response_time": _tally_stats(resp, p99=True),
+                    "response_jitter": (resp.max - resp.min) / 1e9 if resp.count else None,
+                    "start_latency": _tally_stats(lat, p99=False),
+                    "deadline_misses": tally.misses[i],
+                    "unfinished": tally.unfinished[i],
+                    "aborted": tally.aborted[i],
+                }
+            )
+        return out
+    jobs = r.jobs
+    task, release, start, finish, flags = (jobs[c] for c in ("task", "release", "start", "finish", "flags"))
+    n = task.size
+    parts = [slice(a, min(a + _SLICE, n)) for a in range(0, n, _SLICE)]
+    for i in range(len(r.model.tasks)):
+        counts = {"done": 0, "started": 0, "missed": 0, "unfinished": 0, "aborted": 0}
+        for s in parts:
+            mine = task[s] == i
+            f = flags[s][mine]
+            counts["done"] += int(finished(finish[s][mine], f).sum())
+            counts["started"] += int((start[s][mine] >= 0).sum())
+            counts["missed"] += int(((f & JOB_MISSED) != 0).sum())
+            counts["unfinished"] += int(((f & JOB_UNFINISHED) != 0).sum())
+            counts["aborted"] += int(((f & JOB_ABORTED) != 0).sum())
+        resp = np.empty(counts["done"], dtype=np.int64)
+        at = 0
+        for s in parts:
+            sel = (task[s] == i) & finished(finish[s], flags[s])
+            k = int(sel.sum())
+            resp[at : at + k] = finish[s][sel] - release[s][sel]
+            at += k
+        resp.sort()
+        figures: dict[str, Any] = {
+            "completed": counts["done"],
+            "response_time": _sorted_stats(resp),
+            "response_jitter": (int(resp[-1] - resp[0]) / 1e9) if resp.size else None,
+        }
+        del resp
+        lat = np.empty(counts["started"], dtype=np.int64)
+        at = 0
+        for s in parts:
+            sel = (task[s] == i) & (start[s] >= 0)
+            k = int(sel.sum())
+            lat[at : at + k] = start[s][sel] - release[s][sel]
+            at += k
+        lat.sort()
+        figures["start_latency"] = _sorted_stats(lat, p99=False)
+        del lat
+        figures["deadline_misses"] = counts["missed"]
+        figures["unfinished"] = counts["unfinished"]
+        figures["aborted"] = counts["aborted"]
+        out.append(figures)
+    return out
+
+
+def _tally_stats(s: Any, p99: bool) -> dict[str, float | None]:
+    """``stats`` of a tallied sample (``kernel.tally.Stat``): exact min, max and mean (the
+    exact sum over the count, rounded once); no p99 (None): the values were not kept."""
+    if not s.count:
+        return {k: None for k in (("min", "mean", "max", "p99") if p99 else ("min", "mean", "max"))}
+    out: dict[str, float | None] = {"min": s.min / 1e9, "mean": s.mean / 1e9, "max": s.max / 1e9}
+    if p99:
+        out["p99"] = None
     return out
 
 
@@ -55,8 +151,6 @@ def summarize(r: RunTables) -> dict[str, Any]:
     m = r.model
     end = r.end
     span = max(end, 1)  # a run stopped at t = 0 has no time to be busy in
-    jobs = r.jobs
-    flags = jobs["flags"]
     out: dict[str, Any] = {
         "name": m.name,
         "seed": r.seed,
@@ -64,6 +158,7 @@ def summarize(r: RunTables) -> dict[str, Any]:
         "complete": r.extra.get("complete", True),
         **({"incomplete": r.extra["incomplete"]} if "incomplete" in r.extra else {}),
         **({"cosim": r.extra["cosim"]} if "cosim" in r.extra else {}),
+        **({"recorded": r.recorded} if r.recorded != "all" else {}),
         "tasks": {},
         "cpus": {},
         "interrupts": {},
@@ -71,26 +166,11 @@ def summarize(r: RunTables) -> dict[str, Any]:
         "messages": {},
         "chains": {},
     }
-    overruns: list[str] = []
+    overruns: list[str] = [NONE_NOTE] if r.job_tally is not None else []  # notes on the tasks
+    per_task = _task_figures(r)
     for i, t in enumerate(m.tasks):
-        mask = jobs["task"] == i
-        f = flags[mask]
-        done = finished(jobs["finish"][mask], f)
-        resp = (jobs["finish"][mask] - jobs["release"][mask])[done]
-        started = jobs["start"][mask] >= 0
         st = r.task_stats[i]
-        out["tasks"][t.name] = {
-            "cpu": t.cpu,
-            "jobs": st["released"],
-            "completed": int(done.sum()),
-            "response_time": stats(resp),
-            "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
-            "start_latency": stats((jobs["start"][mask] - jobs["release"][mask])[started], p99=False),
-            "deadline_misses": int(((f & JOB_MISSED) != 0).sum()),
-            "unfinished": int(((f & JOB_UNFINISHED) != 0).sum()),
-            "aborted": int(((f & JOB_ABORTED) != 0).sum()),
-            "skipped": st["skipped"],
-        }
+        out["tasks"][t.name] = {"cpu": t.cpu, "jobs": st["released"], **per_task[i], "skipped": st["skipped"]}
         if "wcet_overruns" in st:  # execution times reported by the code, capped at the wcet
             out["tasks"][t.name]["wcet_overruns"] = st["wcet_overruns"]
             if st["wcet_overruns"]:

@@ -13,6 +13,7 @@ import numpy as np
 from .config import Architecture
 from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_SPLIT, JOB_UNFINISHED, NO_DEADLINE, Table, finished
 from .kernel.services import FinishedRun, JobItem
+from .kernel.tally import JobTally, SliceTally
 from .metrics import summarize
 
 __all__ = ["Result"]
@@ -22,6 +23,131 @@ Columns = dict[str, np.ndarray]
 
 def _columns(table: Table) -> Columns:
     return table.to_columns()
+
+
+#: rows per slice when a derived column is computed piecewise (bounded temporaries)
+_SLICE = 1 << 20
+
+
+def _slices(n: int) -> list[slice]:
+    return [slice(a, min(a + _SLICE, n)) for a in range(0, n, _SLICE)]
+
+
+#: rows read at a time when the job rows are sorted; a carry of unplaced rows beyond
+#: ``_CARRY`` rows ends the blocked pass (the rest is sorted at once)
+_BLOCK = 1 << 16
+_CARRY = 1 << 20
+
+
+def _sort_jobs(jobs: Columns) -> None:
+    """Sort the job rows by (release, task, job) in place, a block of rows at a time.
+
+    Rows are recorded in completion order, close to release order. Each block is sorted with
+    the carry of rows not yet placed; its rows released before every row of the later blocks
+    are final and written out (over rows already read), the others are carried on. The carry
+    stays small unless a job completes long after many later ones were released: past
+    ``_CARRY`` rows, the rest is sorted at once (a permutation and one column copy at a time)."""
+    names = list(jobs)
+    rel = jobs["release"]
+    n = rel.size
+    if n < 2:
+        return
+    starts = np.arange(0, n, _BLOCK)
+    # later[k]: the smallest release in blocks k and after
+    later = np.minimum.accumulate(np.minimum.reduceat(rel, starts)[::-1])[::-1]
+    carry = {c: jobs[c][:0] for c in names}
+    w = 0
+    for k, a in enumerate(starts.tolist()):
+        b = min(n, a + _BLOCK)
+        part = {c: np.concatenate((carry[c], jobs[c][a:b])) for c in names}
+        _sort_part(part)
+        f = b - w if k + 1 == len(starts) else int(np.searchsorted(part["release"], later[k + 1], "left"))
+        for c in names:
+            jobs[c][w : w + f] = part[c][:f]
+        w += f
+        carry = {c: v[f:] for c, v in part.items()}
+        if carry["release"].size > _CARRY:
+            for c in names:
+                jobs[c][w:b] = carry[c]
+            rest = {c: jobs[c][w:] for c in names}
+            order = np.lexsort((rest["job"], rest["task"], rest["release"]))
+            for c in names:
+                rest[c][:] = rest[c][order]
+            return
+
+
+def _sort_part(part: Columns) -> None:
+    """Sort a few rows by (release, task, job): a stable sort by release, then a check of the
+    rows with equal releases (a full lexicographic sort if it fails)."""
+    order = np.argsort(part["release"], kind="stable")
+    for c in part:
+        part[c] = part[c][order]
+    if not _ties_sorted(part["release"], part["task"], part["job"]):
+        order = np.lexsort((part["job"], part["task"], part["release"]))
+        for c in part:
+            part[c] = part[c][order]
+
+
+def _ties_sorted(rel: np.ndarray, task: np.ndarray, job: np.ndarray) -> bool:
+    """Whether rows sorted by release are in (task, job) order wherever releases are equal
+    (a slice of rows at a time)."""
+    n = rel.size
+    for a in range(0, n - 1, _SLICE):
+        b = min(a + _SLICE, n - 1)
+        tie = np.flatnonzero(rel[a + 1 : b + 1] == rel[a:b]) + a
+        t0, t1 = task[tie], task[tie + 1]
+        if not np.all((t0 < t1) | ((t0 == t1) & (job[tie] < job[tie + 1]))):
+            return False
+    return True
+
+
+def _job_columns(sim: FinishedRun, unfinished: list[JobItem]) -> Columns:
+    """The jobs table sorted by (release, task, job) with its derived columns: cpu (tasks are
+    partitioned), core, absolute deadline, and the missed flag. A column or a slice at a time:
+    the peak is the table plus about two columns. A constant cpu column is ``np.zeros`` (or
+    filled): untouched zero pages cost no memory."""
+    jobs = _columns(sim.jobs)
+    _sort_jobs(jobs)
+    task, release, finish, flags = jobs["task"], jobs["release"], jobs["finish"], jobs["flags"]
+    n = task.size
+    task_cpu = np.asarray([t.cpu.index for t in sim.tasks] or [0], dtype=np.int64)
+    rel_dl = np.asarray([t.rel_deadline if t.rel_deadline is not None else -1 for t in sim.tasks] or [0], dtype=np.int64)
+    if np.all(task_cpu == task_cpu[0]):
+        cpu = np.zeros(n, dtype=np.int64)
+        if task_cpu[0]:
+            cpu.fill(task_cpu[0])
+    else:
+        cpu = task_cpu[task]
+    deadline = np.empty(n, dtype=np.int64)
+    for s in _slices(n):
+        rd = rel_dl[task[s]]
+        deadline[s] = np.where(rd >= 0, release[s] + rd, NO_DEADLINE)
+        fin, fl, dl = finish[s], flags[s], deadline[s]
+        late = (fin >= 0) & (fin > dl)
+        late |= ((fl & JOB_UNFINISHED) != 0) & (dl < sim.end)
+        late |= (fl & JOB_ABORTED) != 0
+        fl |= np.where(late, JOB_MISSED, 0)
+    return {
+        "task": task,
+        "job": jobs["job"],
+        "cpu": cpu,
+        "core": _job_cores(sim, task, jobs["job"], unfinished),
+        "release": release,
+        "start": jobs["start"],
+        "finish": finish,
+        "deadline": deadline,
+        "flags": flags,
+    }
+
+
+def _whole_busy(jobs: Columns, tasks: int) -> list[int]:
+    """Per task, the execution time of its uninterrupted jobs (a slice of rows at a time)."""
+    busy = np.zeros(max(tasks, 1), dtype=np.int64)
+    for s in _slices(jobs["task"].size):
+        part = {c: jobs[c][s] for c in ("task", "start", "finish", "flags")}
+        whole = _whole_jobs(part)
+        np.add.at(busy, part["task"][whole], (part["finish"] - part["start"])[whole])
+    return busy.tolist()[:tasks]
 
 
 def _whole_jobs(jobs: Columns) -> np.ndarray:
@@ -163,67 +289,41 @@ class Result:
     plant: Any = None  # plant runs: the model object (for plots)
     warnings: list[str] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
+    #: what the run kept: "all"; "jobs" (no execution slices: no ``segments``); "none" (no
+    #: slices and no job rows: ``jobs`` is empty and ``job_tally`` holds the per-task figures)
+    recorded: str = "all"
+    job_tally: JobTally | None = None
 
     @classmethod
     def from_simulator(cls, sim: FinishedRun, unfinished: list[JobItem]) -> Result:
         """Assemble the tables of a finished run (derived columns computed here, off the hot
-        path, one column at a time to keep the peak memory low)."""
-        jobs = _columns(sim.jobs)
-        if unfinished:
-            extra = {
-                "task": [j.task.index for j in unfinished],
-                "job": [j.index for j in unfinished],
-                "release": [j.release for j in unfinished],
-                "start": [j.start for j in unfinished],
-                "finish": [-1] * len(unfinished),
-                "flags": [JOB_UNFINISHED | (JOB_SPLIT if j.split else 0) for j in unfinished],
-            }
-            for c in jobs:
-                jobs[c] = np.concatenate([jobs[c], np.asarray(extra[c], dtype=np.int64)])
-        order = np.lexsort((jobs["job"], jobs["task"], jobs["release"]))
-        for c in jobs:
-            jobs[c] = jobs[c][order]
-        del order
-        # derived columns: cpu (tasks are partitioned), absolute deadline, missed
-        task = jobs["task"]
-        task_cpu = np.asarray([t.cpu.index for t in sim.tasks] or [0], dtype=np.int64)
-        rel_dl = np.asarray([t.rel_deadline if t.rel_deadline is not None else -1 for t in sim.tasks] or [0], dtype=np.int64)
-        rd = rel_dl[task]
-        deadline = np.where(rd >= 0, jobs["release"] + rd, NO_DEADLINE)
-        del rd
-        flags = jobs["flags"]
-        late = (jobs["finish"] >= 0) & (jobs["finish"] > deadline)
-        late |= ((flags & JOB_UNFINISHED) != 0) & (deadline < sim.end)
-        late |= (flags & JOB_ABORTED) != 0
-        flags |= np.where(late, JOB_MISSED, 0)
-        del late
-        jobs = {
-            "task": task,
-            "job": jobs["job"],
-            "cpu": task_cpu[task],
-            "core": _job_cores(sim, task, jobs["job"], unfinished),
-            "release": jobs["release"],
-            "start": jobs["start"],
-            "finish": jobs["finish"],
-            "deadline": deadline,
-            "flags": flags,
-        }
+        path, a column or a slice of rows at a time to keep the peak memory low)."""
+        record = sim.record
+        tally = sim.job_tally
+        if tally is not None:  # record "none": the job rows were folded into per-task figures
+            tally.add_unfinished(unfinished, sim.end)
+        else:
+            for j in unfinished:
+                sim.jobs.add(j.task.index, j.index, j.release, j.start, -1, JOB_UNFINISHED | (JOB_SPLIT if j.split else 0))
+        jobs = _job_columns(sim, unfinished)
         isrs = _columns(sim.isrs)
         split = _split_segments(sim)
         irq_cpu = [q.cpu.index for q in sim.irqs]
-        whole = _whole_jobs(jobs)
+        task_cpu = [t.cpu.index for t in sim.tasks]
+        task_busy = tally.busy if tally is not None else _whole_busy(jobs, len(task_cpu))
+        # the busy time of the recorded slices, and of those folded during the run
+        slices = SliceTally()
+        if sim.slice_tally is not None:
+            slices.busy.update(sim.slice_tally.busy)
+        for s in _slices(split["cpu"].size):
+            slices.add(split["cpu"][s], split["kind"][s], split["start"][s], split["end"][s])
         cpu_stats = []
         for c in sim.cpus:
-            on_jobs = whole & (jobs["cpu"] == c.index)
-            task_busy = int((jobs["finish"][on_jobs] - jobs["start"][on_jobs]).sum())
-            on = split["cpu"] == c.index
-            seg = split["end"][on] - split["start"][on]
-            kind = split["kind"][on]
-            task_busy += int(seg[kind == 0].sum())
-            isr_busy = int(seg[kind == 1].sum())
+            busy_task = sum(b for b, cpu in zip(task_busy, task_cpu) if cpu == c.index) + slices.busy.get((c.index, 0), 0)
+            isr_busy = slices.busy.get((c.index, 1), 0)
             mine = np.isin(isrs["irq"], [i for i, cpu in enumerate(irq_cpu) if cpu == c.index]) & (isrs["split"] == 0)
             isr_busy += int((isrs["finish"][mine] - isrs["start"][mine]).sum())
-            stats = {"busy_task": task_busy, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions}
+            stats = {"busy_task": busy_task, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions}
             if getattr(c, "cores_log", None) is not None:
                 stats["migrations"] = c.migrations
             cpu_stats.append(stats)
@@ -253,6 +353,8 @@ class Result:
             message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],
             bus_ports=[[(p.name, p.busy_ns, p.frames) for p in b.ports] for b in sim.buses],
             irq_counts=[q.count for q in sim.irqs],
+            recorded=record,
+            job_tally=tally,
             extra={}
             if sim.incomplete is None
             else {
@@ -264,7 +366,10 @@ class Result:
     @cached_property
     def segments(self) -> Columns:
         """Every execution slice (cpu, kind 0 task / 1 ISR, owner, index, start, end, core),
-        sorted by CPU, core and time; built on first use (the trace and the Gantt chart need it)."""
+        sorted by CPU, core and time; built on first use (the trace and the Gantt chart need it).
+        Only a run that recorded ``"all"`` has them (``ValueError`` otherwise)."""
+        if self.recorded != "all":
+            raise ValueError(f"execution slices were not recorded (record={self.recorded!r})")
         return _segments(self.split_segments, self.jobs, self.isrs, np.asarray(self.irq_cpu or [0], dtype=np.int64))
 
     # ------------------------------------------------------------------ views

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Callable
 from typing import Any
 
@@ -29,7 +30,11 @@ def check_cosim(model: Architecture, options: CosimOptions) -> None:
 
 
 def simulate_cosim(
-    model: Architecture, options: CosimOptions, seed: int | None = None, progress: Callable[[float], None] | None = None
+    model: Architecture,
+    options: CosimOptions,
+    seed: int | None = None,
+    progress: Callable[[float], None] | None = None,
+    record: str = "all",
 ) -> Any:
     """Run ``model`` with its plant on a plant node (unless ``options.local_plant``) and its
     ``zenoh://`` tasks on task nodes. Raises ``PeerError`` when a peer is missing at the start;
@@ -45,26 +50,27 @@ def simulate_cosim(
     if not listen and not options.config and options.telemetry:
         listen = (DEFAULT_WATCH_ENDPOINT,)
     session = open_session(listen, connect, options.config)
+    master = uuid.uuid4().hex[:16]  # this simulator's id on the nodes (no effect on results)
     links: list[Link] = []
     codes: dict[str, RemoteCode] = {}
     holder: dict[str, RemotePlant] = {}
     seed_ = model.seed if seed is None else seed
     try:
         for name, key in remote.items():
-            link = Link(session, task_key(options.run_id, key), f"task node {key!r}", options.timeout)
+            link = Link(session, task_key(options.run_id, key), f"task node {key!r}", options.timeout, master)
             links.append(link)
             codes[name] = RemoteCode(link, options.run_id, name, isinstance(model.task(name).execution_time, ExecCode))
 
         factory = None
         if plant_remote:
-            plant_link = Link(session, plant_key(options.run_id), "plant node", options.timeout)
+            plant_link = Link(session, plant_key(options.run_id), "plant node", options.timeout, master)
             links.append(plant_link)
 
             def factory(env: Any, m: Architecture, s: int, end: int) -> RemotePlant:
                 holder["plant"] = RemotePlant(env, m, s, end, plant_link, options.run_id)
                 return holder["plant"]
 
-        sim = Simulator(model, seed=seed_, plant=factory, codes=codes)
+        sim = Simulator(model, seed=seed_, plant=factory, codes=codes, record=record)
         tel = Telemetry(session, options.run_id, sim, links) if options.telemetry else None
         if tel is not None:
             tel.status("running")

@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import struct
 import time
 from typing import Any
 
@@ -28,7 +27,6 @@ class Telemetry:
         self.keys = {k: telemetry_key(run_id, k) for k in ("status", "samples", "jobs", "metrics")}
         self.names = [t.name for t in sim.model.tasks]
         self._jobs_at = 0
-        self._row = struct.Struct(f"={len(sim.jobs.columns)}q")
         self.started = time.monotonic()
 
     def put(self, topic: str, doc: Any, block: bool = False) -> None:
@@ -46,12 +44,11 @@ class Telemetry:
         self.put("samples", row)
 
     def progress(self, fraction: float) -> None:
-        buf = self.sim.jobs.buf
-        new = buf[self._jobs_at :]
-        self._jobs_at = len(buf)
+        jobs = self.sim.jobs
+        new = jobs.rows_since(self._jobs_at)
+        self._jobs_at = len(jobs)
         if new:
-            rows = [[self.names[r[0]], *r[1:]] for r in self._row.iter_unpack(bytes(new))]
-            self.put("jobs", rows)
+            self.put("jobs", [[self.names[r[0]], *r[1:]] for r in new])
         self.put(
             "metrics",
             {

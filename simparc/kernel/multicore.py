@@ -30,7 +30,6 @@ from operator import attrgetter
 from typing import TYPE_CHECKING
 
 from .cpu import CpuRT
-from .record import Table
 
 if TYPE_CHECKING:
     from .services import IsrItem as Isr
@@ -60,9 +59,9 @@ class MultiCoreRT(CpuRT):
         self._all = tuple(range(cores))
         self._aff: dict[int, tuple[int, ...]] = {}
         #: slices of interrupted jobs: as the simulator's segments table, plus the core
-        self.core_segments = Table("cpu", "kind", "owner", "index", "start", "end", "core")
+        self.core_segments = kernel.table("cpu", "kind", "owner", "index", "start", "end", "core", kind="slices")
         #: (task, job, core) of every job that finished or was withdrawn after running
-        self.cores_log = Table("task", "job", "core")
+        self.cores_log = kernel.table("task", "job", "core", kind="per_job")
 
     # ------------------------------------------------------------------ inputs
 

@@ -1,13 +1,15 @@
 """Compact recording of everything the kernel does: fixed-width rows of int64.
 
 A row is packed with ``struct`` and appended to a ``bytearray`` (the hot path: two C calls, no
-Python objects kept per row, 8 bytes per field); ``to_columns()`` turns a table into named numpy
-columns once the run is over.
+Python objects kept per row, 8 bytes per field); between chunks of the run ``compact()`` moves
+the buffered rows into int64 numpy columns grown in place (or folds them into running totals,
+for what a run does not keep), and ``to_columns()`` hands the columns over once the run is over.
 """
 
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from typing import TypeVar
 
 import numpy as np
@@ -37,29 +39,81 @@ def finished(finish: _N, flags: _N) -> _N:
 
 class Table:
     """Integer rows of fixed width: ``table.write(table.pack(v0, v1, ...))`` appends one row;
-    ``table.add(v0, v1, ...)`` does the same, more slowly, for cold paths."""
+    ``table.add(v0, v1, ...)`` does the same, more slowly, for cold paths.
 
-    __slots__ = ("buf", "columns", "pack", "write")
+    Rows are appended to a small byte buffer (the hot path); ``compact()``, called between the
+    chunks of a run, moves them out: into one int64 numpy column per field, grown in place
+    (kept tables), or through ``fold(rows)`` (a table whose rows only feed running totals), so
+    the buffer never holds more than one chunk of the run."""
 
-    def __init__(self, *columns: str):
+    __slots__ = ("_cols", "_fold", "_moved", "_width", "buf", "columns", "pack", "write")
+
+    def __init__(self, *columns: str, fold: Callable[[np.ndarray], None] | None = None):
+        """``fold``: rows are not kept but handed, as a ``(rows, fields)`` int64 matrix valid
+        only during the call, to ``fold`` at each ``compact()``."""
         self.columns = columns
         self.buf = bytearray()
-        self.pack = struct.Struct(f"={len(columns)}q").pack
+        rec = struct.Struct(f"={len(columns)}q")
+        self.pack = rec.pack
         self.write = self.buf.extend
+        self._width = rec.size
+        self._fold = fold
+        self._cols: list[np.ndarray] = [np.empty(0, dtype=np.int64) for _ in columns]
+        self._moved = 0  # rows moved out of the buffer (kept or folded)
+
+    @property
+    def kept(self) -> bool:
+        """Whether the rows are kept (else they only feed a fold)."""
+        return self._fold is None
 
     def add(self, *values: int) -> None:
         """Append one row."""
         self.write(self.pack(*values))
 
     def __len__(self) -> int:
-        return len(self.buf) // (8 * len(self.columns))
+        """Rows written so far (kept or folded)."""
+        return self._moved + len(self.buf) // self._width
+
+    def compact(self) -> None:
+        """Move the buffered rows into the columns (or the fold) and empty the buffer."""
+        buf = self.buf
+        n = len(buf) // self._width
+        if not n:
+            return
+        rows = np.frombuffer(buf, dtype=np.int64).reshape(n, len(self.columns))
+        if self._fold is not None:
+            self._fold(rows)
+        else:
+            at = self._moved
+            for i, col in enumerate(self._cols):
+                # in place: a large array is remapped, not copied (no transient double)
+                col.resize(at + n, refcheck=False)
+                col[at:] = rows[:, i]
+        del rows
+        self._moved += n
+        buf.clear()
+
+    def rows_since(self, k: int) -> list[tuple[int, ...]]:
+        """The rows from the ``k``-th on, as tuples (of a folded table, only those still
+        buffered: the rest are gone)."""
+        out: list[tuple[int, ...]] = []
+        moved = self._moved
+        if k < moved and self._fold is None:
+            out.extend(zip(*(c[k:moved].tolist() for c in self._cols)))
+        start = max(k - moved, 0) * self._width
+        if start < len(self.buf):
+            out.extend(struct.iter_unpack(f"={len(self.columns)}q", bytes(self.buf[start:])))
+        return out
 
     def to_columns(self, release: bool = True) -> dict[str, np.ndarray]:
-        """The table as named int64 numpy columns; with ``release`` the row buffer is freed."""
-        n = len(self.columns)
-        data = np.frombuffer(self.buf, dtype=np.int64).reshape(-1, n)
-        out = {c: data[:, i].copy() for i, c in enumerate(self.columns)}
-        del data
+        """The kept rows as named int64 numpy columns (none for a folded table); with
+        ``release`` the table hands its columns over and forgets them (no copy), else it keeps
+        them and returns copies."""
+        self.compact()
         if release:
-            self.buf.clear()
+            out = dict(zip(self.columns, self._cols))
+            self._cols = [np.empty(0, dtype=np.int64) for _ in self.columns]
+            self._moved = 0
+        else:
+            out = {c: v.copy() for c, v in zip(self.columns, self._cols)}
         return out

@@ -104,6 +104,11 @@ class Kernel(Protocol):
     rec_bus: Callable[..., None]
     rec_samples: Callable[..., None]
     rec_actuations: Callable[..., None]
+    #: what the run keeps: "all", "jobs" (no execution slices) or "none" (no slices, no job rows)
+    record: str
+
+    def table(self, *columns: str, kind: str = "rows") -> Table:
+        """A new recording table (``kind``: "slices", "jobs", "per_job" or "rows")."""
 
     def flush(self) -> None:
         """Let the changed components decide."""
@@ -125,6 +130,10 @@ class FinishedRun(Protocol):
     samples: Table
     actuations: Table
     chain_log: Table
+    #: what the run kept ("all", "jobs", "none") and the totals of what it did not
+    record: str
+    slice_tally: Any
+    job_tally: Any
     cpus: Sequence[Any]
     tasks: Sequence[Any]
     irqs: Sequence[Any]

@@ -36,6 +36,7 @@ from .message import Mailbox, MessageRT, Transmission
 from .multicore import MultiCoreRT
 from .record import NO_DEADLINE
 from .streams import stream
+from .tally import JobTally
 from .task import Job, TaskRT
 
 if TYPE_CHECKING:
@@ -81,9 +82,13 @@ class Simulator:
         end: int | None = None,
         plant: Callable[[Any, Architecture, int, int], PlantHost] | None = None,
         codes: Mapping[str, Callable[..., Any]] | None = None,
+        record: str = "all",
     ):
         """``plant`` builds the plant host (default: in-process, ``build_plant_rt``) from
-        (env, model, seed, end); ``codes`` replaces tasks' code by name (remote code)."""
+        (env, model, seed, end); ``codes`` replaces tasks' code by name (remote code);
+        ``record`` is what the run keeps: ``"all"``, ``"jobs"`` (no execution slices) or
+        ``"none"`` (no slices and no job rows: the summary's per-task figures are totalled
+        during the run; see ``context.KernelContext``)."""
         self.model = model
         self._plant_factory = plant
         self._codes = dict(codes or {})
@@ -95,7 +100,9 @@ class Simulator:
         self.end = model.duration if end is None else end
         self.chains = bool(model.chains)
         #: what the components share (clock, end, recorders, same-instant decisions)
-        self.kernel = k = KernelContext(self.env, self.end, self.seed, self.chains)
+        self.kernel = k = KernelContext(self.env, self.end, self.seed, self.chains, record)
+        self.record = record
+        self.slice_tally = k.slice_tally
         # the recording tables, read by ``Result.from_simulator``
         self.jobs = k.jobs
         self.segments = k.segments
@@ -106,6 +113,9 @@ class Simulator:
         self.actuations = k.actuations
         self.chain_log = k.chain_log
         self._build(sensors or {}, actuators or {})
+        if record == "none":
+            k.job_tally = JobTally([t.rel_deadline for t in self.tasks])
+        self.job_tally = k.job_tally
 
     # -------------------------------------------------------------- building
 
@@ -248,7 +258,8 @@ class Simulator:
     # -------------------------------------------------------------- running
 
     def run(self, progress: Callable[[float], None] | None = None, chunks: int = 100) -> Any:
-        """Simulate ``[0, duration)``; ``progress(fraction)`` is called between chunks."""
+        """Simulate ``[0, duration)`` in ``chunks`` steps; ``progress(fraction)`` is called
+        after each."""
         from ..result import Result
 
         for t in self.tasks:
@@ -264,16 +275,17 @@ class Simulator:
             self.plant.start_recording()
         env = self.env
         stop = self.end + 1  # completions at exactly `end` are processed
+        # in chunks, the tables compacted after each one (their buffers stay small); the
+        # boundaries change nothing: nothing happens between two events, chunked or not
+        step = max(1, stop // chunks)
+        at = 0
         try:
-            if progress is None:
-                env.run(until=stop)
-            else:
-                step = max(1, stop // chunks)
-                at = 0
-                while at < stop:
-                    at = min(stop, at + step)
-                    env.run(until=at)
+            while at < stop:
+                at = min(stop, at + step)
+                env.run(until=at)
+                if progress is not None:
                     progress(at / stop)
+                self.kernel.compact()
         except (PeerError, RunError) as exc:
             # what was simulated up to the failure is kept, and marked incomplete
             self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
@@ -281,6 +293,7 @@ class Simulator:
         unfinished: list[Job] = []
         for c in self.cpus:
             unfinished.extend(c.close(self.end))
+        self.kernel.compact()  # the slices cut by the end, into their table or tally
         return Result.from_simulator(self, unfinished)
 
 

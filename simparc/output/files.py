@@ -17,7 +17,7 @@ from .columns import chunks, float_field, int_field, name_field, ns_field, recor
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
-__all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "write_jobs_csv", "write_messages_csv", "write_run"]
+__all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "not_recorded", "write_jobs_csv", "write_messages_csv", "write_run"]
 
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted", "core")
 
@@ -116,6 +116,17 @@ def summary_json(r: Result) -> str:
     return json.dumps(r.summary, indent=2, allow_nan=False) + "\n"
 
 
+def not_recorded(r: Result) -> dict[str, str]:
+    """The outputs ``write_run`` leaves out because the run did not record what they need
+    (``Result.recorded``): file name -> what is missing."""
+    out = {}
+    if r.recorded == "none":
+        out["jobs.csv"] = "no job rows"
+    if r.recorded != "all":
+        out["trace.json"] = out["gantt.png"] = "no execution slices"
+    return out
+
+
 def write_run(
     r: Result,
     out: Path,
@@ -128,18 +139,23 @@ def write_run(
     """Write every output of a run into ``out`` (replaced atomically); the files written.
 
     ``out`` is replaced only if simparc made it (see ``output.folder``), or with ``force``.
+    The outputs that need what the run did not record are left out (``not_recorded``).
     """
+    skip = not_recorded(r)
     with atomic_folder(out, "run", force, inputs) as tmp:
         (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
-        write_jobs_csv(r, tmp / "jobs.csv")
+        if "jobs.csv" not in skip:
+            write_jobs_csv(r, tmp / "jobs.csv")
         write_messages_csv(r, tmp / "messages.csv")
-        write_chrome_trace(r, tmp / "trace.json", window=window)
+        if "trace.json" not in skip:
+            write_chrome_trace(r, tmp / "trace.json", window=window)
         if r.timeseries is not None:
             write_timeseries_csv(r.timeseries, tmp / "timeseries.csv")
         if plots:
             from .plots import gantt, plant_figures
 
-            gantt(r, tmp / "gantt.png", window)
+            if "gantt.png" not in skip:
+                gantt(r, tmp / "gantt.png", window)
             plant_figures(r, tmp)
         if extra is not None:
             extra(tmp)
