@@ -114,7 +114,7 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all
 @click.option("--json", "as_json", is_flag=True, help="Print summary.json to stdout instead of tables.")
 @click.option("--seed", type=int, default=None, help="Run seed (overrides the file's).")
 @click.option("--no-plots", is_flag=True, help="Skip PNG plots.")
-@click.option("--window", default=None, metavar="START:END", help="Gantt window, e.g. 0:100ms.")
+@click.option("--window", default=None, metavar="START:END", help="Gantt and trace.json window, e.g. 0:100ms (trace: whole run).")
 @click.option("--ideal", is_flag=True, help="Also run the ideal loop (no computer in between) and compare.")
 @click.option("--cosim", type=click.Choice(["zenoh"]), default=None, help="Co-simulate: the plant and 'zenoh://' tasks run on other nodes.")
 @click.option("--local-plant", is_flag=True, help="With --cosim: keep the plant in this process (only 'zenoh://' tasks are remote).")
@@ -211,6 +211,15 @@ def run(
         result.extra["ideal"] = ir.control
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
+    if "trace.json" not in not_recorded(result):
+        from .output.trace import TRACE_WARN_BYTES, trace_size
+
+        size = trace_size(result, win)
+        if size > TRACE_WARN_BYTES:
+            click.echo(
+                f"warning: trace.json will take about {size / 1e9:.1f} GB; narrow it with --window START:END, or leave it out with --record jobs",
+                err=True,
+            )
     try:
         write_run(result, folder, plots=not no_plots, window=win, force=force, inputs=inputs)
     except SimparcError as exc:

@@ -309,3 +309,23 @@ def test_decimate_keeps_every_peak_in_order() -> None:
         assert d["x"][2 * i : 2 * i + 2].tolist() == [run[min(lo, hi)], run[max(lo, hi)]]
     short = {"t": t[:10], "x": x[:10]}
     assert decimate(short) is short
+
+
+def test_a_large_trace_is_announced_before_it_is_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from click.testing import CliRunner
+
+    import simparc.output.trace as trace
+    from simparc.cli import main
+
+    minimal = str(ROOT / "architecture" / "timing" / "minimal.yaml")
+    monkeypatch.setattr(trace, "TRACE_WARN_BYTES", 20_000)  # the minimal run's trace: about 90 kB
+    res = CliRunner().invoke(main, ["run", minimal, "-o", str(tmp_path / "a"), "--no-plots"])
+    assert res.exit_code == 0, res.output
+    warned = [line for line in res.stderr.splitlines() if "trace.json" in line]
+    assert len(warned) == 1 and warned[0].startswith("warning: trace.json will take about")
+    assert "--window" in warned[0] and "--record" in warned[0]
+    assert (tmp_path / "a" / "trace.json").stat().st_size > 20_000  # a warning, not a refusal
+    # narrowed by a window, it is small: no warning
+    res = CliRunner().invoke(main, ["run", minimal, "-o", str(tmp_path / "b"), "--no-plots", "--window", "0:100ms"])
+    assert res.exit_code == 0 and "trace.json" not in res.stderr
+    assert (tmp_path / "b" / "trace.json").stat().st_size < 20_000
