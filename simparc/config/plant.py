@@ -201,6 +201,12 @@ def _check_signal_metrics(m: Architecture, recorded: list[str], bad: Any) -> Non
     else:
         specs = list(m.plant.signal_metrics)
     known = [*recorded, *(d.name for d in m.devices if d.kind == "sensor")]
+    for i, sig in enumerate(m.plant.plot):
+        if "." not in sig and sig not in known:
+            bad(
+                ("plant", "plot", i),
+                f"no signal {sig!r} is recorded (the plant's signals and sensors: {', '.join(known)})" + suggest(sig, known),
+            )
     names: set[str] = set()
     for i, spec in enumerate(specs):
         for key in ("signal", "reference"):

@@ -290,7 +290,9 @@ class SignalMetric(Model):
     python-control's ``step_info`` defines them and the error integrals, or (``tracking``) the
     integrals, rms and max of the error to a reference signal."""
 
-    signal: Annotated[str, Field(min_length=1, max_length=200, description="a timeseries.csv column: a state, an input, a sensor, a task signal")]
+    signal: Annotated[
+        str, Field(min_length=1, max_length=200, description="a timeseries.csv column: a state, an input, a sensor, a task signal")
+    ]
     kind: Literal["step", "tracking"] = "step"
     reference: float | Annotated[str, Field(min_length=1, max_length=200)] = Field(
         0.0, description="the value to reach (the signal's SI unit), or the name of another recorded signal"
@@ -337,6 +339,9 @@ class PlantSpec(Model):
     sensors: dict[str, dict[str, Any]] = Field(default_factory=dict, description="named sensors: {kind: ..., model-specific keys}")
     integrator: Integrator = Integrator()
     record: PositiveDuration = Field(100_000_000, description="period of timeseries.csv rows")
+    plot: tuple[Annotated[str, Field(min_length=1, max_length=200)], ...] = Field(
+        (), description="the signals of signals.png (default: every state and input)"
+    )
     metrics: Annotated[
         Annotated[dict[str, Any], Tag("Mapping")] | Annotated[tuple[SignalMetric, ...], Tag("List")],
         Discriminator(lambda v: "List" if isinstance(v, (list, tuple)) else "Mapping"),

@@ -157,6 +157,9 @@ def write_run(
             if "gantt.png" not in skip:
                 gantt(r, tmp / "gantt.png", window)
             plant_figures(r, tmp)
+            from .signals import signals_figure
+
+            signals_figure(r, tmp)
         if extra is not None:
             extra(tmp)
         names = sorted(p.name for p in tmp.iterdir() if not p.name.startswith("."))
