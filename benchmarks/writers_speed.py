@@ -1,14 +1,16 @@
-"""CSV writer speed: the column-wise writers of ``simparc.output.files`` against the per-value
-loops they replaced (kept here, verbatim in behaviour, as the baseline), in the same process.
+"""Writer speed: the column-wise writers of ``simparc.output`` (jobs.csv, messages.csv,
+timeseries.csv, trace.json) against the per-value loops they replaced (kept here, verbatim in
+behaviour, as the baseline), in the same process.
 
-Jobs are timed on ``architecture/timing/minimal.yaml`` (600 s by default: ~136,000 jobs); messages
-and the timeseries on ``architecture/auv_vortex.yaml`` (60 s by default). Each writer's output is
-checked byte-for-byte against its baseline's before any time is reported.
+Jobs and the trace are timed on ``architecture/timing/minimal.yaml`` (600 s by default: ~136,000
+jobs); messages and the timeseries on ``architecture/auv_vortex.yaml`` (60 s by default). Each
+writer's output is checked byte-for-byte against its baseline's before any time is reported.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import sys
 import tempfile
@@ -23,6 +25,7 @@ import simparc
 from simparc.kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from simparc.output.columns import chunks
 from simparc.output.files import JOB_COLUMNS, write_jobs_csv, write_messages_csv, write_timeseries_csv
+from simparc.output.trace import write_chrome_trace
 from simparc.result import Result
 from simparc.units import format_ns
 
@@ -75,6 +78,60 @@ def baseline_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
             f.write(format_ns(t) + "," + ",".join("" if v != v else repr(v) for v in (c[i] for c in cols)) + "\n")
 
 
+def baseline_trace(r: Result, path: Path) -> None:
+    """The per-event trace writer (a dict and a ``json.dumps`` call per event)."""
+    m = r.model
+    tasks, irqs, msgs = r.task_names, [q.name for q in m.interrupts], [x.name for x in m.messages]
+    events: list[dict[str, Any]] = [
+        {"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "CPUs"}},
+        {"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "Buses"}},
+    ]
+    task_tid: dict[tuple[int, int], int] = {}
+    isr_tid: dict[int, int] = {}
+    for i, c in enumerate(m.cpus):
+        cores = getattr(c, "cores", 1)
+        for k in range(cores):
+            task_tid[(i, k)] = tid = len(task_tid) + len(isr_tid)
+            label = f"{c.name} tasks" if cores == 1 else f"{c.name} core {k}"
+            events.append({"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": label}})
+        isr_tid[i] = tid = len(task_tid) + len(isr_tid)
+        events.append({"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}})
+    port_tid: dict[tuple[int, int], int] = {}
+    for b, ports in enumerate(r.bus_ports):
+        for p, (name, _, _) in enumerate(ports):
+            port_tid[(b, p)] = tid = len(port_tid)
+            label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
+            events.append({"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}})
+    with open(path, "w", encoding="utf-8") as f:
+        f.write('{"traceEvents":[' + ",".join(json.dumps(e, separators=(",", ":")) for e in events))
+        for part in chunks(r.segments, ("cpu", "kind", "owner", "index", "start", "end", "core")):
+            for cpu, kind, owner, idx, start, end, core in zip(*part):
+                tid, name, args = (
+                    (task_tid[(cpu, core)], tasks[owner], {"job": idx}) if kind == 0 else (isr_tid[cpu], irqs[owner], {"n": idx})
+                )
+                ev = {"ph": "X", "pid": 1, "tid": tid, "name": name, "ts": start / 1000.0, "dur": (end - start) / 1000.0, "args": args}
+                f.write("," + json.dumps(ev, separators=(",", ":")))
+        for part in chunks(r.bus_frames, ("bus", "port", "message", "seq", "frame", "start", "end")):
+            for b, p, msg, seq, frame, start, end in zip(*part):
+                ev = {"ph": "X", "pid": 2, "tid": port_tid[(b, p)], "name": msgs[msg], "ts": start / 1000.0, "dur": (end - start) / 1000.0}
+                ev["args"] = {"seq": seq, "frame": frame}
+                f.write("," + json.dumps(ev, separators=(",", ":")))
+        j = r.jobs
+        missed = (j["flags"] & JOB_MISSED) != 0
+        for t, k, cpu, core, fin in zip(*(j[c][missed].tolist() for c in ("task", "job", "cpu", "core", "finish"))):
+            ev = {
+                "ph": "i",
+                "pid": 1,
+                "tid": task_tid[(cpu, max(core, 0))],
+                "name": f"miss {tasks[t]}#{k}",
+                "ts": (fin if fin >= 0 else r.end) / 1000.0,
+                "s": "t",
+            }
+            f.write("," + json.dumps(ev, separators=(",", ":")))
+        meta = {"model": m.name, "seed": r.seed, "truncated": False}
+        f.write('],"displayTimeUnit":"ns","otherData":' + json.dumps(meta) + "}")
+
+
 def best_time(fn: Callable[[Any, Path], None], arg: Any, path: Path, repeat: int) -> float:
     """The fastest of ``repeat`` calls ``fn(arg, path)``, in seconds."""
     best = float("inf")
@@ -96,6 +153,7 @@ def main() -> None:
     assert auv.timeseries is not None
     cases = [
         ("jobs.csv", f"minimal {args.jobs_duration}", baseline_jobs_csv, write_jobs_csv, minimal, len(minimal.jobs["task"])),
+        ("trace.json", f"minimal {args.jobs_duration}", baseline_trace, write_chrome_trace, minimal, len(minimal.segments["start"])),
         ("messages.csv", f"auv_vortex {args.plant_duration}", baseline_messages_csv, write_messages_csv, auv, len(auv.messages["seq"])),
         (
             "timeseries.csv",

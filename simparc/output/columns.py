@@ -19,7 +19,9 @@ mask when it is dense (its cost grows with the bytes).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator, Sequence
+from typing import BinaryIO
 
 import numpy as np
 
@@ -291,31 +293,50 @@ def _strip_zeros(matrix: np.ndarray) -> bytes | np.ndarray:
     return flat[flat != 0].tobytes()
 
 
-def records(parts: Sequence[Part]) -> bytes | np.ndarray:
-    """The bytes of every row: the parts of a row side by side (constants as given, fields
-    without their zero bytes), row after row (a ``uint8`` array or ``bytes``: both are buffers
-    that ``file.write`` and ``bytes.join`` take). At least one part must be a field."""
+def _assemble(parts: Sequence[Part], out: np.ndarray | None) -> bytes | np.ndarray:
+    """``records`` into ``out`` (a flat ``uint8`` array large enough, or ``None``: a new one)."""
     n = next(len(p) for p in parts if isinstance(p, np.ndarray))
     if n == 0:
         return b""
     widths = [len(p) if isinstance(p, bytes) else p.shape[1] for p in parts]
     total = sum(widths)
-    out = np.empty((n, total), dtype=np.uint8)
+    rows = np.empty((n, total), dtype=np.uint8) if out is None else out[: n * total].reshape(n, total)
     template = np.zeros(total, dtype=np.uint8)
     a = 0
     for p, w in zip(parts, widths):
         if isinstance(p, bytes):
             template[a : a + w] = np.frombuffer(p, dtype=np.uint8)
         a += w
-    out[:] = template
+    rows[:] = template
     a = 0
     for p, w in zip(parts, widths):
         if not isinstance(p, bytes) and w:
             # copied as one w-byte item per row (a uint8 slab is copied byte by byte)
             src = np.ascontiguousarray(p).view(f"V{w}")[:, 0]
-            out[:, a : a + w].view(f"V{w}")[:, 0] = src
+            rows[:, a : a + w].view(f"V{w}")[:, 0] = src
         a += w
-    return _strip_zeros(out)
+    return _strip_zeros(rows)
+
+
+def records(parts: Sequence[Part]) -> bytes | np.ndarray:
+    """The bytes of every row: the parts of a row side by side (constants as given, fields
+    without their zero bytes), row after row (a ``uint8`` array or ``bytes``: both are buffers
+    that ``file.write`` and ``bytes.join`` take). At least one part must be a field."""
+    return _assemble(parts, None)
+
+
+_scratch = threading.local()
+
+
+def write_records(f: BinaryIO, parts: Sequence[Part]) -> None:
+    """Write ``records(parts)`` to the binary file ``f``, laid out in a buffer kept for the next
+    call (in the same thread): the pages of a chunk's matrix are touched once per writer."""
+    n = next(len(p) for p in parts if isinstance(p, np.ndarray))
+    size = n * sum(len(p) if isinstance(p, bytes) else p.shape[1] for p in parts)
+    buf = getattr(_scratch, "buf", None)
+    if buf is None or buf.size < size:
+        buf = _scratch.buf = np.empty(size, dtype=np.uint8)
+    f.write(_assemble(parts, buf))
 
 
 def csv_rows(fields: Sequence[np.ndarray]) -> bytes:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
-from .columns import chunks, float_field, int_field, name_field, ns_field, records, slices
+from .columns import chunks, float_field, int_field, name_field, ns_field, slices, write_records
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
@@ -44,26 +44,25 @@ def write_jobs_csv(r: Result, path: Path) -> None:
         for s in slices(len(j["task"])):
             rel, st, fin, dl, fl, core = (j[c][s] for c in ("release", "start", "finish", "deadline", "flags", "core"))
             undone = ~finished(fin, fl)
-            f.write(
-                records(
-                    [
-                        name_field(tasks, j["task"][s]),
-                        int_field(j["job"][s]),
-                        name_field(cpus, j["cpu"][s]),
-                        ns_field(rel),
-                        b",",
-                        ns_field(st, st < 0),
-                        b",",
-                        ns_field(fin, undone),
-                        b",",
-                        ns_field(fin - rel, undone),
-                        b",",
-                        ns_field(dl, dl == NO_DEADLINE),
-                        name_field(flags, fl & mask),
-                        int_field(core, core < 0),
-                        b"\n",
-                    ]
-                )
+            write_records(
+                f,
+                [
+                    name_field(tasks, j["task"][s]),
+                    int_field(j["job"][s]),
+                    name_field(cpus, j["cpu"][s]),
+                    ns_field(rel),
+                    b",",
+                    ns_field(st, st < 0),
+                    b",",
+                    ns_field(fin, undone),
+                    b",",
+                    ns_field(fin - rel, undone),
+                    b",",
+                    ns_field(dl, dl == NO_DEADLINE),
+                    name_field(flags, fl & mask),
+                    int_field(core, core < 0),
+                    b"\n",
+                ],
             )
 
 
@@ -78,22 +77,21 @@ def write_messages_csv(r: Result, path: Path) -> None:
         for s in slices(len(order)):
             msg, seq, sent, tx, dl, fl = (m[c][order[s]] for c in ("message", "seq", "sent", "tx_start", "delivered", "flags"))
             lost = dl < 0
-            f.write(
-                records(
-                    [
-                        name_field(names, msg),
-                        int_field(seq),
-                        b",",
-                        ns_field(sent),
-                        b",",
-                        ns_field(tx, tx < 0),
-                        b",",
-                        ns_field(dl, lost),
-                        b",",
-                        ns_field(dl - sent, lost),
-                        name_field(flags, fl & (MSG_LOST | MSG_OVERFLOW)),
-                    ]
-                )
+            write_records(
+                f,
+                [
+                    name_field(names, msg),
+                    int_field(seq),
+                    b",",
+                    ns_field(sent),
+                    b",",
+                    ns_field(tx, tx < 0),
+                    b",",
+                    ns_field(dl, lost),
+                    b",",
+                    ns_field(dl - sent, lost),
+                    name_field(flags, fl & (MSG_LOST | MSG_OVERFLOW)),
+                ],
             )
 
 
@@ -108,7 +106,7 @@ def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
             for n in names:
                 parts += [b",", float_field(ts[n][s])]
             # with no signals, each row is the time and one empty field (as the header has none)
-            f.write(records([*parts, b"\n" if names else b",\n"]))
+            write_records(f, [*parts, b"\n" if names else b",\n"])
 
 
 def summary_json(r: Result) -> str:

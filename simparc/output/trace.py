@@ -19,7 +19,7 @@ import numpy as np
 
 from ..kernel.record import JOB_MISSED
 from ..result import Result
-from .columns import int_field, name_field, records, slices, us_field
+from .columns import Part, int_field, name_field, records, slices, us_field, write_records
 
 __all__ = ["TRACE_WARN_BYTES", "chrome_trace", "trace_chunks", "trace_size", "write_chrome_trace"]
 
@@ -86,11 +86,8 @@ def _selection(r: Result, window: Window) -> tuple[np.ndarray, np.ndarray, np.nd
     return seg, frames, missed[inside], when[inside]
 
 
-def trace_chunks(r: Result, max_events: int | None = None, window: Window = None) -> Iterator[bytes]:
-    """The trace document (``{"traceEvents": [...], "displayTimeUnit": "ns", "otherData": ...}``)
-    in pieces of bounded size: the execution slices, then the bus frames, then the deadline
-    misses, at most ``max_events`` of them (``otherData.truncated`` tells); with ``window``
-    (ns) only the events overlapping it."""
+def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes | list[Part]]:
+    """The trace document's pieces: text, or the parts of a chunk of events (``records``)."""
     tracks = _Tracks(r)
     seg, frames, missed, when = _selection(r, window)
     counts = [len(seg), len(frames), len(missed)]
@@ -117,7 +114,7 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
             key: bytes | np.ndarray = name_field([',"args":{"job":', ',"args":{"n":'], isr)
         else:
             tid, name, key = tracks.task[cpu, core], name_field(tasks, owner), b',"args":{"job":'
-        yield records(
+        yield (
             [
                 b',{"ph":"X","pid":1,"tid":',
                 int_field(tid),
@@ -137,7 +134,7 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
     for part in slices(counts[1]):
         rows = frames[part]
         start = f["start"][rows]
-        yield records(
+        yield (
             [
                 b',{"ph":"X","pid":2,"tid":',
                 int_field(tracks.port[f["bus"][rows], f["port"][rows]]),
@@ -158,7 +155,7 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
     bare = [t[1:-1] for t in tasks]  # inside the miss event's name
     for part in slices(counts[2]):
         rows = missed[part]
-        yield records(
+        yield (
             [
                 b',{"ph":"i","pid":1,"tid":',
                 int_field(tracks.task[j["cpu"][rows], np.maximum(j["core"][rows], 0)]),
@@ -177,11 +174,23 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
     yield ('],"displayTimeUnit":"ns","otherData":' + json.dumps(meta) + "}").encode("ascii")
 
 
+def trace_chunks(r: Result, max_events: int | None = None, window: Window = None) -> Iterator[bytes]:
+    """The trace document (``{"traceEvents": [...], "displayTimeUnit": "ns", "otherData": ...}``)
+    in pieces of bounded size: the execution slices, then the bus frames, then the deadline
+    misses, at most ``max_events`` of them (``otherData.truncated`` tells); with ``window``
+    (ns) only the events overlapping it."""
+    for piece in _pieces(r, max_events, window):
+        yield piece if isinstance(piece, bytes) else bytes(records(piece))
+
+
 def write_chrome_trace(r: Result, path: Path, max_events: int | None = None, window: Window = None) -> None:
     """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time."""
     with open(path, "wb") as f:
-        for piece in trace_chunks(r, max_events, window):
-            f.write(piece)
+        for piece in _pieces(r, max_events, window):
+            if isinstance(piece, bytes):
+                f.write(piece)
+            else:
+                write_records(f, piece)
 
 
 def chrome_trace(r: Result, max_events: int | None = None, window: Window = None) -> dict[str, Any]:
