@@ -317,12 +317,18 @@ class Result:
             slices.busy.update(sim.slice_tally.busy)
         for s in _slices(split["cpu"].size):
             slices.add(split["cpu"][s], split["kind"][s], split["start"][s], split["end"][s])
+        # busy times per CPU, each table read once (linear in tasks, ISRs and CPUs)
+        task_busy_of = [0] * len(sim.cpus)
+        for b, cpu in zip(task_busy, task_cpu):
+            task_busy_of[cpu] += int(b)
+        isr_busy_of = np.zeros(len(sim.cpus), dtype=np.int64)
+        whole = isrs["split"] == 0
+        if irq_cpu and whole.any():
+            np.add.at(isr_busy_of, np.asarray(irq_cpu, dtype=np.int64)[isrs["irq"][whole]], isrs["finish"][whole] - isrs["start"][whole])
         cpu_stats = []
         for c in sim.cpus:
-            busy_task = sum(b for b, cpu in zip(task_busy, task_cpu) if cpu == c.index) + slices.busy.get((c.index, 0), 0)
-            isr_busy = slices.busy.get((c.index, 1), 0)
-            mine = np.isin(isrs["irq"], [i for i, cpu in enumerate(irq_cpu) if cpu == c.index]) & (isrs["split"] == 0)
-            isr_busy += int((isrs["finish"][mine] - isrs["start"][mine]).sum())
+            busy_task = task_busy_of[c.index] + slices.busy.get((c.index, 0), 0)
+            isr_busy = slices.busy.get((c.index, 1), 0) + int(isr_busy_of[c.index])
             stats = {"busy_task": busy_task, "busy_isr": isr_busy, "context_switches": c.switches, "preemptions": c.preemptions}
             if getattr(c, "cores_log", None) is not None:
                 stats["migrations"] = c.migrations
