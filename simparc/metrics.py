@@ -93,6 +93,8 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
     jobs = r.jobs
     task, release, start, finish, flags = (jobs[c] for c in ("task", "release", "start", "finish", "flags"))
     n = task.size
+    if len(r.model.tasks) * n > _GROUPED:
+        return _grouped_task_figures(len(r.model.tasks), task, release, start, finish, flags)
     parts = [slice(a, min(a + _SLICE, n)) for a in range(0, n, _SLICE)]
     for i in range(len(r.model.tasks)):
         counts = {"done": 0, "started": 0, "missed": 0, "unfinished": 0, "aborted": 0}
@@ -132,6 +134,46 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
         figures["unfinished"] = counts["unfinished"]
         figures["aborted"] = counts["aborted"]
         out.append(figures)
+    return out
+
+
+def _rows_of(key: np.ndarray, groups: int) -> Any:
+    """``rows(i)``: the rows of a table whose ``key`` column is ``i``, as indices in table order;
+    linear in the table's size however many groups there are (one stable sort, then slices)."""
+    order = np.argsort(key, kind="stable")
+    bounds = np.searchsorted(key[order], np.arange(groups + 1))
+    return lambda i: order[bounds[i] : bounds[i + 1]]
+
+
+#: above this many (tasks x job rows), the rows are grouped by task once instead of a pass per task
+_GROUPED = 50_000_000
+
+
+def _grouped_task_figures(
+    tasks: int, task: np.ndarray, release: np.ndarray, start: np.ndarray, finish: np.ndarray, flags: np.ndarray
+) -> list[dict[str, Any]]:
+    """``_task_figures`` for many tasks: the rows grouped by task with one stable sort (the
+    same figures; a temporary of one index per row)."""
+    order = np.argsort(task, kind="stable")
+    bounds = np.searchsorted(task[order], np.arange(tasks + 1))
+    out: list[dict[str, Any]] = []
+    for i in range(tasks):
+        idx = order[bounds[i] : bounds[i + 1]]
+        rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
+        done = finished(fin, fl)
+        resp = np.sort(fin[done] - rel[done])
+        lat = np.sort(st[st >= 0] - rel[st >= 0])
+        out.append(
+            {
+                "completed": int(done.sum()),
+                "response_time": _sorted_stats(resp),
+                "response_jitter": (int(resp[-1] - resp[0]) / 1e9) if resp.size else None,
+                "start_latency": _sorted_stats(lat, p99=False),
+                "deadline_misses": int(((fl & JOB_MISSED) != 0).sum()),
+                "unfinished": int(((fl & JOB_UNFINISHED) != 0).sum()),
+                "aborted": int(((fl & JOB_ABORTED) != 0).sum()),
+            }
+        )
     return out
 
 
@@ -190,13 +232,14 @@ def summarize(r: RunTables) -> dict[str, Any]:
         if "migrations" in s:  # globally scheduled cpus (utilisations then sum their cores)
             out["cpus"][c.name]["migrations"] = s["migrations"]
     isrs = r.isrs
+    irq_rows = _rows_of(isrs["irq"], len(m.interrupts))
     for i, q in enumerate(m.interrupts):
-        mask = isrs["irq"] == i
+        rows = irq_rows(i)
         out["interrupts"][q.name] = {
             "raised": r.irq_counts[i],
-            "served": int(mask.sum()),
-            "latency": stats(isrs["start"][mask] - isrs["raised"][mask], p99=False),
-            "response_time": stats(isrs["finish"][mask] - isrs["raised"][mask], p99=False),
+            "served": int(rows.size),
+            "latency": stats(isrs["start"][rows] - isrs["raised"][rows], p99=False),
+            "response_time": stats(isrs["finish"][rows] - isrs["raised"][rows], p99=False),
         }
     for i, b in enumerate(m.buses):
         ports = r.bus_ports[i]
@@ -208,20 +251,23 @@ def summarize(r: RunTables) -> dict[str, Any]:
             "ports": utils if len(ports) > 1 else {},
         }
     msgs = r.messages
+    msg_rows = _rows_of(msgs["message"], len(m.messages))
     for i, x in enumerate(m.messages):
-        mask = (msgs["message"] == i) & ((msgs["flags"] & MSG_LOST) == 0)
+        rows = msg_rows(i)
+        rows = rows[(msgs["flags"][rows] & MSG_LOST) == 0]
         st = r.message_stats[i]
         out["messages"][x.name] = {
             "sent": st["sent"],
-            "delivered": int(mask.sum()),
+            "delivered": int(rows.size),
             "lost": st["lost"],
             "overflows": st["overflows"],
-            "latency": stats(msgs["delivered"][mask] - msgs["sent"][mask]),
+            "latency": stats(msgs["delivered"][rows] - msgs["sent"][rows]),
         }
     ch = r.chains
+    chain_rows = _rows_of(ch["chain"], len(m.chains))
     for i, c in enumerate(m.chains):
-        mask = ch["chain"] == i
-        out["chains"][c.name] = {"samples": int(mask.sum()), "latency": stats(ch["end"][mask] - ch["origin"][mask])}
+        rows = chain_rows(i)
+        out["chains"][c.name] = {"samples": int(rows.size), "latency": stats(ch["end"][rows] - ch["origin"][rows])}
     if r.control is not None:
         out["control"] = r.control
     if "ideal" in r.extra:

@@ -104,11 +104,16 @@ class KernelContext:
         self._dispatch_all()
 
     def _dispatch_all(self) -> None:
+        # in the order they became dirty, those made dirty meanwhile included (an index, not
+        # pop(0): a thousand CPUs released at one instant cost a thousand steps, not a million)
         dirty = self.dirty
-        while dirty:
-            c = dirty.pop(0)
+        i = 0
+        while i < len(dirty):
+            c = dirty[i]
+            i += 1
             if c.dirty:
                 c.dispatch()
+        dirty.clear()
 
 
 def _drop(_rows: Any) -> None:
