@@ -70,15 +70,15 @@ def _json_names(names: list[str]) -> list[str]:
     return [json.dumps(n) for n in names]
 
 
-def _selection(r: Result, window: Window) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The rows of the trace: segments, bus frames, missed jobs (indices, in order) and the
-    misses' instants."""
+def _selection(r: Result, window: Window) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
+    """The rows of the trace: segments and bus frames (indices in order, ``None`` for all rows),
+    missed jobs (indices) and the misses' instants."""
     s, f, j = r.segments, r.bus_frames, r.jobs
     missed = np.flatnonzero((j["flags"] & JOB_MISSED) != 0)
     fin = j["finish"][missed]
     when = np.where(fin >= 0, fin, r.end)
     if window is None:
-        return np.arange(len(s["start"])), np.arange(len(f["start"])), missed, when
+        return None, None, missed, when
     a, b = window
     seg = np.flatnonzero((s["end"] > a) & (s["start"] < b))
     frames = np.flatnonzero((f["end"] > a) & (f["start"] < b))
@@ -86,11 +86,21 @@ def _selection(r: Result, window: Window) -> tuple[np.ndarray, np.ndarray, np.nd
     return seg, frames, missed[inside], when[inside]
 
 
+def _count(table: dict[str, np.ndarray], rows: np.ndarray | None) -> int:
+    return len(table["start"]) if rows is None else len(rows)
+
+
+def _take(table: dict[str, np.ndarray], rows: np.ndarray | None, part: slice, *names: str) -> list[np.ndarray]:
+    """The named columns at ``rows[part]`` (views when ``rows`` is all of them)."""
+    at: slice | np.ndarray = part if rows is None else rows[part]
+    return [table[c][at] for c in names]
+
+
 def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes | list[Part]]:
     """The trace document's pieces: text, or the parts of a chunk of events (``records``)."""
     tracks = _Tracks(r)
     seg, frames, missed, when = _selection(r, window)
-    counts = [len(seg), len(frames), len(missed)]
+    counts = [_count(r.segments, seg), _count(r.bus_frames, frames), len(missed)]
     truncated = max_events is not None and sum(counts) > max_events
     if max_events is not None:
         left = max_events
@@ -104,9 +114,7 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
     owners = tasks + irqs
     s = r.segments
     for part in slices(counts[0]):
-        rows = seg[part]
-        kind, owner, cpu, core = (s[c][rows] for c in ("kind", "owner", "cpu", "core"))
-        start, end = s["start"][rows], s["end"][rows]
+        kind, owner, cpu, core, start, end, index = _take(s, seg, part, "kind", "owner", "cpu", "core", "start", "end", "index")
         isr = kind != 0
         if isr.any():
             tid = np.where(isr, tracks.isr[cpu], tracks.task[cpu, np.where(isr, 0, core)])
@@ -125,29 +133,28 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
                 b',"dur":',
                 us_field(end - start),
                 key,
-                int_field(s["index"][rows]),
+                int_field(index),
                 b"}}",
             ]
         )
     f = r.bus_frames
     msgs = _json_names([x.name for x in r.model.messages])
     for part in slices(counts[1]):
-        rows = frames[part]
-        start = f["start"][rows]
+        bus, port, msg, seq, frame, start, end = _take(f, frames, part, "bus", "port", "message", "seq", "frame", "start", "end")
         yield (
             [
                 b',{"ph":"X","pid":2,"tid":',
-                int_field(tracks.port[f["bus"][rows], f["port"][rows]]),
+                int_field(tracks.port[bus, port]),
                 b',"name":',
-                name_field(msgs, f["message"][rows]),
+                name_field(msgs, msg),
                 b',"ts":',
                 us_field(start),
                 b',"dur":',
-                us_field(f["end"][rows] - start),
+                us_field(end - start),
                 b',"args":{"seq":',
-                int_field(f["seq"][rows]),
+                int_field(seq),
                 b',"frame":',
-                int_field(f["frame"][rows]),
+                int_field(frame),
                 b"}}",
             ]
         )
@@ -204,28 +211,28 @@ def _digits_upper(x: np.ndarray) -> int:
 
 
 def trace_size(r: Result, window: Window = None) -> int:
-    """An estimate of the bytes of ``trace.json`` (slightly above the real size: every time is
-    counted with the digits of the largest), without encoding it."""
+    """An estimate of the bytes of ``trace.json`` (slightly above the real size: the numbers of
+    a table are counted with the digits of its largest), without encoding it."""
     seg, frames, missed, when = _selection(r, window)
     s, f, j = r.segments, r.bus_frames, r.jobs
-    # constant text of each event (its separator included) beside its names, numbers and times
-    total = 200 + 80 * (len(r.task_names) + len(r.model.interrupts) + sum(len(p) for p in r.bus_ports))
-    if len(seg):
-        start, dur = s["start"][seg], s["end"][seg] - s["start"][seg]
-        names = np.array([len(n) for n in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])] or [0])
-        owner = s["owner"][seg] + (s["kind"][seg] != 0) * len(r.task_names)
-        total += len(seg) * (len(',{"ph":"X","pid":1,"tid":,"name":,"ts":.,"dur":.,"args":{"job":}}') + 2)
-        total += int(names[owner].sum()) + len(seg) * (
-            _digits_upper(start // 1000) + _digits_upper(dur // 1000) + 6 + _digits_upper(s["index"][seg])
-        )
-    if len(frames):
-        start, dur = f["start"][frames], f["end"][frames] - f["start"][frames]
-        names = np.array([len(n) for n in _json_names([x.name for x in r.model.messages])] or [0])
-        total += len(frames) * (len(',{"ph":"X","pid":2,"tid":,"name":,"ts":.,"dur":.,"args":{"seq":,"frame":}}') + 2)
-        total += int(names[f["message"][frames]].sum())
-        total += len(frames) * (_digits_upper(start // 1000) + _digits_upper(dur // 1000) + 6 + _digits_upper(f["seq"][frames]) + 1)
+    total = 200 + 80 * (len(r.task_names) + len(r.model.interrupts) + sum(len(p) for p in r.bus_ports))  # metadata
+    n = _count(s, seg)
+    if n:
+        start, end, owner, kind, index = _take(s, seg, slice(None), "start", "end", "owner", "kind", "index")
+        names = np.array([len(x) for x in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])])
+        total += int(names[owner + (kind != 0) * len(r.task_names)].sum())
+        total += n * (len(',{"ph":"X","pid":1,"tid":,"name":,"ts":.,"dur":.,"args":{"job":}}') + 8)
+        total += n * (_digits_upper(start // 1000) + _digits_upper((end - start) // 1000) + _digits_upper(index))
+    n = _count(f, frames)
+    if n:
+        start, end, msg, seq = _take(f, frames, slice(None), "start", "end", "message", "seq")
+        names = np.array([len(x) for x in _json_names([m.name for m in r.model.messages])])
+        total += int(names[msg].sum())
+        total += n * (len(',{"ph":"X","pid":2,"tid":,"name":,"ts":.,"dur":.,"args":{"seq":,"frame":}}') + 9)
+        total += n * (_digits_upper(start // 1000) + _digits_upper((end - start) // 1000) + _digits_upper(seq))
     if len(missed):
-        names = np.array([len(n) for n in r.task_names] or [0])
-        total += len(missed) * (len(',{"ph":"i","pid":1,"tid":,"name":"miss #","ts":.,"s":"t"}') + 2)
-        total += int(names[j["task"][missed]].sum()) + len(missed) * (_digits_upper(j["job"][missed]) + _digits_upper(when // 1000) + 3)
+        names = np.array([len(x) for x in r.task_names])
+        total += int(names[j["task"][missed]].sum())
+        total += len(missed) * (len(',{"ph":"i","pid":1,"tid":,"name":"miss #","ts":.,"s":"t"}') + 5)
+        total += len(missed) * (_digits_upper(j["job"][missed]) + _digits_upper(when // 1000))
     return total
