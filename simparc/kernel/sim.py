@@ -16,8 +16,10 @@ exactly at ``duration`` is finished.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 import simpy
@@ -280,12 +282,13 @@ class Simulator:
         step = max(1, stop // chunks)
         at = 0
         try:
-            while at < stop:
-                at = min(stop, at + step)
-                env.run(until=at)
-                if progress is not None:
-                    progress(at / stop)
-                self.kernel.compact()
+            with _quiet_collector():
+                while at < stop:
+                    at = min(stop, at + step)
+                    env.run(until=at)
+                    if progress is not None:
+                        progress(at / stop)
+                    self.kernel.compact()
         except (PeerError, RunError) as exc:
             # what was simulated up to the failure is kept, and marked incomplete
             self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
@@ -295,6 +298,26 @@ class Simulator:
             unfinished.extend(c.close(self.end))
         self.kernel.compact()  # the slices cut by the end, into their table or tally
         return Result.from_simulator(self, unfinished)
+
+
+#: the cyclic collector's first threshold during a run (Python's default is 700)
+_GC_THRESHOLD0 = 50_000
+
+
+@contextlib.contextmanager
+def _quiet_collector() -> Iterator[None]:
+    """The cyclic garbage collector kept off the model's objects during a run: what exists when
+    the run starts (the validated model, the components: millions of objects for 20,000 tasks)
+    is frozen out of the collections, and the young generation is collected less often. Jobs and
+    events are freed by reference counting; the interpreter's settings are restored after."""
+    old = gc.get_threshold()
+    gc.freeze()
+    gc.set_threshold(max(old[0], _GC_THRESHOLD0), old[1], old[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+        gc.unfreeze()
 
 
 def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
