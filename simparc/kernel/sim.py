@@ -235,10 +235,13 @@ class Simulator:
         released |= {id(t) for x in self.msgs for t in x.triggers}
         released |= {id(f) for t in self.tasks for f in t.followers}
         busy = {id(q.cpu) for q in self.irqs}
+        tasks_of: dict[int, list[Any]] = {}
+        for t in self.tasks:
+            tasks_of.setdefault(id(t.cpu), []).append(t)
         for c in self.cpus:
             if type(c) is not CpuRT or c.policy.runtime != "heap" or c.policy.key not in ("priority", "deadline") or id(c) in busy:
                 continue
-            mine = [t for t in self.tasks if t.cpu is c]
+            mine = tasks_of.get(id(c), [])
             if all(
                 t.period is not None and id(t) not in released and not (t.special or t.after_done or t.needs_read or t.sampler.from_code)
                 for t in mine
