@@ -108,6 +108,36 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all
             state["bar"].stop()
 
 
+def _memory_limit(text: str | None) -> int | None:
+    """``--max-memory`` in bytes (``None``: no limit); a bad value is a usage error (exit 2)."""
+    from .budget import default_limit
+    from .units import parse_quantity
+
+    if text is None:
+        return default_limit()
+    if text.strip().lower() == "none":
+        return None
+    try:
+        n = parse_quantity(text, "size")
+    except ValueError as exc:
+        fail(ValueError(f"--max-memory: {exc}"))
+    if n <= 0:
+        fail(ValueError("--max-memory: must be positive (or 'none')"))
+    return int(n)
+
+
+def _check_budget(m: Any, record: str, limit: int | None, given: str | None) -> None:
+    """Refuse, before it starts, a run estimated to record more than ``limit`` bytes."""
+    from .budget import ADVICE, estimate, human_bytes
+
+    if limit is None:
+        return
+    b = estimate(m, record)
+    if b.total > limit:
+        source = f"--max-memory {given}" if given else f"--max-memory (default: half this machine's memory, {human_bytes(limit)})"
+        fail(ValueError(f"the run would record {b.describe()}: more than {source}; use {ADVICE[b.largest]}, or --max-memory none"))
+
+
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out", type=click.Path(file_okay=False), default=None, help="Output folder (default: out/<name>).")
@@ -128,6 +158,12 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all
     show_default=True,
     help="What the run keeps: all; jobs (no execution slices: no trace.json, gantt.png); none (no job rows either: no jobs.csv, no p99).",
 )
+@click.option(
+    "--max-memory",
+    default=None,
+    metavar="SIZE",
+    help="Refuse a run estimated to record more than SIZE (e.g. '4 GB'; 'none': no limit; default: half the machine's memory).",
+)
 @cosim_options
 @set_option
 def run(
@@ -144,6 +180,7 @@ def run(
     no_telemetry: bool,
     force: bool,
     record: str,
+    max_memory: str | None,
     connect: tuple[str, ...],
     listen: tuple[str, ...],
     run_id: str,
@@ -157,7 +194,9 @@ def run(
     then is written, marked incomplete in summary.json).
     """
     win = parse_window(window)
+    limit = _memory_limit(max_memory)
     m = load_model(file, overrides, seed)
+    _check_budget(m, record, limit, max_memory)
     from .errors import PeerError, SimparcError
     from .output.files import not_recorded, summary_json, write_run
     from .output.folder import check_target

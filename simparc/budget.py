@@ -1,0 +1,164 @@
+"""What a run will record, estimated before it starts, and the memory that takes.
+
+``estimate(model, record)`` derives each source's rate from the wiring (a periodic task's
+1/period; a triggered task, interrupt or message inherits the rate of what releases it, summed
+over its sources, each capped at one release per execution time), multiplies by the duration and
+by the bytes each recorded row costs while the run is held in memory (its table's int64 columns,
+the result's derived columns, the timeseries rows as dicts and then columns). It is an estimate
+of the order of magnitude: a run below the budget is not promised to fit, one far above it will
+not. The CLI refuses a run whose estimate exceeds ``--max-memory`` (default: half the machine's
+memory) and names what to change.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+from .config import Architecture
+from .config.framing import frame_bits
+from .wiring import wiring
+
+__all__ = ["Budget", "default_limit", "estimate", "human_bytes"]
+
+#: bytes held per recorded row, by kind, at the run's peak (tables, the result's columns)
+ROW_BYTES = {
+    "jobs": 110,  # 6 recorded int64 columns, then 9 result columns (113 B per job measured with its slices)
+    "slices": 40,  # execution slices of interrupted jobs and ISRs (record all; counted as one per job)
+    "isrs": 100,
+    "messages": 100,
+    "frames": 120,  # bus frames (7 columns)
+    "samples": 50,
+    "actuations": 50,
+}
+#: bytes per value of a timeseries row (a dict entry while the run goes on, then a float column)
+ROW_VALUE_BYTES = 110
+
+#: what to change to record less, by kind
+ADVICE = {
+    "jobs": "--record none (no job rows; per-task figures are tallied), or a shorter duration",
+    "slices": "--record jobs or --record none (no execution slices)",
+    "isrs": "fewer interrupts (longer periods) or a shorter duration",
+    "messages": "fewer messages or a shorter duration",
+    "frames": "a larger frame_payload, fewer or smaller messages, or a shorter duration",
+    "samples": "longer sensor periods or a shorter duration",
+    "actuations": "fewer actuator commands or a shorter duration",
+    "rows": "a coarser plant.record, or a shorter duration",
+}
+
+LABELS = {
+    "jobs": "jobs",
+    "slices": "execution slices",
+    "isrs": "ISR runs",
+    "messages": "messages",
+    "frames": "bus frames",
+    "samples": "sensor samples",
+    "actuations": "actuator commands",
+    "rows": "timeseries rows",
+}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """The estimated rows of a run, by kind, and their bytes."""
+
+    counts: dict[str, int]
+    bytes: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def total(self) -> int:
+        """Estimated bytes of the whole run."""
+        return sum(self.bytes.values())
+
+    @property
+    def largest(self) -> str:
+        """The kind of row that costs the most."""
+        return max(self.bytes, key=lambda k: self.bytes[k])
+
+    def describe(self) -> str:
+        """One line: the largest kinds and the total."""
+        top = sorted((k for k in self.bytes if self.bytes[k]), key=lambda k: -self.bytes[k])[:3]
+        parts = [f"{self.counts[k]:,} {LABELS[k]} ({human_bytes(self.bytes[k])})" for k in top]
+        return f"about {human_bytes(self.total)}: " + ", ".join(parts) if parts else "nothing to record"
+
+
+def human_bytes(n: float) -> str:
+    """``n`` bytes as ``12.5 GB`` (powers of 1000)."""
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} PB"
+
+
+def default_limit() -> int:
+    """Half the machine's physical memory (bytes); 8 GB when it cannot be read."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+    except (ValueError, OSError, AttributeError):
+        return 8 * 10**9
+
+
+def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[str, float], dict[str, float]]:
+    """Releases per second of each task, interrupt, message and device."""
+    w = wiring(m)
+    task_by = {t.name: t for t in m.tasks}
+    cap = {t.name: 1e9 / max(t.wcet, 1) for t in m.tasks}
+    task = {t.name: (1e9 / t.period if t.period else 0.0) for t in m.tasks}
+    irq = {q.name: 0.0 for q in m.interrupts}
+    msg = {x.name: 0.0 for x in m.messages}
+    dev = {d.name: (1e9 / d.period if d.period else 0.0) for d in m.devices}
+    for _ in range(8):  # chains of triggers settle in as many passes as they are long
+        msg = {x.name: task.get(x.sender, 0.0) for x in w.messages}
+        for d in w.devices:
+            if d.kind == "sensor" and not m.devices[d.index].period:
+                dev[d.name] = sum(task.get(t, 0.0) for t in d.writers)
+            elif d.kind == "actuator":
+                dev[d.name] = sum(task.get(t, 0.0) for t in d.writers)
+        for q in w.interrupts:
+            own = 1e9 / q.period if q.period else 0.0
+            irq[q.name] = own + sum(dev[d] for d in q.devices) + sum(msg[x] for x in q.messages)
+        new = {}
+        for t in w.tasks:
+            rate = 1e9 / t.period if t.period else 0.0
+            for kind, src in t.sources:
+                rate += {"interrupt": irq, "message": msg, "task": task}[kind].get(src, 0.0)
+            new[t.name] = min(rate, cap[t.name]) if task_by[t.name].wcet else rate
+        if new == task:
+            break
+        task = new
+    return task, irq, msg, dev
+
+
+def estimate(m: Architecture, record: str = "all") -> Budget:
+    """The rows a run of ``m`` will record with ``record`` (``all``, ``jobs``, ``none``) and
+    their bytes (see the module)."""
+    seconds = m.duration / 1e9
+    task, irq, msg, dev = _rates(m)
+    jobs = int(sum(task.values()) * seconds)
+    bus_by = {b.name: b for b in m.buses}
+    frames = 0.0
+    for x in m.messages:
+        if x.bus is not None and x.bus in bus_by and x.size > 0:
+            frames += msg.get(x.name, 0.0) * len(frame_bits(bus_by[x.bus], x.size))
+    sensors = {d.name for d in m.devices if d.kind == "sensor"}
+    counts = {
+        "jobs": jobs,
+        "slices": jobs if record == "all" else 0,
+        "isrs": int(sum(irq.values()) * seconds),
+        "messages": int(sum(msg.values()) * seconds),
+        "frames": int(frames * seconds),
+        "samples": int(sum(v for k, v in dev.items() if k in sensors) * seconds),
+        "actuations": int(sum(v for k, v in dev.items() if k not in sensors) * seconds),
+        "rows": int(m.duration // m.plant.record) + 1 if m.plant is not None else 0,
+    }
+    sizes = dict(ROW_BYTES)
+    if record == "none":
+        sizes["jobs"] = 0
+    columns = 0
+    if m.plant is not None:
+        # state, inputs, sensors and task signals: a generous count when the model cannot say
+        columns = 2 * len(m.devices) + 2 * len(m.tasks) + 16
+    out = {k: counts[k] * sizes.get(k, 0) for k in counts if k != "rows"}
+    out["rows"] = counts["rows"] * columns * ROW_VALUE_BYTES
+    return Budget(counts, out)
