@@ -1,12 +1,15 @@
 """The closed loop's fast paths compute exactly what their plain counterparts compute: the AUV's
 fused RK4 step against the host's generic step on ``derivatives``, the sea bottom's indexed
 queries against the vectorised formulas on every segment, the kernel's plant host with and
-without the fused step, the cost-function combination written out against its sum() form."""
+without the fused step, the cost-function combination written out against its sum() form; and
+the closed-loop benchmark's ``--quick`` run prints its lines."""
 
 from __future__ import annotations
 
 import math
 import random
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -17,6 +20,8 @@ from plant.seabed import Seabed
 from simparc.kernel.plantrt import build_plant_rt
 from simparc.plant_contracts import PlantRK4Step
 from tasks.taskfunction import TaskValue, cost_function_combination, hybrid
+
+from .conftest import ROOT
 
 SEABED = {"start": [0, 100], "segments": [{"line": 300}, {"break": 0.6}, {"line": 80}, {"arc": 100, "angle": -0.8}, {"line": 400}]}
 
@@ -153,3 +158,13 @@ def test_cost_function_combination_is_its_sum_form():
         assert repr(cost_function_combination(contour, obstacle, secondary, alpha)) == repr(
             cost_function_combination_sums(contour, obstacle, secondary, alpha)
         )
+
+
+def test_the_closed_loop_benchmark_runs_quick():
+    # what it prints, not how fast: no timing is asserted
+    r = subprocess.run([sys.executable, "benchmarks/closed_loop_speed.py", "--quick"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("interpreter: ") and "60 s mission" in lines[1]
+    assert lines[2].startswith("simparc.simulate") and "x real time" in lines[2] and "x real time" in lines[3]
+    assert lines[4].startswith("ratio simparc / plain loop:") and "target <= 1.5" in lines[4]
