@@ -47,7 +47,7 @@ def test_a_run_that_would_not_fit_is_refused_before_it_starts(tmp_path):
     res = CliRunner().invoke(main, ["run", str(f), "-o", str(tmp_path / "o")])
     assert res.exit_code == 2, res.output
     lines = res.output.strip().splitlines()
-    assert len(lines) == 1 and "bus frames" in lines[0] and "a larger frame_payload" in lines[0] and "--max-memory" in lines[0]
+    assert len(lines) == 1 and "bus frames" in lines[0] and "--record jobs" in lines[0] and "--max-memory" in lines[0]
     assert not (tmp_path / "o").exists()
     res = CliRunner().invoke(main, ["run", str(f), "-o", str(tmp_path / "o"), "--max-memory", "lots"])
     assert res.exit_code == 2 and "--max-memory: malformed size 'lots'" in res.output
@@ -57,3 +57,10 @@ def test_a_run_that_would_not_fit_is_refused_before_it_starts(tmp_path):
     assert res.exit_code == 2 and "--record none" in res.output  # the jobs weigh most
     res = CliRunner().invoke(main, ["run", str(small), "-o", str(tmp_path / "o"), "--no-plots", "--max-memory", "none"])
     assert res.exit_code == 0, res.output
+
+
+def test_record_jobs_keeps_no_bus_frames_but_the_same_bus_figures():
+    m = simparc.loads(CHAIN, "chain.yaml")
+    full, lean = simparc.simulate(m), simparc.simulate(m, record="jobs")
+    assert len(full.bus_frames["start"]) == 3000 and len(lean.bus_frames["start"]) == 0
+    assert full.summary["buses"] == lean.summary["buses"] and full.summary["messages"] == lean.summary["messages"]

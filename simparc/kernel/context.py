@@ -55,7 +55,7 @@ class KernelContext:
         self.segments = self.table("cpu", "kind", "owner", "index", "start", "end", kind="slices")
         self.isrs = self.table("irq", "seq", "raised", "start", "finish", "split")
         self.messages = self.table("message", "seq", "sent", "tx_start", "delivered", "flags")
-        self.bus_frames = self.table("bus", "port", "message", "seq", "frame", "start", "end")
+        self.bus_frames = self.table("bus", "port", "message", "seq", "frame", "start", "end", kind="bus_slices")
         self.samples = self.table("device", "sampled", "ready")
         self.actuations = self.table("device", "commanded", "applied")
         self.chain_log = self.table("chain", "job", "origin", "end")
@@ -67,10 +67,13 @@ class KernelContext:
         """A new recording table, compacted with the others. ``kind``: ``"slices"`` (execution
         slices, kept only with record "all"), ``"jobs"`` (job rows, not kept with record
         "none"), ``"per_job"`` (a per-job side table, such as the cores jobs ran on: dropped
-        with the job rows), else ``"rows"`` (always kept)."""
+        with the job rows), ``"bus_slices"`` (bus frames: kept only with record "all"; the bus
+        figures come from the ports), else ``"rows"`` (always kept)."""
         fold = None
         if kind == "slices" and self.slice_tally is not None:
             fold = self.slice_tally.fold
+        elif kind == "bus_slices" and self.record != "all":
+            fold = _drop
         elif kind == "jobs" and self.record == "none":
             fold = self._fold_jobs
         elif kind == "per_job" and self.record == "none":
