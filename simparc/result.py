@@ -389,7 +389,10 @@ class Result:
         return [c.name for c in self.model.cpus]
 
     def task_jobs(self, name: str) -> Columns:
-        """The jobs of one task (all columns)."""
+        """The jobs of one task (all columns); only a run that kept its job rows has them
+        (``ValueError`` for ``recorded == "none"``)."""
+        if self.recorded == "none":
+            raise ValueError("job rows were not recorded (record='none')")
         idx = self.task_names.index(name)
         mask = self.jobs["task"] == idx
         return {c: v[mask] for c, v in self.jobs.items()}

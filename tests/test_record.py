@@ -63,6 +63,8 @@ def test_record_none_and_jobs_give_the_summary_of_all():
         assert u["response_time"]["p99"] is None
     assert any("record none" in w for w in s_none["warnings"])
     assert len(none.jobs["task"]) == 0 and len(jobs.jobs["task"]) == len(full.jobs["task"])
+    with pytest.raises(ValueError, match="not recorded"):
+        none.response_times("a")
     json.dumps(s_none, allow_nan=False)
 
 
