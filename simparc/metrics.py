@@ -44,18 +44,21 @@ class RunTables(Protocol):
 
 
 def stats(values_ns: np.ndarray, p99: bool = True) -> dict[str, float | None]:
-    """min/mean/max(/p99) in seconds of a sample of ns durations; ``None`` for an empty sample."""
-    return _sorted_stats(np.sort(values_ns), p99)
+    """min/mean/max(/p99) in seconds of a sample of ns durations; ``None`` for an empty sample.
 
-
-def _sorted_stats(v: np.ndarray, p99: bool = True) -> dict[str, float | None]:
-    """``stats`` of a sample already sorted."""
+    No sort: min and max are reductions, p99 a partition (the same order statistic), and the
+    mean is the sorted sample's mean whenever every partial sum is an exact float (below 2^53,
+    so the order of the sum changes nothing); a larger sample is sorted first, as before."""
+    v = np.asarray(values_ns)
     keys = ("min", "mean", "max", "p99") if p99 else ("min", "mean", "max")
     if v.size == 0:
         return {k: None for k in keys}
-    out: dict[str, float | None] = {"min": int(v[0]) / 1e9, "mean": float(v.mean()) / 1e9, "max": int(v[-1]) / 1e9}
+    lo, hi = int(v.min()), int(v.max())
+    exact = max(abs(lo), abs(hi)) * v.size < 2**53
+    out: dict[str, float | None] = {"min": lo / 1e9, "mean": float((v if exact else np.sort(v)).mean()) / 1e9, "max": hi / 1e9}
     if p99:
-        out["p99"] = int(v[max(0, math.ceil(0.99 * v.size) - 1)]) / 1e9
+        k = max(0, math.ceil(0.99 * v.size) - 1)
+        out["p99"] = int(np.partition(v, k)[k]) / 1e9
     return out
 
 
@@ -113,11 +116,10 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
             k = int(sel.sum())
             resp[at : at + k] = finish[s][sel] - release[s][sel]
             at += k
-        resp.sort()
         figures: dict[str, Any] = {
             "completed": counts["done"],
-            "response_time": _sorted_stats(resp),
-            "response_jitter": (int(resp[-1] - resp[0]) / 1e9) if resp.size else None,
+            "response_time": stats(resp),
+            "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
         }
         del resp
         lat = np.empty(counts["started"], dtype=np.int64)
@@ -127,8 +129,7 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
             k = int(sel.sum())
             lat[at : at + k] = start[s][sel] - release[s][sel]
             at += k
-        lat.sort()
-        figures["start_latency"] = _sorted_stats(lat, p99=False)
+        figures["start_latency"] = stats(lat, p99=False)
         del lat
         figures["deadline_misses"] = counts["missed"]
         figures["unfinished"] = counts["unfinished"]
@@ -161,14 +162,14 @@ def _grouped_task_figures(
         idx = order[bounds[i] : bounds[i + 1]]
         rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
         done = finished(fin, fl)
-        resp = np.sort(fin[done] - rel[done])
-        lat = np.sort(st[st >= 0] - rel[st >= 0])
+        resp = fin[done] - rel[done]
+        lat = st[st >= 0] - rel[st >= 0]
         out.append(
             {
                 "completed": int(done.sum()),
-                "response_time": _sorted_stats(resp),
-                "response_jitter": (int(resp[-1] - resp[0]) / 1e9) if resp.size else None,
-                "start_latency": _sorted_stats(lat, p99=False),
+                "response_time": stats(resp),
+                "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
+                "start_latency": stats(lat, p99=False),
                 "deadline_misses": int(((fl & JOB_MISSED) != 0).sum()),
                 "unfinished": int(((fl & JOB_UNFINISHED) != 0).sum()),
                 "aborted": int(((fl & JOB_ABORTED) != 0).sum()),
