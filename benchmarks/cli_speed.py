@@ -13,7 +13,8 @@ The CLI runs in this process through click's ``CliRunner``, after a warm-up run 
 done). Its start-up is subtracted: the same command on the same file with ``--set duration=1ms``
 (no plots), which loads the model, checks and replaces the output folder and prints the tables,
 but simulates and writes next to nothing. Every figure is the best of ``--repeat`` rounds, the
-measurements of a round taken one after the other.
+measurements of a round taken one after the other; in wall time, and in CPU time of this process
+(``time.process_time``: less disturbed by other processes on a shared machine).
 """
 
 from __future__ import annotations
@@ -46,40 +47,38 @@ tasks:
 """
 
 
-def _cli(runner: CliRunner, args: list[str]) -> float:
-    """Seconds of one ``simparc`` command run in this process (it must succeed)."""
-    t = time.perf_counter()
+def _cli(runner: CliRunner, args: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds of one ``simparc`` command run in this process (it must succeed)."""
+    t, c = time.perf_counter(), time.process_time()
     res = runner.invoke(cli, args, catch_exceptions=False)
-    took = time.perf_counter() - t
+    took = time.perf_counter() - t, time.process_time() - c
     if res.exit_code != 0:
         sys.exit(f"simparc {' '.join(args)} failed ({res.exit_code}):\n{res.output}")
     return took
 
 
-def _simulate(model: object) -> tuple[float, object]:
-    t = time.perf_counter()
-    r = simparc.simulate(model)
-    return time.perf_counter() - t, r
+def _simulate(model: object) -> tuple[float, float]:
+    """Wall and CPU seconds of ``simulate(model)``."""
+    t, c = time.perf_counter(), time.process_time()
+    simparc.simulate(model)
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def measure(file: Path, duration: str, plots: bool, repeat: int, out: Path) -> dict[str, float]:
-    """Best-of-``repeat`` seconds of ``simulate()``, of the CLI run and of its start-up."""
+    """Best-of-``repeat`` wall seconds of ``simulate()``, of the CLI run and of its start-up,
+    and the same in CPU seconds (``cpu_...``: less disturbed by other processes)."""
     runner = CliRunner()
     sets = ["--set", f"duration={duration}"]
     run = ["run", str(file), "-o", str(out / "run"), *sets] + ([] if plots else ["--no-plots"])
     startup = ["run", str(file), "-o", str(out / "startup"), "--set", "duration=1ms", "--no-plots"]
     model = simparc.load(file, [f"duration={duration}"])
     _cli(runner, startup)  # warm-up: imports, caches
-    best = {"simulate": float("inf"), "cli": float("inf"), "startup": float("inf")}
-    jobs = 0
+    best = {k: float("inf") for k in ("simulate", "cli", "startup", "cpu_simulate", "cpu_cli", "cpu_startup")}
     for _ in range(repeat):
-        t_sim, r = _simulate(model)
-        jobs = len(r.jobs["task"])  # type: ignore[attr-defined]
-        del r
-        best["simulate"] = min(best["simulate"], t_sim)
-        best["cli"] = min(best["cli"], _cli(runner, run))
-        best["startup"] = min(best["startup"], _cli(runner, startup))
-    best["jobs"] = jobs
+        for key, (wall, cpu) in (("simulate", _simulate(model)), ("cli", _cli(runner, run)), ("startup", _cli(runner, startup))):
+            best[key] = min(best[key], wall)
+            best["cpu_" + key] = min(best["cpu_" + key], cpu)
+    best["jobs"] = len(simparc.simulate(model).jobs["task"])
     return best
 
 
@@ -111,6 +110,8 @@ def three_tasks(three: Path, duration: str, repeat: int, tmp: Path) -> None:
     print(f"  simulate()                 {a['simulate']:7.3f} s  {sim_rate:>11,.0f} jobs/s")
     print(f"  simparc run --no-plots     {cli_s:7.3f} s  {cli_rate:>11,.0f} jobs/s  (start-up {a['startup']:.3f} s subtracted)")
     print(f"  ratio                      {cli_rate / sim_rate:7.2f}   (target >= 0.85); outputs and tables {cli_s - a['simulate']:.3f} s")
+    cpu = a["cpu_cli"] - a["cpu_startup"]
+    print(f"  in CPU time                {a['cpu_simulate']:7.3f} s against {cpu:.3f} s: ratio {a['cpu_simulate'] / cpu:.2f}")
 
 
 def vortex(duration: str, repeat: int, tmp: Path) -> None:
@@ -126,6 +127,8 @@ def vortex(duration: str, repeat: int, tmp: Path) -> None:
     print(
         f"  ratio                      {v['simulate'] / cli_s:7.2f}   (target >= 0.85); outputs, plots and tables {cli_s - v['simulate']:.3f} s"
     )
+    cpu = v["cpu_cli"] - v["cpu_startup"]
+    print(f"  in CPU time                {v['cpu_simulate']:7.3f} s against {cpu:.3f} s: ratio {v['cpu_simulate'] / cpu:.2f}")
 
 
 if __name__ == "__main__":

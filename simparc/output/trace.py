@@ -205,9 +205,16 @@ def chrome_trace(r: Result, max_events: int | None = None, window: Window = None
     return json.loads(b"".join(trace_chunks(r, max_events, window)))
 
 
-def _digits_upper(x: np.ndarray) -> int:
-    """Digits of the largest magnitude in ``x`` (1 for an empty column)."""
-    return len(str(int(np.abs(x).max()))) if len(x) else 1
+def _digits_upper(x: np.ndarray, unit: int = 1) -> int:
+    """Digits of the largest magnitude in ``x // unit`` (1 for an empty column)."""
+    return len(str(max(abs(int(x.min())), abs(int(x.max()))) // unit)) if len(x) else 1
+
+
+def _name_bytes(lengths: list[int], index: np.ndarray) -> int:
+    """The total length of the names ``index`` points at."""
+    if len(set(lengths)) <= 1:
+        return len(index) * (lengths[0] if lengths else 0)
+    return int(np.dot(np.bincount(index, minlength=len(lengths)), lengths))
 
 
 def trace_size(r: Result, window: Window = None) -> int:
@@ -219,20 +226,18 @@ def trace_size(r: Result, window: Window = None) -> int:
     n = _count(s, seg)
     if n:
         start, end, owner, kind, index = _take(s, seg, slice(None), "start", "end", "owner", "kind", "index")
-        names = np.array([len(x) for x in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])])
-        total += int(names[owner + (kind != 0) * len(r.task_names)].sum())
+        names = [len(x) for x in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])]
+        total += _name_bytes(names, owner + (kind != 0) * len(r.task_names) if r.model.interrupts else owner)
         total += n * (len(',{"ph":"X","pid":1,"tid":,"name":,"ts":.,"dur":.,"args":{"job":}}') + 8)
-        total += n * (_digits_upper(start // 1000) + _digits_upper((end - start) // 1000) + _digits_upper(index))
+        total += n * (_digits_upper(start, 1000) + _digits_upper(end - start, 1000) + _digits_upper(index))
     n = _count(f, frames)
     if n:
         start, end, msg, seq = _take(f, frames, slice(None), "start", "end", "message", "seq")
-        names = np.array([len(x) for x in _json_names([m.name for m in r.model.messages])])
-        total += int(names[msg].sum())
+        total += _name_bytes([len(x) for x in _json_names([m.name for m in r.model.messages])], msg)
         total += n * (len(',{"ph":"X","pid":2,"tid":,"name":,"ts":.,"dur":.,"args":{"seq":,"frame":}}') + 9)
-        total += n * (_digits_upper(start // 1000) + _digits_upper((end - start) // 1000) + _digits_upper(seq))
+        total += n * (_digits_upper(start, 1000) + _digits_upper(end - start, 1000) + _digits_upper(seq))
     if len(missed):
-        names = np.array([len(x) for x in r.task_names])
-        total += int(names[j["task"][missed]].sum())
+        total += _name_bytes([len(x) for x in r.task_names], j["task"][missed])
         total += len(missed) * (len(',{"ph":"i","pid":1,"tid":,"name":"miss #","ts":.,"s":"t"}') + 5)
-        total += len(missed) * (_digits_upper(j["job"][missed]) + _digits_upper(when // 1000))
+        total += len(missed) * (_digits_upper(j["job"][missed]) + _digits_upper(when, 1000))
     return total
