@@ -11,13 +11,16 @@ rather than python-control's last sample), times counted from ``t0``:
   (``settling``), ``None`` if the last sample is still outside;
 - overshoot: ``100 (max(sgn·y) − |final|) / |final|`` %, 0 when never beyond; undershoot:
   ``−100 min(sgn·y) / final`` % when the response goes the wrong way first, else 0;
-- peak, peak time: the largest ``|y − y(t0)|`` and its first instant;
+- peak, peak time: the largest ``|y − y(t0)|`` (the change, whichever way the step goes) and its
+  first instant;
 - steady-state error: ``r − y`` at the last sample.
 
-The integrals use the error ``e = r − y`` on the recorded samples from ``t0`` (trapezoids):
+Rows where the signal or the reference has no value (NaN: a task's signal before its first job)
+are left out. The integrals use the error ``e = r − y`` on the recorded samples from ``t0``
+(trapezoids):
 IAE = ∫|e| dt, ISE = ∫e² dt, ITAE = ∫(t − t0)|e| dt. A tracking metric (``kind: tracking``,
-the reference a number or another recorded signal) gives the integrals and the rms and largest
-|e|. Without samples after ``t0`` (or with a zero step) the step figures are ``None``.
+the reference a number or another recorded signal) gives the integrals; both give the rms and
+the largest |e|. Without samples after ``t0`` (or with a zero step) the step figures are ``None``.
 """
 
 from __future__ import annotations
@@ -36,7 +39,9 @@ def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
     return float(np.sum((y[1:] + y[:-1]) * np.diff(t)) / 2.0)
 
 
-def step_info(t: np.ndarray, y: np.ndarray, final: float, settling: float = 0.02, rise: Sequence[float] = (0.1, 0.9)) -> dict[str, float | None]:
+def step_info(
+    t: np.ndarray, y: np.ndarray, final: float, settling: float = 0.02, rise: Sequence[float] = (0.1, 0.9)
+) -> dict[str, float | None]:
     """python-control's step figures of ``y`` (a deviation from its value at ``t[0]``, times
     from ``t[0]``) towards ``final`` (see the module); ``None`` where they do not exist."""
     out: dict[str, float | None] = dict.fromkeys(("rise_time", "settling_time", "overshoot", "undershoot", "peak", "peak_time"))
@@ -88,10 +93,14 @@ def signal_metrics(ts: Mapping[str, np.ndarray], specs: Sequence[Any]) -> tuple[
             warnings.append(f"plant.metrics {name!r}: no signal {missing[0]!r} was recorded (its metrics are null)")
             out[name] = None
             continue
-        keep = t_all >= spec.start
-        t = t_all[keep] / 1e9
-        y = np.asarray(ts[spec.signal], dtype=float)[keep]
-        r = np.asarray(ts[spec.reference], dtype=float)[keep] if isinstance(spec.reference, str) else np.full(y.shape, float(spec.reference))
+        y = np.asarray(ts[spec.signal], dtype=float)
+        r = np.asarray(ts[spec.reference], dtype=float) if isinstance(spec.reference, str) else np.full(y.shape, float(spec.reference))
+        # from the step instant, the rows where both have a value (a task's signal has none
+        # before its first job)
+        keep = (t_all >= spec.start) & np.isfinite(y) & np.isfinite(r)
+        if not keep.any():
+            warnings.append(f"plant.metrics {name!r}: no row from t = {spec.start / 1e9:g} s on has a value of {spec.signal!r}")
+        t, y, r = t_all[keep] / 1e9, y[keep], r[keep]
         e = r - y
         m: dict[str, Any] = {}
         if spec.kind == "step" and y.size:

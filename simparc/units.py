@@ -165,7 +165,9 @@ def parse_quantity(value: object, dimension: str) -> Fraction:
         hint = f" ({unit!r} is a {other})" if other else ""
         if not units:
             raise ValueError(f"expected {_PLAIN_NAME[dimension]}, without a unit ({unit!r}{hint})")
-        raise ValueError(f"unit {unit!r} is not a {dimension} unit{hint}; use one of {', '.join(units)}")
+        raise ValueError(
+            f"unit {unit!r} is not {'an' if dimension[0] in 'aeiou' else 'a'} {dimension} unit{hint}; use one of {', '.join(units)}"
+        )
     return _exact(number) * units[unit]
 
 

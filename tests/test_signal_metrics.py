@@ -97,7 +97,7 @@ def test_a_first_order_lag_in_the_loop_has_its_textbook_figures():
     "edit, where, message",
     [
         (("{signal: x, kind: step", "{signal: xx, kind: step"), "plant.metrics[0].signal", "did you mean 'x'"),
-        (("kind: step, reference: 2.0", "kind: step, reference: u"), "plant.metrics[0]", "a step's reference is a number"),
+        (("kind: step, reference: 2.0", "kind: step, reference: u"), "plant.metrics[0]", "a step goes to a number"),
         (("start: 1 ms}", "start: 1 ms, rise: [0.9, 0.1]}"), "plant.metrics[0]", "lower limit must be below"),
         (("name: track}", "name: x}"), "plant.metrics.x.name", "two metrics are named 'x'"),
     ],
@@ -106,3 +106,40 @@ def test_bad_signal_metrics_are_located_errors(edit, where, message):
     with pytest.raises(simparc.ConfigError) as e:
         simparc.loads(FIRST_ORDER.replace(*edit), "lag.yaml")
     assert any(i.path.startswith(where) and message in i.message for i in e.value.issues), e.value.issues
+
+
+def test_a_reference_from_a_task_signal_counts_from_the_first_row_that_has_it():
+    text = FIRST_ORDER.replace(
+        "name: track}",
+        'name: track}\n    - {signal: x, kind: tracking, reference: "ctl.drive[0]", name: by_task}'
+        "\n    - {signal: x, kind: tracking, reference: 2.0, start: 2 ms, name: from_2ms}",
+    )
+    r = simparc.simulate(simparc.loads(text, "lag.yaml"))
+    assert np.isnan(r.timeseries["ctl.drive[0]"][0])  # no value before the first job
+    assert r.control["by_task"] == pytest.approx(r.control["from_2ms"], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("reference: 2.0, start: 1 ms", "reference: true, start: 1 ms"), "not a boolean"),
+        (("kind: step, reference: 2.0, ", "kind: step, "), "a step needs the value it goes to"),
+        (("start: 1 ms}", "start: 5 s}"), "not before the end of the run"),
+        (
+            ("reference: 2.0, name: track", "reference: clt.setpoint, name: track"),
+            "names a signal of task 'clt', and there is none (did you mean 'ctl'?)",
+        ),
+    ],
+)
+def test_more_bad_signal_metrics(edit, message):
+    with pytest.raises(simparc.ConfigError) as e:
+        simparc.loads(FIRST_ORDER.replace(*edit), "lag.yaml")
+    assert any(message in i.message for i in e.value.issues), e.value.issues
+
+
+def test_settings_for_a_plant_whose_metrics_take_none_are_a_located_error():
+    text = FIRST_ORDER.replace("  metrics:\n", "  metrics:\n    y_d: 1\n    signals:\n").replace("    - {signal", "      - {signal")
+    with pytest.raises(simparc.ConfigError) as e:
+        simparc.loads(text, "lag.yaml")
+    (issue,) = e.value.issues
+    assert issue.path == "plant.metrics.y_d" and "take no settings (y_d)" in issue.message

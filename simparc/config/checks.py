@@ -200,6 +200,9 @@ def _check_task(ctx: Context, p: Path_, t: Task) -> None:
         bad(p + ("trigger",), f"no interrupt, message or task named {t.trigger!r}" + suggest(t.trigger, ctx.owner))
     if t.trigger == t.name:
         bad(p + ("trigger",), "a task cannot be triggered by its own completion")
+    trigger_msg = ctx.message_by.get(t.trigger) if t.trigger is not None else None
+    if trigger_msg is not None and trigger_msg.to != t.name:
+        bad(p + ("trigger",), f"message {t.trigger!r} is addressed to {trigger_msg.to!r}: a message triggers the task it is addressed to")
     if t.period is None and t.trigger is None and t.name not in ctx.activated:
         bad(p, "task has no activation: give it a period or a trigger")
     if t.period is None and (t.offset or t.jitter or t.jitter_trace):

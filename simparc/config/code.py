@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 import sys
 import sysconfig
 from collections.abc import Iterator, Sequence
@@ -178,9 +179,19 @@ def task_code_problem(task: Task, loader: CodeLoader) -> tuple[str, str] | None:
         return "code", f"cannot import {task.code!r}: {type(exc).__name__}: {exc}"
     if isinstance(obj, type):
         try:
-            obj(**task.params)  # the parameters must suit the code (a trial instance)
+            inst = obj(**task.params)  # the parameters must suit the code (a trial instance)
         except Exception as exc:  # user code: anything
             return "params", f"{task.code} rejects its params: {type(exc).__name__}: {exc}"
+        if not callable(getattr(inst, "step", None)) and not callable(inst):
+            return "code", f"{task.code} has no step(t, inputs) method (and its instances are not callable)"
     elif not callable(obj):
         return "code", f"{task.code!r} is neither a class nor a function"
+    else:
+        try:
+            inspect.signature(obj).bind(0.0, {}, **task.params)
+        except TypeError as exc:
+            what = f"with params {', '.join(task.params)}" if task.params else "without params"
+            return "params", f"{task.code} cannot be called as f(t, inputs{', **params' if task.params else ''}) {what}: {exc}"
+        except ValueError:  # no signature to read (a builtin): the run will tell
+            pass
     return None

@@ -8,7 +8,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..errors import Issue
-from ..units import parse_quantity
+from ..units import DIMENSIONS, parse_quantity
 from ..yamlio import Lines, locate
 from .code import CodeLoader, model_loader, resolve_code
 from .issues import suggest
@@ -24,6 +24,8 @@ MAX_ROWS = 20_000_000
 def plant_quantity(value: Any, dimension: str) -> float:
     """The quantity reader handed to plant models: units as everywhere else, SI floats out
     (``dimension`` ``number``: a plain number)."""
+    if dimension not in DIMENSIONS and dimension != "number":
+        raise ValueError(f"unknown quantity kind {dimension!r} (the model asks for it; one of: number, {', '.join(DIMENSIONS)})")
     if dimension == "number":
         if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
             v = parse_quantity(value, "number")
@@ -33,6 +35,26 @@ def plant_quantity(value: Any, dimension: str) -> float:
         return float(value)
     v = parse_quantity(value, dimension)
     return float(v) / 1e9 if dimension == "duration" else float(v)
+
+
+def _trial(model: Any, ref: str) -> None:
+    """The model's state and derivatives have one value per ``STATE`` name, at the initial state
+    with zero inputs (``ValueError(("model",), ...)`` otherwise)."""
+    n = len(model.STATE)
+    try:
+        x0 = list(model.initial_state())
+    except Exception as exc:  # the model's code
+        raise ValueError(("model",), f"{ref}: initial_state() raised {type(exc).__name__}: {exc}") from None
+    if len(x0) != n:
+        raise ValueError(("model",), f"{ref}: initial_state() gives {len(x0)} values for the {n} states {', '.join(model.STATE)}")
+    try:
+        dx = list(model.derivatives(0.0, x0, [0.0] * len(model.INPUTS)))
+    except Exception as exc:  # the model's code
+        raise ValueError(
+            ("model",), f"{ref}: derivatives(t, s, u) raised {type(exc).__name__}: {exc} at the initial state, inputs 0"
+        ) from None
+    if len(dx) != n:
+        raise ValueError(("model",), f"{ref}: derivatives(t, s, u) gives {len(dx)} values for the {n} states {', '.join(model.STATE)}")
 
 
 def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any, dict[str, Any]]:
@@ -50,8 +72,14 @@ def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any,
         raise ValueError(path, msg) from None
     except Exception as exc:  # the model's own code failed on these parameters: still the user's to fix
         raise ValueError(("params",), f"{spec.model} rejects its parameters: {type(exc).__name__}: {exc}") from None
+    _trial(model, spec.model)
     sensors = {}
     for name, sspec in spec.sensors.items():
+        if not hasattr(model, "sensor"):
+            raise ValueError(
+                ("sensors", name),
+                f"{spec.model} has no sensor(spec, quantity) method: a model needs one for its plant sensors (simparc.plant_contracts.PlantSensors)",
+            )
         try:
             sensors[name] = model.sensor(sspec, plant_quantity)
         except ValueError as exc:
@@ -140,6 +168,13 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             if m.plant.fmu is not None:  # an FMU's states and inputs are its instance's
                 cls, plant_inputs = model, tuple(model.INPUTS)
                 model.close()
+            if m.plant.model_metrics and not hasattr(cls, "check_metrics"):
+                first = next(iter(m.plant.model_metrics))
+                raise ValueError(
+                    ("metrics", first),
+                    f"this plant's metrics take no settings ({', '.join(m.plant.model_metrics)}); list the signals to judge instead "
+                    "(plant.metrics: [{signal, kind, reference}])",
+                )
             if hasattr(cls, "check_metrics") and m.plant.model_metrics:
                 try:
                     cls.check_metrics(m.plant.model_metrics, plant_quantity)
@@ -201,21 +236,28 @@ def _check_signal_metrics(m: Architecture, recorded: list[str], bad: Any) -> Non
     else:
         specs = list(m.plant.signal_metrics)
     known = [*recorded, *(d.name for d in m.devices if d.kind == "sensor")]
+    tasks = [t.name for t in m.tasks]
+
+    def unknown(sig: str) -> str | None:
+        """Why ``sig`` cannot be a recorded signal (a task's ``task.key`` is checked by task)."""
+        if "." in sig:
+            task = sig.partition(".")[0]
+            return None if task in tasks else f"{sig!r} names a signal of task {task!r}, and there is none" + suggest(task, tasks)
+        if sig not in known:
+            return f"no signal {sig!r} is recorded (the plant's signals and sensors: {', '.join(known)})" + suggest(sig, known)
+        return None
+
     for i, sig in enumerate(m.plant.plot):
-        if "." not in sig and sig not in known:
-            bad(
-                ("plant", "plot", i),
-                f"no signal {sig!r} is recorded (the plant's signals and sensors: {', '.join(known)})" + suggest(sig, known),
-            )
+        if (why := unknown(sig)) is not None:
+            bad(("plant", "plot", i), why)
     names: set[str] = set()
     for i, spec in enumerate(specs):
         for key in ("signal", "reference"):
             sig = getattr(spec, key)
-            if isinstance(sig, str) and "." not in sig and sig not in known:
-                bad(
-                    (*base, i, key),
-                    f"no signal {sig!r} is recorded (the plant's signals and sensors: {', '.join(known)})" + suggest(sig, known),
-                )
+            if isinstance(sig, str) and (why := unknown(sig)) is not None:
+                bad((*base, i, key), why)
+        if spec.start >= m.duration:
+            bad((*base, i, "start"), f"the step instant {spec.start / 1e9:g} s is not before the end of the run ({m.duration / 1e9:g} s)")
         name = spec.name or spec.signal
         if name in names:
             bad((*base, i, "name"), f"two metrics are named {name!r}: give one a 'name'")

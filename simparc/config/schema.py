@@ -294,8 +294,8 @@ class SignalMetric(Model):
         str, Field(min_length=1, max_length=200, description="a timeseries.csv column: a state, an input, a sensor, a task signal")
     ]
     kind: Literal["step", "tracking"] = "step"
-    reference: float | Annotated[str, Field(min_length=1, max_length=200)] = Field(
-        0.0, description="the value to reach (the signal's SI unit), or the name of another recorded signal"
+    reference: float | Annotated[str, Field(min_length=1, max_length=200)] | None = Field(
+        None, description="the value to reach (the signal's SI unit; required for a step), or another recorded signal (tracking; default 0)"
     )
     start: NonNegativeDuration = Field(0, description="the step instant: metrics count from it")
     settling: Annotated[float, Field(gt=0, lt=1, description="settling band, a fraction of the step (python-control: 0.02)")] = 0.02
@@ -304,12 +304,25 @@ class SignalMetric(Model):
     )
     name: Name | None = Field(None, description="the metrics' name in the summary (default: the signal)")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _no_bool(cls, data: Any) -> Any:
+        if isinstance(data, dict) and isinstance(data.get("reference"), bool):
+            raise ValueError("reference: expected a number or a signal name, not a boolean")
+        return data
+
     @model_validator(mode="after")
     def _rise_order(self) -> SignalMetric:
         if self.rise[0] >= self.rise[1]:
             raise ValueError("rise: the lower limit must be below the upper one")
+        if self.kind == "step" and self.reference is None:
+            raise ValueError("reference: a step needs the value it goes to")
         if self.kind == "step" and isinstance(self.reference, str):
-            raise ValueError("reference: a step's reference is a number (a signal reference is for kind: tracking)")
+            raise ValueError(
+                f"reference: a step goes to a number in the signal's SI unit, not {self.reference!r} (a signal reference is for kind: tracking)"
+            )
+        if self.reference is None:
+            object.__setattr__(self, "reference", 0.0)
         return self
 
 

@@ -209,9 +209,12 @@ class PlantRT:
         self.advance(t_ns)
         try:
             value, latency = fn(t_ns / 1e9, self.s, rng)
-            return value, max(0, round(latency * 1e9))
+            ok = 0.0 <= latency < 1e9  # seconds: a negative, NaN or absurd answer time is the model's fault
         except Exception as exc:  # the model's sensor code: anything
             raise self._fail(t_ns, f"sensor {device!r} raised {type(exc).__name__}: {exc}") from None
+        if not ok:
+            raise self._fail(t_ns, f"sensor {device!r} answered with a latency of {latency!r} s (it must be a time of 0 s or more)")
+        return value, round(latency * 1e9)
 
     def apply(self, device: str, t_ns: int, value: Any) -> None:
         """Actuator ``device`` takes the command ``value`` at ``t_ns``."""
