@@ -25,6 +25,10 @@ class _Commands(click.Group):
             return super().invoke(ctx)
         except KeyboardInterrupt as exc:
             stopped(exc)
+        except click.UsageError as exc:  # a bad option or argument of a command: one line, exit 2
+            where = exc.ctx.command_path if exc.ctx is not None else "simparc"
+            click.echo(f"error: {exc.format_message()} (see {where} --help)", err=True)
+            sys.exit(EXIT_USER)
 
 
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})

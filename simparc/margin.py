@@ -23,7 +23,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .study import _dig, _dimension_of, metric_problems
+from .study import _at, _dig, _dimension_of, metric_problems
 from .units import parse_quantity
 
 __all__ = ["Criterion", "Margin", "find_margin", "parse_criterion"]
@@ -121,6 +121,19 @@ def _format(x: Fraction, dim: str | None) -> Any:
     return float(x)
 
 
+def _is_duration(file: str | Path, overrides: tuple[str, ...], path: str, value: Any) -> bool:
+    """Whether ``path`` holds a duration: the plain number ``value`` is read there as that many
+    seconds, stored in integer ns."""
+    import simparc
+
+    try:
+        m = simparc.load(file, [*overrides, f"{path}={value}"])
+    except Exception:  # the first run reports the problem with the value itself
+        return False
+    stored = _at(m.model_dump(mode="json", by_alias=True), path)
+    return isinstance(stored, int) and not isinstance(stored, bool) and Fraction(str(value)) * 10**9 == stored
+
+
 def find_margin(
     file: str | Path,
     path: str,
@@ -153,6 +166,8 @@ def find_margin(
     if a == b:
         raise ValueError(f"--lo and --hi are the same value ({lo!r}): nothing to bisect")
     base = simparc.load(file, overrides)
+    if dim is None and _is_duration(file, overrides, path, lo):
+        a, b, dim = a * 10**9, b * 10**9, "duration"  # plain numbers of seconds: bisect in ns
     runs: list[tuple[Any, bool]] = []
     count = [0]
 

@@ -191,7 +191,7 @@ def test_a_task_node_lost_mid_run_stops_it_within_the_timeout_exit_3(tmp_path, h
     try:
         proc = subprocess.Popen(
             [sys.executable, "-m", "simparc.cli", "run", INTEGRATOR, "--cosim", "zenoh", "--local-plant", "--run-id", run_id]
-            + ["--connect", ep(p), "--listen", ep(port()), "--timeout", "2", "-o", str(out), "--no-plots"]
+            + ["--connect", ep(p), "--listen", ep(port()), "--timeout", "2", "-o", str(out), "--no-plots", "--max-memory", "none"]
             + ["--set", "tasks.controller.code=zenoh://controller", "--set", "duration=1000000s"],
             cwd=ROOT,
             stdout=subprocess.DEVNULL,

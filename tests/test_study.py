@@ -216,3 +216,28 @@ def test_a_killed_sweep_resumes_to_the_same_table(tmp_path):
 def test_one_value_for_several_paths(tmp_path):
     s = load_study(_study(tmp_path, "vary:\n  tasks.controller.wcet, tasks.controller.deadline: [30 ms]\nmetrics: [control.growth]\n"))
     assert s.runs[0].overrides == ["tasks.controller.wcet=30 ms", "tasks.controller.deadline=30 ms", "seed=0"]
+
+
+def test_margin_bounds_in_plain_seconds_for_a_duration_bisect_in_nanoseconds():
+    # the same limit as above, with --lo/--hi written as plain numbers of seconds
+    import json
+
+    p = cli(
+        "margin",
+        str(LOOP),
+        "--vary",
+        "tasks.controller.wcet",
+        "--metric",
+        "control.growth",
+        "--until",
+        ">= 1",
+        "--lo",
+        "0.01",
+        "--hi",
+        "0.095",
+        "--json",
+    )
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
+    assert lo < 1 / 15 < hi and abs(lo - 1 / 15) < 0.02 / 15

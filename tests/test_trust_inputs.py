@@ -555,3 +555,19 @@ def test_a_signal_while_the_file_is_validated_is_one_line_and_130(tmp_path):
         pytest.skip("the file was validated before the signal arrived")
     assert p.returncode == 130, err
     assert err.strip().splitlines() == ["interrupted: nothing written"], err
+
+
+def test_a_bad_option_is_one_line_and_exit_2():
+    from click.testing import CliRunner
+
+    from simparc.cli import main
+
+    for args, text in (
+        (["run", str(MINIMAL), "--record", "some"], "Invalid value for '--record'"),
+        (["run", str(MINIMAL), "--bogus"], "No such option '--bogus'"),
+        (["run"], "Missing argument 'FILE'"),
+    ):
+        res = CliRunner().invoke(main, args)
+        assert res.exit_code == 2, res.output
+        lines = [ln for ln in res.output.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error: ") and text in lines[0], res.output
