@@ -35,7 +35,7 @@ def test_a_memory_link_delivers_after_its_latency_and_the_analysis_agrees():
     # the analysis: the message's latency is the memory's, a constant (no jitter added); with a
     # release jitter of 1 ms on acq, its bound from acq's nominal release grows by that jitter
     b = analyze(m).get("message", "sample")
-    assert (b.bound, b.bound_nominal, b.jitter) == (2_000, 2_000, 0)
+    assert (b.bound, b.bound_nominal, b.jitter, b.resource, b.method) == (2_000, 2_000, 0, "dpram", "memory latency")
     b = analyze(simparc.loads(TWO_CPUS.replace("wcet: 300 us}", "wcet: 300 us, jitter: 1 ms}"), "j.yaml")).get("message", "sample")
     assert (b.bound, b.bound_nominal, b.jitter) == (2_000, 1_002_000, 1_000_000)
     sent, delivered = r.messages["sent"], r.messages["delivered"]

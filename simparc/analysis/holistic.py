@@ -476,7 +476,14 @@ def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
         rep.bounds.append(bound("task", t.name, t.cpu, SCHEDULERS[h.cpu_by[t.cpu].scheduler].method or "none", t.relative_deadline))
     for x in m.messages:
         bus = h.bus_by.get(x.bus) if x.bus else None
-        rep.bounds.append(bound("message", x.name, x.bus or "(local)", BUS_KINDS[bus.kind].method(bus) if bus else "local", x.deadline))
+        xw = h.wiring.message(x.name)
+        if bus is not None:
+            where, method = x.bus, BUS_KINDS[bus.kind].method(bus)
+        elif xw.memory is not None:
+            where, method = xw.memory, "memory latency"
+        else:
+            where, method = "(local)", "local"
+        rep.bounds.append(bound("message", x.name, where, method, x.deadline))
     return rep
 
 
