@@ -42,7 +42,7 @@ CASES = [
     ("wrong unit", "period: 7 ms", "period: 7 kg", 11, "tasks.t1.period", r"unit 'kg' is not a duration unit"),
     ("unit of another dimension", "period: 7 ms", "period: 7 B", 11, "tasks.t1.period", r"'B' is a size"),
     ("malformed quantity", "wcet: 1 ms, priority: 1", "wcet: fast, priority: 1", 11, "tasks.t1.wcet", r"malformed duration 'fast'"),
-    ("wrong type", "priority: 1}", "priority: high}", 11, "tasks.t1.priority", r"integer"),
+    ("wrong type", "priority: 1}", "priority: high}", 11, "tasks.t1.priority", r"expected a whole number, not .high."),
     (
         "unknown scheduler",
         "scheduler: fixed_priority}",

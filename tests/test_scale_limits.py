@@ -21,7 +21,7 @@ def study(tmp_path: Path, vary: str, seeds: int = 1) -> Path:
 @pytest.mark.parametrize(
     "vary, seeds, where, message",
     [
-        ("  tasks.low_level.period: {from: 10 ms, to: 200 ms, num: 1e29}", 1, "vary.tasks.low_level.period.num", "valid integer"),
+        ("  tasks.low_level.period: {from: 10 ms, to: 200 ms, num: 1e29}", 1, "vary.tasks.low_level.period.num", "expected a whole number"),
         (
             "  tasks.low_level.period: {from: 10 ms, to: 200 ms, num: 200000}",
             1,
@@ -35,7 +35,7 @@ def study(tmp_path: Path, vary: str, seeds: int = 1) -> Path:
             "vary",
             "= 2,000,000 runs",
         ),
-        ("  tasks.low_level.period: 7", 1, "vary.tasks.low_level.period", "valid list"),
+        ("  tasks.low_level.period: 7", 1, "vary.tasks.low_level.period", "expected a list, not 7"),
     ],
 )
 def test_oversized_or_malformed_grids_are_located_errors(tmp_path, vary, seeds, where, message):

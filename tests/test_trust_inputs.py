@@ -129,7 +129,7 @@ def test_the_default_name_is_a_safe_folder_name(tmp_path):
         ("cpus.cpu0.speed=.nan", "finite"),
         ("cpus.cpu0.speed=1e-9", "greater than or equal to 0.000001"),
         ("seed=-1", "greater than or equal to 0"),
-        ("seed=1e30", "valid integer"),
+        ("seed=1e30", "expected a whole number"),
         ("tasks.t1.priority=100000000000000000000000", "less than or equal to"),
         ('tasks.t1.period="７ ms"', "only ASCII digits"),
         ("tasks.t1.period=" + "1" * 70 + " ns", "too long"),

@@ -40,10 +40,21 @@ def pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issue
             msg = f"{_short(err.get('input'))} is not allowed; " + msg.replace("Input should be", "expected")
         elif err["type"] == "union_tag_invalid":
             msg = f"unknown distribution {err.get('input')!r}; " + msg.split("expected tags: ")[-1].join(["expected one of ", ""])
+        elif err["type"] in ("too_short", "too_long") and isinstance(err.get("ctx"), dict):
+            ctx = err["ctx"]
+            n = ctx.get("min_length") if err["type"] == "too_short" else ctx.get("max_length")
+            got = ctx.get("actual_length")
+            msg = f"expected {'at least' if err['type'] == 'too_short' else 'at most'} {n} item{'s' if n != 1 else ''}" + (
+                f", not {got}" if got is not None else ""
+            )
+        elif err["type"] in ("tuple_type", "list_type"):
+            msg = f"expected a list, not {_short(err.get('input'))}"
+        elif err["type"] == "int_parsing":
+            msg = f"expected a whole number, not {_short(err.get('input'))}"
         elif err["type"] == "string_pattern_mismatch":
             msg = f"{_short(err.get('input'))} is not a valid " + (
-                "'module:Name' reference (or 'zenoh://<key>' for remote task code)"
-                if loc and loc[-1] == "code"
+                "'module:Name' or 'path/to/file.py:Name' reference (or 'zenoh://<key>' for remote task code)"
+                if loc and loc[-1] in ("code", "model")
                 else "folder name (letters, digits, '_', '-', '.'; not empty, no '/', not starting with '.')"
                 if loc == ("name",)
                 else "name (letters, digits, '_' and '-', starting with a letter or '_')"
