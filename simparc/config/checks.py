@@ -431,7 +431,9 @@ def check_chains(ctx: Context) -> None:
 def check_python_path(ctx: Context) -> None:
     """Every ``python_path`` entry is a folder."""
     for i, folder in enumerate(ctx.m.python_path):
-        if not Path(folder).is_dir():
+        if Path(folder).is_file():
+            ctx.bad(("python_path", i), f"{folder} is a file; python_path lists folders (name a code file in 'code: ./file.py:Name')")
+        elif not Path(folder).is_dir():
             ctx.bad(("python_path", i), f"no such folder: {folder}")
 
 
