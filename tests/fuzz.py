@@ -30,6 +30,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p for p in (ROOT / "architecture").rglob("*.yaml") if p.parent.name != "studies")
+STUDIES = sorted((ROOT / "architecture" / "studies").glob("*.yaml"))
 
 ODD_VALUES: list[Any] = [
     None,
@@ -327,6 +328,31 @@ def check_mutant(data: bytes, name: str, time_bound: float = 30.0) -> str:
         return "error" if code == 2 or rcode == 2 else "ok"
 
 
+def check_study_mutant(data: bytes, name: str, time_bound: float = 30.0) -> str:
+    """Load a mutant study file (beside a copy of the shipped architecture files, so that its
+    relative ``architecture:`` path resolves): ``ok``, or ``error`` for a ``ConfigError`` whose
+    every issue names a line; anything else raises (a traceback, ``Unlocated``, ``Timeout``)."""
+    import shutil
+
+    from simparc.errors import ConfigError
+    from simparc.study import load_study
+
+    with tempfile.TemporaryDirectory() as d:
+        arch = Path(d) / "architecture"
+        shutil.copytree(ROOT / "architecture", arch, ignore=shutil.ignore_patterns("*.fmu", "build"))
+        f = arch / "studies" / f"{name}.yaml"
+        f.write_bytes(data)
+        try:
+            with time_limit(time_bound):
+                load_study(f)
+        except ConfigError as exc:
+            for issue in exc.issues:
+                if issue.line is None and issue.file == str(f):
+                    raise Unlocated(str(issue)[:300]) from None
+            return "error"
+        return "ok"
+
+
 class Unlocated(Exception):
     """A validation error without the file and line it is about."""
 
@@ -343,11 +369,12 @@ def campaign(n: int, seed: int, memory_mb: float = 1000.0) -> int:
     broken = []
     t0 = time.monotonic()
     for i in range(n):
-        src = rnd.choice(SHIPPED)
+        study = i % 10 == 9 and bool(STUDIES)  # one mutant in ten is a study file
+        src = rnd.choice(STUDIES if study else SHIPPED)
         data, ops = mutate(src, rnd, rnd.randint(0, 3), rnd.randint(0, 2))
         rss0 = max_rss_mb()
         try:
-            table[check_mutant(data, src.stem)] += 1
+            table[(check_study_mutant if study else check_mutant)(data, src.stem)] += 1
             if max_rss_mb() - rss0 > memory_mb:
                 table["memory blowup"] += 1
                 broken.append((i, src.name, ops, f"peak RSS grew by {max_rss_mb() - rss0:.0f} MB"))
@@ -363,7 +390,9 @@ def campaign(n: int, seed: int, memory_mb: float = 1000.0) -> int:
         except Exception as exc:  # a traceback a user would have seen
             table["traceback"] += 1
             broken.append((i, src.name, ops, f"{type(exc).__name__}: {exc}"[:300]))
-    print(f"{n} mutants of {len(SHIPPED)} shipped files, seed {seed}, {time.monotonic() - t0:.0f} s, peak RSS {max_rss_mb():.0f} MB")
+    print(
+        f"{n} mutants of {len(SHIPPED)} shipped architecture files and {len(STUDIES)} study files (one in ten), seed {seed}, {time.monotonic() - t0:.0f} s, peak RSS {max_rss_mb():.0f} MB"
+    )
     print("| outcome | count |\n|---|---|")
     for k in ("error", "ok", "traceback", "hang", "memory blowup", "unlocated", "rule broken"):
         print(f"| {k} | {table[k]} |")
