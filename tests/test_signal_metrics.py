@@ -143,3 +143,11 @@ def test_settings_for_a_plant_whose_metrics_take_none_are_a_located_error():
         simparc.loads(text, "lag.yaml")
     (issue,) = e.value.issues
     assert issue.path == "plant.metrics.y_d" and "take no settings (y_d)" in issue.message
+
+
+def test_a_record_too_coarse_for_the_metrics_is_warned():
+    from simparc.config import warnings_for
+
+    m = simparc.loads(FIRST_ORDER.replace("record: 1 ms", "record: 1 s"), "lag.yaml")
+    assert any("6 timeseries row(s) over the run" in w and "finer plant.record" in w for w in warnings_for(m))
+    assert not any("plant.metrics" in w for w in warnings_for(simparc.loads(FIRST_ORDER, "lag.yaml")))

@@ -36,6 +36,12 @@ def warnings_for(m: Architecture) -> list[str]:
     for irq in m.interrupts:
         if irq.period is None and irq.name not in raised:
             out.append(f"interrupt {irq.name!r} is never raised (no period, no device or message raises it)")
+    if m.plant is not None and m.plant.signal_metrics and m.duration // m.plant.record < 20:
+        rows = m.duration // m.plant.record + 1
+        out.append(
+            f"plant.metrics: {rows} timeseries row(s) over the run (record {m.plant.record / 1e9:g} s, duration "
+            f"{m.duration / 1e9:g} s): the signal metrics have that resolution; use a finer plant.record"
+        )
     return out
 
 
