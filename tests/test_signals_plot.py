@@ -54,3 +54,10 @@ def test_an_unknown_plotted_signal_is_a_located_error():
         simparc.loads(LOOP.replace("record: 10 ms", "record: 10 ms\n  plot: [thetaa]"), "servo.yaml")
     (issue,) = e.value.issues
     assert issue.path == "plant.plot[0]" and "did you mean 'theta'" in issue.message and issue.line == 15
+
+
+def test_a_plant_with_its_own_figures_gets_signals_png_only_when_asked():
+    m = simparc.load("architecture/auv_vortex.yaml", ["duration=5s"])
+    assert signal_names(simparc.simulate(m)) == []  # mission.png is its figure
+    m = simparc.load("architecture/auv_vortex.yaml", ["duration=5s", "plant.plot=[z, theta]"])
+    assert signal_names(simparc.simulate(m)) == ["z", "theta"]

@@ -1,6 +1,8 @@
 """``signals.png``: the plant's signals over the run, for any plant.
 
-One panel per signal (``plant.plot``, default every state then every input of the model), the
+One panel per signal (``plant.plot``, default every state then every input of the model; a
+model with figures of its own, the AUV's ``mission.png``, gets ``signals.png`` only with
+``plant.plot``), the
 run solid and the ideal run (``--ideal``) dashed, both decimated to the figure's pixels
 (``plots.decimate``); the deadlines that were missed are marked as red ticks along the top of
 every panel, so a reader sees where timing faults fall on the control signals.
@@ -23,10 +25,16 @@ MAX_PANELS = 12
 
 
 def signal_names(r: Result) -> list[str]:
-    """The signals ``signals.png`` shows: ``plant.plot``, else the model's states and inputs,
-    those the run recorded."""
+    """The signals ``signals.png`` shows: ``plant.plot``, else the model's states and inputs
+    (none for a model that draws its own figures, such as the AUV's ``mission.png``), those the
+    run recorded."""
     assert r.model.plant is not None and r.timeseries is not None
-    chosen = list(r.model.plant.plot) or [*getattr(r.plant, "STATE", ()), *getattr(r.plant, "INPUTS", ())]
+    if r.model.plant.plot:
+        chosen = list(r.model.plant.plot)
+    elif hasattr(r.plant, "figures"):
+        return []
+    else:
+        chosen = [*getattr(r.plant, "STATE", ()), *getattr(r.plant, "INPUTS", ())]
     return [s for s in dict.fromkeys(chosen) if s in r.timeseries]
 
 
