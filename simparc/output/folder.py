@@ -22,8 +22,10 @@ import json
 import os
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -172,6 +174,30 @@ def ensure_folder(target: Path, kind: str, force: bool = False, inputs: Iterable
     return target
 
 
+_HELD = ("SIGINT", "SIGTERM")
+
+
+def _hold_signals() -> Any:
+    """Block Ctrl-C and SIGTERM in this thread (they stay pending); the previous mask, or
+    ``None`` where signals cannot be blocked (another thread, another platform)."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {getattr(signal, s) for s in _HELD})
+
+
+def _signal_pending() -> bool:
+    """Whether a held Ctrl-C or SIGTERM waits to be delivered."""
+    if not hasattr(signal, "sigpending"):
+        return False
+    return bool(signal.sigpending() & {getattr(signal, s) for s in _HELD})
+
+
+def _release_signals(mask: Any) -> None:
+    """Restore the mask ``_hold_signals`` returned (a pending signal is delivered now)."""
+    if mask is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
 @contextmanager
 def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: Iterable[Path] = ()) -> Iterator[Path]:
     """Yield a fresh temporary folder beside ``target``; on success it becomes ``target``.
@@ -184,22 +210,36 @@ def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: 
     check_target(target, force, inputs, kind)
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(target.parent, target.name)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once in place, not mkdtemp's 0700
+    # Ctrl-C and SIGTERM are held while the temporary folder is made, removed or renamed into
+    # place: a signal then arrives between these steps, never in the middle of one (which could
+    # leave a half-removed folder behind)
+    mask = _hold_signals()
+    tmp: Path | None = None
     try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once in place, not mkdtemp's 0700
+        _release_signals(mask)  # a signal that came meanwhile is raised here, inside the try
         write_marker(tmp, kind)
         yield tmp
         write_marker(tmp, kind, _files_under(tmp))
         check_target(target, force, inputs, kind)  # the target may have changed while we wrote
+        _hold_signals()
+        if _signal_pending():  # stopped while writing: nothing is put in place
+            raise KeyboardInterrupt
+        old = None
+        if target.exists():
+            old = target.with_name(f".{target.name}.old-{os.getpid()}")
+            target.rename(old)
+        tmp.rename(target)
+        tmp = None
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        _hold_signals()
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        target.rename(old)
-    tmp.rename(target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        _release_signals(mask)
