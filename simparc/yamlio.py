@@ -103,7 +103,8 @@ def _expanded_size(node: yaml.Node, file: str, memo: dict[int, int], depth: int 
         n += len(node.value)
     elif isinstance(node, yaml.MappingNode):
         for k, v in node.value:
-            n += _expanded_size(k, file, memo, depth + 1) + _expanded_size(v, file, memo, depth + 1)
+            n += 1 if type(k) is yaml.ScalarNode else _expanded_size(k, file, memo, depth + 1)
+            n += 1 if type(v) is yaml.ScalarNode else _expanded_size(v, file, memo, depth + 1)
     elif isinstance(node, yaml.SequenceNode):
         for v in node.value:
             n += _expanded_size(v, file, memo, depth + 1)
@@ -130,7 +131,10 @@ def _construct(node: yaml.Node, path: Path_, lines: Lines, file: str, scalar: An
             if key in out:
                 raise ConfigError([Issue(file, key_node.start_mark.line + 1, display_path(path + (key,), None), "duplicate key")])
             lines.by_path[path + (key,)] = key_node.start_mark.line + 1
-            out[key] = _construct(value_node, path + (key,), lines, file, scalar)
+            if type(value_node) is yaml.ScalarNode:  # the common case, without a call of its own
+                out[key] = scalar(value_node)
+            else:
+                out[key] = _construct(value_node, path + (key,), lines, file, scalar)
         return out
     if isinstance(node, yaml.SequenceNode):
         items = node.value
