@@ -27,8 +27,6 @@ __all__ = [
     "JunctionPath",
     "Line",
     "ObstacleAvoidance",
-    "SlopeBreak",
-    "SlopeTracker",
     "TaskValue",
     "control_law",
     "cost_function_combination",
@@ -250,12 +248,14 @@ class JunctionPath:
 
     Radius R = y_d (tan β / tan(Δα/2) − 1) (eq. 41: R < 0 for an edge, Δα < 0; eq. 51: R > 0
     for a corner), followed at u0 from the point A for T = |R| |Δα| / u0 (the arc A-A' of
-    Figs. 10 and 14). The task e² = k (z − z*(t), θ − θ*(t)) (eq. 44) with θ*(t) = θ_A + u0 t / R
-    and the depth of the circle through A tangent to the heading θ_A:
+    Figs. 10 and 14). The task e² = k (z*(t) − z, θ − θ*(t)) (eq. 44, its depth error taken as
+    the vehicle's height above the reference in our z-down frame: see ``value``) with
+    θ*(t) = θ_A + u0 t / R and the depth of the circle through A tangent to the heading θ_A:
     z*(t) = z_A − R (cos θ_A − cos θ*(t)) (the paper's z_A − R (1 − cos θ*) for θ_A = 0).
     Before A (t < 0) and after A' (t > T) the reference runs on along the arc's tangents, so that
     a switch centred on A or A' (u = t − t0 + τ/2, section 5.1) blends into a path that keeps
-    moving with the vehicle.
+    moving with the vehicle. ``x_a``, the abscissa of A, places the path in the world for
+    planning (``pose``); the task itself constrains only z and θ (the surge is held at u0).
     """
 
     z_a: float
@@ -264,6 +264,7 @@ class JunctionPath:
     d_alpha: float
     u0: float
     k: float = 1.0
+    x_a: float = 0.0
 
     @staticmethod
     def radius_for(y_d: float, beta: float, d_alpha: float) -> float:
@@ -277,10 +278,34 @@ class JunctionPath:
         (y_d + R) tan(Δα/2), i.e. y_d tan β for the R of eq. 41 / 51 (negative: after it)."""
         return (y_d + radius) * math.tan(d_alpha / 2)
 
+    @staticmethod
+    def tangent_radius(x_a: float, z_a: float, theta_a: float, after: Line, h: float) -> float:
+        """The radius of the arc that starts at (x_a, z_a) with the heading θ_A and ends tangent
+        to the line at height h above ``after`` (its heading then ``after.alpha``). The arc's
+        centre is C = A + R ν(θ_A), ν(θ) = (−sin θ, −cos θ) the normal towards the inside of a
+        nose-up turn, and its end C − R ν(α') is at height h above ``after``, whose normal is
+        ν(α'): height(A) + R (cos(θ_A − α') − 1) = h. For A on the first offset line at
+        (h + R) tan(Δα/2) before the break this is the R of eq. 41 / 51 again."""
+        c = math.cos(theta_a - after.alpha) - 1.0
+        if abs(c) < 1e-12:
+            return math.inf
+        return (h - after.height(x_a, z_a)) / c
+
     @property
     def duration(self) -> float:
         """T = |R| |Δα| / u0, the time from A to A'."""
         return abs(self.radius * self.d_alpha) / self.u0
+
+    def pose(self, t: float) -> tuple[float, float, float]:
+        """(x*, z*, θ*) at time t from A: on the arc, x* = x_A + R (sin θ* − sin θ_A), and on its
+        tangents before A and after A'."""
+        T = self.duration
+        tt = min(max(t, 0.0), T)
+        th = self.theta_a + self.u0 * tt / self.radius
+        x = self.x_a + self.radius * (math.sin(th) - math.sin(self.theta_a))
+        z = self.z_a - self.radius * (math.cos(self.theta_a) - math.cos(th))
+        rest = self.u0 * (t - tt)
+        return x + rest * math.cos(th), z - rest * math.sin(th), th
 
     def reference(self, t: float) -> tuple[float, float, float, float]:
         """(z*, θ*, ż*, θ̇*) at time t from A (tangent lines before A and after A')."""
@@ -295,12 +320,21 @@ class JunctionPath:
         return z_star, th_star, zdot_star, thdot_star
 
     def value(self, t: float, z: float, theta: float) -> TaskValue:
-        """e², its Jacobian over (w, q) and ∂e²/∂t at time t from A, vehicle depth z, pitch θ."""
+        """e², its Jacobian over (w, q) and ∂e²/∂t at time t from A, vehicle depth z (down),
+        pitch θ.
+
+        The depth error is taken as z* − z, the height of the vehicle above its reference: the
+        sign of the contour task's δ − δ* (the vehicle too high), so that both tasks of the
+        switch (eq. 45) have Jacobians of the same orientation (e¹ ≈ A e² with A of positive
+        determinant and eigenvalues of positive real part). With z − z* instead, the blended
+        Jacobian λ J¹ + (1 − λ) J² changes the sign of its determinant during every switch: it
+        is singular for some λ, and the control law (eq. 35) asks for unbounded velocities there.
+        """
         z_star, th_star, zdot_star, thdot_star = self.reference(t)
-        e = (self.k * (z - z_star), self.k * (theta - th_star))
+        e = (self.k * (z_star - z), self.k * (theta - th_star))
         # ż = −u sin θ + w cos θ, θ̇ = q: J over (w, q) and the surge's share in ∂e/∂t
-        J = ((self.k * math.cos(theta), 0.0), (0.0, self.k))
-        dedt = (self.k * (-self.u0 * math.sin(theta) - zdot_star), -self.k * thdot_star)
+        J = ((-self.k * math.cos(theta), 0.0), (0.0, self.k))
+        dedt = (self.k * (zdot_star + self.u0 * math.sin(theta)), -self.k * thdot_star)
         return TaskValue(e, J, dedt)
 
 
@@ -439,24 +473,6 @@ class Line:
             return None
         return self.height(px, pz) / -den
 
-    @staticmethod
-    def fit(points: Sequence[tuple[float, float]], ray: Vec) -> Line:
-        """The total-least-squares line through the impacts ``points`` of rays of (mean) unit
-        direction ``ray``, oriented forward: a ray going forward meets only a bottom that is
-        less steep than itself, so the line's direction has a positive component on the ray
-        turned by −90 deg."""
-        n = len(points)
-        mx = sum(p[0] for p in points) / n
-        mz = sum(p[1] for p in points) / n
-        sxx = sum((p[0] - mx) ** 2 for p in points)
-        szz = sum((p[1] - mz) ** 2 for p in points)
-        sxz = sum((p[0] - mx) * (p[1] - mz) for p in points)
-        phi = 0.5 * math.atan2(2 * sxz, sxx - szz)  # the direction of the largest spread
-        dx, dz = math.cos(phi), math.sin(phi)
-        if dx * ray[1] - dz * ray[0] < 0:
-            dx, dz = -dx, -dz
-        return Line(mx, mz, math.atan2(-dz, dx))
-
 
 def intersect(a: Line, b: Line) -> tuple[float, float] | None:
     """The point where two lines cross (None if parallel)."""
@@ -466,189 +482,3 @@ def intersect(a: Line, b: Line) -> tuple[float, float] | None:
         return None
     s = ((b.x - a.x) * db[1] - (b.z - a.z) * db[0]) / den
     return a.x + s * da[0], a.z + s * da[1]
-
-
-@dataclass
-class SlopeBreak:
-    """A slope break located ahead: the point B, the bottom's line before it, and Δα (positive:
-    a corner, negative: an edge; None while the bottom beyond an edge is not seen yet — then
-    ``bound`` is the break it is at least, from the ray that passed over it)."""
-
-    x: float
-    z: float
-    before: Line
-    d_alpha: float | None
-    bound: float = 0.0
-    t: float = 0.0
-
-
-class SlopeTracker:
-    """Locates slope breaks ahead from the front ray (the remark after eq. 46: a CUSUM jump test
-    on the front range; Δα 'through geometrical reasoning' on the front ray's impacts).
-
-    The impacts of the front ray are placed in the world frame from the navigation (x, z, θ);
-    those since the last break are fitted by a line (the bottom ahead) once they span ``span``
-    metres (the last ``keep`` metres are kept). The residual of each new range against the range
-    to that line goes through a two-sided CUSUM (``drift``, ``threshold``, each residual clipped
-    to ±``clip``: a lost echo counts +``clip``). At an alarm, the impacts since the estimated
-    change are gathered until they span ``span`` metres (at most ``wait`` seconds); their line,
-    crossed with the line before, gives the break point B and Δα (the difference of the lines'
-    elevations). A break whose far side the ray does not meet (it passes over an edge) is
-    reported with Δα unknown and its bound, and completed when the ray has the bottom again.
-    """
-
-    def __init__(
-        self,
-        drift: float = 3.0,
-        threshold: float = 20.0,
-        clip: float = 8.0,
-        span: float = 12.0,
-        min_points: int = 10,
-        wait: float = 8.0,
-        keep: float = 40.0,
-        grazing: float = 10.0,
-        max_slope: float = 80.0,
-    ):
-        self.cusum = CusumDetector(drift, threshold)
-        self.grazing = math.radians(grazing)
-        self.max_slope = math.radians(max_slope)
-        self.clip = float(clip)
-        self.span = float(span)
-        self.min_points = int(min_points)
-        self.wait = float(wait)
-        self.keep = float(keep)
-        #: the impacts since the last break: (impact point, ray origin, ray direction)
-        self.points: list[tuple[tuple[float, float], tuple[float, float], Vec]] = []
-        self.line: Line | None = None
-        self.collecting: list[tuple[tuple[float, float], tuple[float, float], Vec]] | None = None
-        self.t_alarm = 0.0
-        self.ray: Vec = (0.0, 1.0)
-        self.sign = 0  # the last alarm's side: +1 ranges longer than the line's (an edge), -1 shorter
-        self.pending: SlopeBreak | None = None  # an edge whose far side is not seen yet
-
-    def _fit(self, points: Sequence[tuple[tuple[float, float], tuple[float, float], Vec]]) -> Line | None:
-        """The line of the impacts ``points`` ((impact, ray origin, ray) each) if there are
-        ``min_points`` of them, taken over ``span`` metres of the vehicle's travel."""
-        if len(points) < self.min_points:
-            return None
-        o0, o1 = points[0][1], points[-1][1]
-        if math.hypot(o1[0] - o0[0], o1[1] - o0[1]) < self.span:
-            return None
-        return self._line(points)
-
-    @staticmethod
-    def _line(points: Sequence[tuple[tuple[float, float], tuple[float, float], Vec]]) -> Line:
-        return Line.fit([p[0] for p in points], _mean_ray(points))
-
-    def _add(self, p: tuple[tuple[float, float], tuple[float, float], Vec]) -> None:
-        self.points.append(p)
-        line = self._fit(self.points)
-        if line is not None:
-            self.line = line
-            while len(self.points) > self.min_points and line.along(*self.points[-1][0]) - line.along(*self.points[0][0]) > self.keep:
-                self.points.pop(0)
-
-    def update(self, t: float, origin: tuple[float, float], ray: Vec, rng: float | None) -> SlopeBreak | None:
-        """Take one front range (``rng``, None: no echo) of the ray from ``origin`` along the unit
-        world direction ``ray``; return a break when one has just been located or completed."""
-        p = ((origin[0] + rng * ray[0], origin[1] + rng * ray[1]), origin, ray) if rng is not None else None
-        if self.collecting is not None:
-            if p is not None:
-                self.collecting.append(p)
-            else:
-                self.ray = ray
-            if self._fit(self.collecting) is not None or t - self.t_alarm >= self.wait:
-                return self._located(t)
-            return None
-        if self.line is None:
-            if p is not None:
-                self._add(p)
-                if self.pending is not None and self.line is not None:
-                    return self._complete()
-            return None
-        pred = self.line.ray_range(origin[0], origin[1], ray[0], ray[1])
-        if rng is None:
-            res = self.clip if pred is not None else 0.0  # no echo where the bottom was expected
-        elif pred is None:
-            res = -self.clip  # an echo where the line ahead gives none: the bottom rises
-        else:
-            res = max(-self.clip, min(self.clip, rng - pred))
-        alarm, back = self.cusum.update(res)
-        if alarm:
-            self.sign = alarm
-            keep = max(0, len(self.points) - max(back - 1, 0))
-            self.collecting = self.points[keep:] + ([p] if p is not None else [])
-            self.points = self.points[:keep]
-            self.t_alarm = t
-            self.ray = ray
-            return None
-        if p is not None:
-            self._add(p)
-        return None
-
-    def _located(self, t: float) -> SlopeBreak | None:
-        pts = self.collecting or []
-        self.collecting = None
-        self.cusum.reset()
-        before = self._fit(self.points) or self.line
-        after = self._fit(pts)
-        if before is None:
-            self.points, self.line = [], None
-            for q in pts:
-                self._add(q)
-            return None
-        ray = self.ray
-        if after is not None and len(pts) >= 2:
-            # impacts at grazing incidence (the ray nearly along the line) place no line: the
-            # bottom beyond is at least as steep as the ray
-            d = after.direction
-            mean_ray = _mean_ray(pts)
-            if abs(d[0] * mean_ray[1] - d[1] * mean_ray[0]) < math.sin(self.grazing):
-                after = None
-                pts = []
-                ray = mean_ray
-        if after is None and len(pts) < self.min_points // 2:
-            # the ray passed over an edge and finds (almost) nothing: B is at the last impact
-            last = self.points[-1][0] if self.points else (before.x, before.z)
-            bound = min(0.0, _wrap(math.atan2(-ray[1], ray[0]) - before.alpha))
-            if self.sign < 0:
-                self.points, self.line = list(pts), None
-                return None  # ranges shorter than the line's, yet nothing ahead: no edge
-            self.points, self.line = list(pts), None
-            self.pending = SlopeBreak(last[0], last[1], before, None, bound=bound, t=t)
-            return self.pending
-        if after is None:
-            # impacts, but not over ``span`` metres yet: use what they show if they are enough
-            if len(pts) < self.min_points:
-                self.points, self.line = list(pts), None
-                return None
-            after = self._line(pts)
-        self.points = list(pts)
-        self.line = after
-        b = intersect(before, after)
-        d_alpha = _wrap(after.alpha - before.alpha)
-        if b is None or d_alpha * self.sign > 0 or max(abs(before.alpha), abs(after.alpha)) > self.max_slope:
-            # a break against the side of the alarm (longer ranges over a corner, shorter over an
-            # edge) or a slope the bottom cannot have is an estimate gone wrong: no break
-            return None
-        return SlopeBreak(b[0], b[1], before, d_alpha, t=t)
-
-    def _complete(self) -> SlopeBreak | None:
-        brk = self.pending
-        self.pending = None
-        if brk is None or self.line is None:
-            return None
-        brk.d_alpha = _wrap(self.line.alpha - brk.before.alpha)
-        return brk
-
-
-def _mean_ray(points: Sequence[tuple[Any, Any, Vec]]) -> Vec:
-    n = len(points)
-    ux = sum(p[2][0] for p in points) / n
-    uz = sum(p[2][1] for p in points) / n
-    norm = math.hypot(ux, uz) or 1.0
-    return ux / norm, uz / norm
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -29,7 +29,7 @@ tasks:
     wcet: 10 us
     priority: 2
     code: tasks.bottom_following:SwitchingBottomFollower
-    params: {y_d: 50, u0: 3, k2: 1, k_e: 0.3, betas: [0, 0, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], tau: 4, drift: 3, threshold: 20, tube: 10}
+    params: {y_d: 50, u0: 3, k2: 1, k_e: 0.3, betas: [0, 0, 60], mounts: [[-2.5, 0.5], [2.5, 0.5], [3.0, 0.3]], tau: 2, k: 2, tube: 10}
     reads: [nav]
   - name: low_level
     cpu: cpu
@@ -42,6 +42,7 @@ tasks:
     writes: [thrusters]
 messages:
   - {name: ranges, from: acquisition, to: task_function}
+  - {name: valid, from: acquisition, to: task_function}
   - {name: setpoint, from: task_function, to: low_level}
 plant:
   model: plant.auv:TorpedoAUV3DOF
