@@ -20,15 +20,8 @@ rp = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rp)  # type: ignore[union-attr]
 
 #: measured when this test was written (docs/random-profiles.md): the targets each profile misses
-MISSED = {
-    0: {"rate"},
-    2: {"inside", "rate", "rms"},
-    5: {"rate"},
-    6: {"rate", "rms"},
-    7: {"rate"},
-    8: {"rms"},
-    9: {"rate"},
-}
+#: (none: every profile meets all three; a target missed again is a plain failure)
+MISSED: dict[int, set[str]] = {}
 
 
 @pytest.fixture(scope="module")

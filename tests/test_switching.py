@@ -1,5 +1,7 @@
 """The switching follower's pieces against the paper's geometry (section 7.2-7.3, eq. 22, 35,
-40-47, 51) and hand-computed cases."""
+40-47, 51) and hand-computed cases: the junction path and its tangent arc, the switch, the
+∂e/∂t estimate, the bottom map (straight runs, breaks, edges passed over) on synthetic rays, the
+eq. 40/46/47 warnings, and runs of Fig. 21's file."""
 
 from __future__ import annotations
 
@@ -12,7 +14,8 @@ import pytest
 import simparc
 from simparc.config import warnings_for
 from tasks.bottom_following import SwitchingBottomFollower
-from tasks.taskfunction import DedtEstimator, JunctionPath, Line, SlopeTracker, dlam, lam
+from tasks.bottom_map import BottomMap
+from tasks.taskfunction import ContourFollowing, DedtEstimator, JunctionPath, Line, dlam, lam, switching_combination
 
 DEG = math.pi / 180
 
@@ -66,63 +69,159 @@ def test_dedt_estimator_recovers_the_bottoms_motion():
     assert d[0] == pytest.approx(0.4, abs=0.05) and d[1] == pytest.approx(-0.4, abs=0.05)
 
 
-def _fly(profile: list[tuple[float, float]], x_end: float, beta: float = 60 * DEG, h: float = 50.0, sigma: float = 1.0, seed: int = 1):
-    """A ray at beta from the vertical, carried level at h above the first line at 3 m/s, 10 Hz
-    up to x_end over a polyline bottom; yields (t, origin, ray, range)."""
+def test_junction_pose_follows_its_reference_and_tangent_radius_is_eq_51():
+    # pose(t): on the arc x* = x_A + R (sin θ* − sin θ_A); its depth and pitch are reference()'s
+    j = JunctionPath(z_a=250.0, theta_a=0.1, radius=40.0, d_alpha=0.6, u0=3.0, x_a=100.0)
+    for t in (0.0, 3.0, j.duration, j.duration + 4.0):
+        _, z, th = j.pose(t)
+        z_ref, th_ref, _, _ = j.reference(t)
+        assert z == pytest.approx(z_ref) and th == pytest.approx(th_ref)
+    # a step along the path moves the pose by u0 dt in the heading's direction (z down)
+    x0, z0, th0 = j.pose(5.0)
+    x1, z1, _ = j.pose(5.001)
+    assert (x1 - x0) / 0.001 == pytest.approx(3.0 * math.cos(th0), rel=1e-3)
+    assert (z1 - z0) / 0.001 == pytest.approx(-3.0 * math.sin(th0), rel=1e-3)
+    # from the A of eq. 51 on the first offset line, the arc tangent to the second offset line
+    # has the radius of eq. 51: a flat bottom at z = 300, a 45 deg corner at x = 400
+    h, da = 50.0, 45 * DEG
+    R = JunctionPath.radius_for(h, 60 * DEG, da)
+    xa = 400.0 - JunctionPath.start_distance(h, R, da)
+    after = Line(400.0, 300.0, da)
+    assert JunctionPath.tangent_radius(xa, 300.0 - h, 0.0, after, h) == pytest.approx(R)
+    # the arc of that radius ends at height h above the second line, parallel to it
+    arc = JunctionPath(300.0 - h, 0.0, R, da, 3.0, x_a=xa)
+    x_end, z_end, th_end = arc.pose(arc.duration)
+    assert after.height(x_end, z_end) == pytest.approx(h) and th_end == pytest.approx(da)
+    # started later, the arc that still ends on the offset line is tighter
+    assert 0 < JunctionPath.tangent_radius(xa + 20.0, 300.0 - h, 0.0, after, h) < R
+
+
+def test_switch_between_contour_and_junction_is_never_singular():
+    # the contour task's e = δ − δ* grows when the vehicle is too high, and so does the junction's
+    # depth error z* − z: the blended Jacobian λ J¹ + (1 − λ) J² keeps the sign of its
+    # determinant over the whole switch (with z − z* it changes sign: eq. 35 blows up there)
+    from tasks.features import AltimeterFeature
+
+    contour = ContourFollowing((AltimeterFeature(0.0, (-2.5, 0.5)), AltimeterFeature(0.0, (2.5, 0.5))), 50.0)
+    c = contour.value((50.0, 50.0))
+    for theta in np.radians([-60.0, -20.0, 0.0, 30.0, 60.0]):
+        j = JunctionPath(300.0, 0.0, -50.0, -1.0, 3.0, k=2.0).value(1.0, 250.0, float(theta))
+        dets = []
+        for u in np.linspace(0.0, 2.0, 41):
+            (a, b), (d, e) = switching_combination(c, j, float(u), 2.0, "quintic").J
+            dets.append(a * e - b * d)
+        assert all(x < 0 for x in dets), theta
+
+
+def _rays(profile: list[tuple[float, float]], x_end: float, h: float = 50.0, sigma: float = 1.3, seed: int = 1, pitch: float = 0.0):
+    """The three rays of Fig. 21's file (S1, S2 at 0 deg from (-2.5, 0.5), (2.5, 0.5); S3 at 60 deg
+    from (3, 0.3)) carried level at h above the first point, pitched ``pitch`` (rad, nose up),
+    0.3 m a step (3 m/s at 10 Hz) up to x_end over a polyline bottom; yields
+    [(origin, ray, range or None)] per step."""
     rng = np.random.default_rng(seed)
     pts = np.array(profile, dtype=float)
-    z0 = pts[0, 1] - h
-    ray = (math.sin(beta), math.cos(beta))
+    z = pts[0, 1] - h
+    ct, st = math.cos(pitch), math.sin(pitch)
+    mounts = (((-2.5, 0.5), 0.0), ((2.5, 0.5), 0.0), ((3.0, 0.3), 60 * DEG))
     for k in range(int(x_end / 0.3)):
-        o = (0.3 * k, z0)
-        best = None
-        for a, b in itertools.pairwise(pts):
-            ab = b - a
-            den = ray[0] * ab[1] - ray[1] * ab[0]
-            if abs(den) < 1e-12:
-                continue
-            ap = a - np.array(o)
-            s = (ap[0] * ab[1] - ap[1] * ab[0]) / den
-            u = (ap[0] * ray[1] - ap[1] * ray[0]) / den
-            if s > 0 and 0 <= u <= 1 and (best is None or s < best):
-                best = s
-        yield 0.1 * k, o, ray, None if best is None else best + rng.normal(0, sigma)
+        x = 0.3 * k
+        out = []
+        for (mx, mz), beta in mounts:
+            o = (x + mx * ct + mz * st, z - mx * st + mz * ct)
+            ray = (math.sin(beta + pitch), math.cos(beta + pitch))
+            best = None
+            for a, b in itertools.pairwise(pts):
+                ab = b - a
+                den = ray[0] * ab[1] - ray[1] * ab[0]
+                if abs(den) < 1e-12:
+                    continue
+                ap = a - np.array(o)
+                s = (ap[0] * ab[1] - ap[1] * ab[0]) / den
+                u = (ap[0] * ray[1] - ap[1] * ray[0]) / den
+                if s > 0 and 0 <= u <= 1 and (best is None or s < best):
+                    best = s
+            out.append((o, ray, None if best is None else best + rng.normal(0, sigma)))
+        yield out
+
+
+def _mapped(profile, x_end, **kw):
+    m = BottomMap()
+    found = []
+    for step in _rays(profile, x_end, **kw):
+        m.clear_rays()
+        for o, ray, r in step:
+            m.observe(o, ray, r)
+            if r is not None and r <= 200.0:
+                m.add(o[0] + r * ray[0], o[1] + r * ray[1])
+        found = m.breaks()
+    return m, found
+
+
+def _profile(d_alpha_deg: float, x_b: float = 300.0, length: float = 400.0) -> list[tuple[float, float]]:
+    a = d_alpha_deg * DEG
+    return [(-50.0, 300.0), (x_b, 300.0), (x_b + length * math.cos(a), 300.0 - length * math.sin(a))]
 
 
 @pytest.mark.parametrize("d_alpha", [45.0, 75.0, -20.0])
-def test_tracker_locates_a_break_ahead(d_alpha):
-    # a flat bottom at depth 300 with a break at x = 300 m (z down: a rising wall is -z); the ray
-    # is carried level 50 m up until the vehicle is 40 m short of the break
-    a = d_alpha * DEG
-    profile = [(0.0, 300.0), (300.0, 300.0), (300.0 + 400 * math.cos(a), 300.0 - 400 * math.sin(a))]
-    tr = SlopeTracker(drift=3.0, threshold=20.0)
-    found = [b for b in (tr.update(*step) for step in _fly(profile, 260.0)) if b is not None]
-    assert found, "no break located"
-    b = found[0]
-    assert b.d_alpha is not None
-    # the new line is fitted on 12 m of travel: with sigma = 1 m along the ray its elevation is
-    # known to about 5 deg (one standard deviation)
-    assert math.degrees(b.d_alpha) == pytest.approx(d_alpha, abs=10.0)
-    assert math.hypot(b.x - 300.0, b.z - 300.0) < 8.0
-    assert abs(b.before.alpha) < 3 * DEG
+def test_map_locates_a_break_ahead(d_alpha):
+    # a flat bottom at depth 300 with a break at x = 300 m (z down: a rising wall is -z), the
+    # rays carried level 50 m up until the vehicle is 40 m short of it: S3 maps the break ahead
+    m, found = _mapped(_profile(d_alpha), 260.0)
+    brk = [b for b in found if b.d_alpha is not None and abs(b.d_alpha) > 10 * DEG]
+    assert len(brk) == 1, found
+    b = brk[0]
+    assert math.degrees(b.d_alpha) == pytest.approx(d_alpha, abs=3.0)
+    assert math.hypot(b.x - 300.0, b.z - 300.0) < 3.0
+    assert abs(math.degrees(b.before.alpha)) < 1.0
+    # the straight run under the vehicle is the flat, well within a degree
+    under = m.under(258.0, 250.0)
+    assert under is not None and abs(math.degrees(under.line.alpha)) < 1.0
 
 
-def test_tracker_reports_an_edge_it_cannot_see_beyond_with_its_bound():
-    # a level ray 30 deg below the horizontal passes over a 45 deg edge: Δα is unknown, at least
-    # the ray's -30 deg, and the break is where the impacts stopped
-    a = -45 * DEG
-    profile = [(0.0, 300.0), (300.0, 300.0), (300.0 + 400 * math.cos(a), 300.0 - 400 * math.sin(a))]
-    tr = SlopeTracker(drift=3.0, threshold=20.0)
-    found = [b for b in (tr.update(*step) for step in _fly(profile, 260.0)) if b is not None]
-    assert found and found[0].d_alpha is None
-    assert math.degrees(found[0].bound) == pytest.approx(-30.0, abs=1.0)
-    assert abs(found[0].x - 300.0) < 5.0
+def test_map_reports_an_edge_its_rays_pass_over_with_its_bound():
+    # S3, 30 deg below the horizontal, passes over a 45 deg edge: its far side is hidden, Δα is
+    # at least the ray's -30 deg, and the edge is where the mapped bottom ends
+    _, found = _mapped(_profile(-45.0), 260.0)
+    hidden = [b for b in found if b.d_alpha is None]
+    assert len(hidden) == 1 and not [b for b in found if b.d_alpha is not None and abs(b.d_alpha) > 10 * DEG]
+    assert math.degrees(hidden[0].bound) == pytest.approx(-30.0, abs=1.0)
+    assert abs(hidden[0].x - 300.0) < 3.0
 
 
-def test_line_fit_is_oriented_forward():
-    pts = [(float(x), 300.0 - 0.5 * x) for x in range(20)]
-    line = Line.fit(pts, (math.sin(60 * DEG), math.cos(60 * DEG)))
-    assert math.degrees(line.alpha) == pytest.approx(math.degrees(math.atan(0.5)))
+def test_map_places_a_corner_whose_foot_no_ray_met():
+    # a 30 deg descent into a 75 deg corner under a vehicle pitched 10 deg up: S3 (20 deg below
+    # the horizontal) cannot meet the steeper descent and meets the wall beyond the corner's
+    # foot; S1 and S2 map the descent below the vehicle. The two runs meet in the gap between
+    # them, at the corner
+    a1, a2 = -30 * DEG, 45 * DEG
+    b = (40.0 + 150 * math.cos(a1), 300.0 - 150 * math.sin(a1))
+    profile = [(-50.0, 300.0), (40.0, 300.0), b, (b[0] + 300 * math.cos(a2), b[1] - 300 * math.sin(a2))]
+    m, found = _mapped(profile, 100.0, pitch=10 * DEG)
+    runs = {s.run for s in m.reliable()}
+    assert len(runs) >= 2  # the descent and the wall, a gap between them
+    corners = [x for x in found if x.d_alpha is not None and x.d_alpha > 50 * DEG]
+    assert len(corners) == 1, found
+    assert math.degrees(corners[0].d_alpha) == pytest.approx(75.0, abs=5.0)
+    assert math.hypot(corners[0].x - b[0], corners[0].z - b[1]) < 6.0
+
+
+def test_map_bins_weigh_alike_and_a_cluster_is_no_wall():
+    m = BottomMap()
+    rng = np.random.default_rng(2)
+    for x in np.arange(0.0, 60.0, 0.3):
+        m.add(float(x), 300.0 + rng.normal(0, 1.0))
+    # a thousand impacts dwelling on the last bin (rays turning around an edge there), 1.5 m off
+    # the line, count as the bin's cap, not as a thousand: the line hardly turns towards them
+    for _ in range(1000):
+        m.add(59.5, 301.5 + rng.normal(0, 1.0))
+    assert m.bins[59][0] == pytest.approx(m.cap)
+    (seg,) = m.reliable()
+    assert abs(math.degrees(seg.line.alpha)) < 0.5
+    # a few impacts spread down a ray (a vertical streak) are not a wall
+    m2 = BottomMap()
+    for z in np.linspace(250.0, 300.0, 12):
+        m2.add(10.0 + 0.01 * float(z), float(z))
+    assert m2.reliable() == []
 
 
 def test_param_warnings_name_the_equation_values_and_bound():
@@ -169,4 +268,20 @@ def test_corner_junction_lasts_as_long_as_its_arc():
     R = 5.0 / (1 - math.cos(22.5 * DEG))
     T = R * 45 * DEG / 3.0
     assert on[-1] - on[0] == pytest.approx(T, abs=3.0)
+    assert not c["collided"] and c["tube_violation_time"] == 0.0
+
+
+def test_fig21_edge_seen_while_climbing_and_the_corner_behind_it():
+    # Fig. 21's -100 deg edge at x = 185 m comes at the top of a 45 deg climb, where S3 looks
+    # over it and S1, S2 meet it only at A: the map has it as an edge whose far side is hidden,
+    # and its arc (mode 2) flies over the top; the 80 deg corner at x = 220 m, 35 m behind it,
+    # gets its own junction (mode 1) at once
+    text = open("architecture/paper/fig21_varying_switching.yaml").read().replace("duration: 280 s", "duration: 100 s")
+    r = simparc.simulate(simparc.loads(text))
+    ts = r.timeseries
+    x, mode = ts["x"], ts["task_function.mode"]
+    over_edge = (x > 170.0) & (x < 200.0)
+    assert np.all(mode[over_edge] == 2)
+    assert np.any(mode[(x > 220.0) & (x < 245.0)] == 1)
+    c = r.summary["control"]
     assert not c["collided"] and c["tube_violation_time"] == 0.0
