@@ -144,13 +144,24 @@ profile with convex breaks down to -100 deg and concave ones up to 80 deg, the o
 x = 200 m and 320 m that the paper's text describes); the obstacle gain k1 = y_d / 8 m, and 8 in
 Fig. 20, tuned by trial as the paper says this approach needs; bounded desired velocities
 (|w_d| <= 2 m/s, |q_d| <= 10 deg/s, where the paper assumes unsaturated actuators); the low
-level's feed-forward from the filtered difference of successive w_d; for the switching follower,
-dE/dt estimated by a Kalman filter after Santos & Chaumette 1992, the breaks located from the
-front ray's impacts in the world frame (a CUSUM test and two fitted lines: our reading of the
-remark after eq. 46), corner junctions of eq. 51 bounded by eq. 46 and started at their own A, a
-C2 switching function. Fig. 21's criteria "inside the tube" and "no oscillation" are made
-measurable as in docs/random-profiles.md: inside y_d +- 10 m at least 85 % of the time after
-20 s, the pitch-rate demand at its bound at most 2 s in a row, settled rms at most 5 m.
+level's feed-forward from the filtered difference of successive w_d. For the switching follower
+of Fig. 21: the breaks located on a world-frame map of all three rays' echoes (straight runs cut
+by a two-line likelihood-ratio test, our reading of the jump test of the remark after eq. 46,
+and the edges whose far side the rays passed over, which the front ray cannot see while the
+vehicle climbs); junctions of eq. 41 (edges, beta2) and eq. 51 bounded by eq. 46 (corners),
+started at their own A, never tighter than u0 / (0.7 q_max), re-planned from the reference's
+pose when the map's view of the break changes; the junction task's depth error taken as z* - z,
+the sign of the contour task's error, so that the switch of eq. 45 never passes through a
+singular Jacobian; the contour task on its ranges filtered against the mapped straight run
+under the vehicle, with dE/dt the surge's share over that run; tau = 2 s and k = 2 (the paper
+gives neither for Fig. 21: "thanks to an adequate choice of parameters tau, k_e and k_a"); a C2
+switching function. Fig. 21's criteria "inside the tube" and "no oscillation" are made
+measurable as in docs/random-profiles.md: inside y_d +- 10 m at least 85 % of the time and a
+settled rms at most 5 m, both after the initial settling, and the pitch-rate demand at its
+bound at most 2 s in a row over the whole run. The initial settling is the first 20 s (the
+files' `settle: 20 s`), the same for every profile: the vehicle starts at y_d, level, 20 s is
+six time constants 1/k_e of the task's convergence (eq. 34), and no profile has a break before
+x = 150 m (t = 50 s).
 
 Why no concave 100 deg break: at y_d = 10 m and 3 m/s, the 60 deg front ray first meets the far
 wall of a 100 deg V corner about 5 m of path before the corner of the y_d offset path, and
