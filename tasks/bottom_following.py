@@ -313,6 +313,7 @@ class SwitchingBottomFollower(_Base):
         merge_gap: float | None = None,
         replan_tol: float = 2.0,
         forget_after: float = 1.0,
+        stale_after: float = 0.5,
         **kw: Any,
     ):
         super().__init__(**kw)
@@ -360,6 +361,8 @@ class SwitchingBottomFollower(_Base):
         self.dropout_skip = int(dropout_skip)
         self.sound_speed = float(sound_speed)
         self._last: list[float | None] = [None, None, None]
+        self.stale_after = float(stale_after)
+        self._echo_t = [0.0, 0.0]  # when each contour ray last had a new echo
         self._since_drop = [10**9] * 3
         self.range_filter = float(range_filter)
         self.filter_jump = float(filter_jump)
@@ -677,6 +680,27 @@ class SwitchingBottomFollower(_Base):
             out.append(m + c)
         return out, agree
 
+    def _stale(self, t: float, x: float, z: float, th: float, r: Sequence[float | None]) -> list[float | None]:
+        """The contour rays' ranges, a ray without a new echo for ``stale_after`` seconds (the
+        acquisition repeats its last range) replaced by its range to the mapped straight run
+        under the vehicle or, without one, by the other ray's range (the bottom taken parallel
+        to the vehicle: the pitch is held, the range regulated on the ray that sees)."""
+        old = [t - self._echo_t[i] > self.stale_after for i in (0, 1)]
+        if not any(old):
+            return list(r)
+        ct, st = math.cos(th), math.sin(th)
+        seg = self.map.under(x, z)
+        out = list(r)
+        for i, f in enumerate(self.below):
+            if not old[i]:
+                continue
+            m = None
+            if seg is not None:
+                mx, mz = f.mount
+                m = seg.line.ray_range(x + mx * ct + mz * st, z - mx * st + mz * ct, math.sin(f.beta + th), math.cos(f.beta + th))
+            out[i] = m if m is not None else (r[1 - i] if not old[1 - i] else r[i])
+        return out
+
     def _contour_on(self, line: Line, x: float, z: float, th: float, fallback: TaskValue, eps: float = 0.1) -> TaskValue:
         """The contour task (eq. 43) on the ranges of the contour rays to ``line`` (a straight run
         of the mapped bottom, extended), with ∂e/∂t from the change of those ranges at u0;
@@ -704,11 +728,14 @@ class SwitchingBottomFollower(_Base):
             return self._hold()
         x, z, th = nav["x"], nav["z"], nav["theta"]
         echoes = self._echoes(inputs)[:3]
+        for i in (0, 1):
+            if echoes[i] is not None and echoes[i] != self._last[i]:
+                self._echo_t[i] = t
         self._map_rays(t, x, z, th, echoes)
         f3 = echoes[2] if len(echoes) > 2 else None
         self._front_close = self._front_close + 1 if f3 is not None and f3 <= self.front.reference(self.y_d) else 0
         filtered = self.range_filter > 0
-        below, agree = self._filter(t, x, z, th, r[:2]) if filtered else (r[:2], False)
+        below, agree = self._filter(t, x, z, th, self._stale(t, x, z, th, r[:2])) if filtered else (r[:2], False)
         contour = self.contour.value(below)
         if agree and self.dedt_mode == "map" and self._line is not None:
             # ∂e/∂t: the change of the ranges to the bottom's straight run at u0 (the surge's share)
