@@ -96,7 +96,7 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
     jobs = r.jobs
     task, release, start, finish, flags = (jobs[c] for c in ("task", "release", "start", "finish", "flags"))
     n = task.size
-    if len(r.model.tasks) * n > _GROUPED:
+    if n <= _SLICE or len(r.model.tasks) * n > _GROUPED:
         return _grouped_task_figures(len(r.model.tasks), task, release, start, finish, flags)
     parts = [slice(a, min(a + _SLICE, n)) for a in range(0, n, _SLICE)]
     for i in range(len(r.model.tasks)):
@@ -146,21 +146,29 @@ def _rows_of(key: np.ndarray, groups: int) -> Any:
     return lambda i: order[bounds[i] : bounds[i + 1]]
 
 
-#: above this many (tasks x job rows), the rows are grouped by task once instead of a pass per task
+#: above this many (tasks x job rows), or at most ``_SLICE`` rows, the rows are grouped by task
+#: once instead of a pass per task
 _GROUPED = 50_000_000
 
 
 def _grouped_task_figures(
     tasks: int, task: np.ndarray, release: np.ndarray, start: np.ndarray, finish: np.ndarray, flags: np.ndarray
 ) -> list[dict[str, Any]]:
-    """``_task_figures`` for many tasks: the rows grouped by task with one stable sort (the
-    same figures; a temporary of one index per row)."""
-    order = np.argsort(task, kind="stable")
-    bounds = np.searchsorted(task[order], np.arange(tasks + 1))
+    """``_task_figures`` for many tasks, or few rows: the rows grouped by task with one stable
+    sort (a radix sort on 16 bits below 2^15 tasks; the same figures, a temporary of one index
+    per row), each task's columns then read as one slice."""
+    key = task.astype(np.int16) if tasks < 2**15 else task
+    order = np.argsort(key, kind="stable")
+    bounds = np.searchsorted(key[order], np.arange(tasks + 1))
+    # a few rows: each column gathered once in task order; many: each task's rows gathered
+    grouped = [c[order] for c in (release, start, finish, flags)] if task.size <= _SLICE else None
     out: list[dict[str, Any]] = []
     for i in range(tasks):
-        idx = order[bounds[i] : bounds[i + 1]]
-        rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
+        if grouped is not None:
+            rel, st, fin, fl = (c[bounds[i] : bounds[i + 1]] for c in grouped)
+        else:
+            idx = order[bounds[i] : bounds[i + 1]]
+            rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
         done = finished(fin, fl)
         resp = fin[done] - rel[done]
         lat = st[st >= 0] - rel[st >= 0]

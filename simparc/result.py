@@ -157,33 +157,61 @@ def _whole_jobs(jobs: Columns) -> np.ndarray:
 
 def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray) -> Columns:
     """All execution slices: those recorded for interrupted items, plus the single slice
-    [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU, core and time."""
-    whole = _whole_jobs(jobs)
+    [start, finish] of every job and ISR that ran uninterrupted; sorted by CPU, core and time.
+
+    Each column is laid out in one scratch column (the parts copied, or taken, straight into
+    it) and taken from there in order into its own: the fresh memory is the result and one
+    scratch column, not a temporary per part and column."""
+    whole = np.flatnonzero(_whole_jobs(jobs))
     iw = isrs["split"] == 0
-    parts = [
-        split,
-        {
-            "cpu": jobs["cpu"][whole],
-            "kind": np.zeros(int(whole.sum()), dtype=np.int64),
-            "owner": jobs["task"][whole],
-            "index": jobs["job"][whole],
-            "start": jobs["start"][whole],
-            "end": jobs["finish"][whole],
-            "core": jobs["core"][whole],
-        },
-        {
-            "cpu": irq_cpu[isrs["irq"][iw]],
-            "kind": np.ones(int(iw.sum()), dtype=np.int64),
-            "owner": isrs["irq"][iw],
-            "index": isrs["seq"][iw],
-            "start": isrs["start"][iw],
-            "end": isrs["finish"][iw],
-            "core": np.zeros(int(iw.sum()), dtype=np.int64),
-        },
-    ]
-    seg = {c: np.concatenate([p[c] for p in parts]) for c in split}
-    order = np.lexsort((seg["start"], seg["core"], seg["cpu"]))
-    return {c: v[order] for c, v in seg.items()}
+    irq = isrs["irq"][iw]
+    a = split["cpu"].size
+    b = a + whole.size
+    n = b + irq.size
+    from_jobs = {"cpu": "cpu", "owner": "task", "index": "job", "start": "start", "end": "finish", "core": "core"}
+    isr_part = {
+        "cpu": irq_cpu[irq],
+        "kind": 1,
+        "owner": irq,
+        "index": isrs["seq"][iw],
+        "start": isrs["start"][iw],
+        "end": isrs["finish"][iw],
+        "core": 0,
+    }
+
+    def lay_out(c: str, out: np.ndarray) -> np.ndarray:
+        out[:a] = split[c]
+        if c == "kind":
+            out[a:b] = 0
+        else:
+            np.take(jobs[from_jobs[c]], whole, out=out[a:b])
+        out[b:] = isr_part[c]
+        return out
+
+    scratch = np.empty(n, dtype=np.int64)
+    order = _track_order(
+        lay_out("cpu", np.empty(n, dtype=np.int64)), lay_out("core", np.empty(n, dtype=np.int64)), lay_out("start", scratch)
+    )
+    seg = {}
+    for c in split:
+        seg[c] = np.take(lay_out(c, scratch), order) if n else scratch[:0].copy()
+    return seg
+
+
+def _track_order(cpu: np.ndarray, core: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """The order of ``np.lexsort((start, core, cpu))``: a stable sort by start (the parts are
+    runs of rows close to time order), then, unless every row is on one track, a stable sort by
+    track (cpu, core), a radix sort on 16 bits when the tracks number fewer than 2^15."""
+    if not cpu.size:
+        return np.zeros(0, dtype=np.intp)
+    width = int(core.max()) + 1
+    if int(core.min()) < 0 or int(cpu.min()) < 0 or (int(cpu.max()) + 1) * width >= 2**15:
+        return np.lexsort((start, core, cpu))
+    order = np.argsort(start, kind="stable")
+    track = cpu * width + core
+    if int(track.min()) == int(track.max()):
+        return order
+    return order[np.argsort(track[order].astype(np.int16), kind="stable")]
 
 
 def _split_segments(sim: FinishedRun) -> Columns:

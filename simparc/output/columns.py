@@ -1,7 +1,7 @@
 """Text tables built a whole column at a time, for the writers: no Python work per row.
 
-A *field* is a ``(rows, width)`` ``uint8`` matrix of ASCII/UTF-8 bytes in which a zero byte is
-no byte: the padding of values narrower than the column (the text written never contains a NUL
+A *field* is a ``(rows, width)`` ``uint8`` matrix of ASCII/UTF-8 bytes (a ``Field`` writes
+itself into one) in which a zero byte is no byte: the padding of values narrower than the column (the text written never contains a NUL
 character). ``records`` lays fields and constant texts side by side and drops every zero byte,
 giving the bytes of all rows in one piece; ``csv_rows`` does so with commas and newlines.
 
@@ -9,12 +9,13 @@ Values come out exactly as the per-value functions write them: ``units.format_ns
 (``ns_field``), ``str(int)`` (``int_field``), ``repr(ns / 1000.0)`` (``us_field``: the trace's
 microseconds), ``repr(float)`` (``float_field``), a table of names (``name_field``).
 
-How, in a few numpy calls per column: decimal digits by repeated division of 32-bit groups of
-at most nine digits, leading zeros turned into padding as they are produced (only in the columns
-where a value can be that short); the rows assembled in one preallocated matrix (the constants
-broadcast into it once, each field copied into its column range); the padding dropped by
-``bytes.replace`` when it is sparse (its cost grows with the number of zero bytes) or by a boolean
-mask when it is dense (its cost grows with the bytes).
+How, in a few numpy calls per column: decimal digits four at a time, each group's text looked
+up in a table of the 10,000 groups (beside it the same texts without their leading zeros, for a
+group with nothing left of it), two groups stored as one 8-byte item; a ``Field`` knows its width
+before it is written, so it writes straight into its columns of the row matrix (the constants
+are broadcast into theirs), every byte written once; the padding dropped by ``bytes.replace``
+when it is sparse (its cost grows with the number of zero bytes) or by a boolean mask when it is
+dense (its cost grows with the bytes).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 
 __all__ = [
     "CHUNK_ROWS",
+    "Field",
     "chunks",
     "csv_rows",
     "flag_field",
@@ -41,12 +43,8 @@ __all__ = [
 
 _NS_PER_S = 1_000_000_000
 _ZERO = ord("0")
-_GROUP = 9  # decimal digits in one 32-bit group
 #: below this share of zero bytes ``bytes.replace`` removes them faster than a boolean mask
 _SPARSE = 1 / 24
-
-Part = bytes | np.ndarray
-"""A piece of every row: constant text, or a field (``(rows, width)`` ``uint8``, 0 = no byte)."""
 
 
 def chunks(columns: dict[str, np.ndarray], names: tuple[str, ...], size: int = 65536) -> Iterator[tuple[list[int], ...]]:
@@ -56,8 +54,10 @@ def chunks(columns: dict[str, np.ndarray], names: tuple[str, ...], size: int = 6
         yield tuple(columns[c][a : a + size].tolist() for c in names)
 
 
-#: rows formatted at a time by the writers (bounded memory; about 3 MB of text)
-CHUNK_ROWS = 32768
+#: rows formatted at a time by the writers (bounded memory: a chunk's temporaries, 64 kB a
+#: column, are reused by the allocator from chunk to chunk instead of mapped afresh, and its row
+#: matrix, under 1 MB, stays in cache while its fields are written into it)
+CHUNK_ROWS = 8192
 
 
 def slices(n: int, size: int | None = None) -> Iterator[slice]:
@@ -72,43 +72,64 @@ def _ndigits(v: int) -> int:
     return len(str(v))
 
 
-def _group_digits(part: np.ndarray, out: np.ndarray, pad_from: int, higher: np.ndarray | None) -> None:
-    """Write the ``out.shape[1]`` decimal digits of the int32 ``part`` into ``out`` (right-aligned,
-    zero-filled); in the columns left of ``pad_from`` a digit with nothing but zeros left of it is
-    padding (a zero byte) unless ``higher`` (int32 0/1: the value has digits left of this group).
-    ``part`` is not modified."""
-    width = out.shape[1]
-    scratch = (np.empty_like(part), np.empty_like(part))
-    d = np.empty_like(part)
-    f = np.empty_like(part) if pad_from > 0 else None
-    y = part
-    for k in range(width - 1, -1, -1):
-        if k == 0 and f is None:  # y < 10: the digit itself
-            np.add(y, _ZERO, out=out[:, 0], casting="unsafe")
-            break
-        q = scratch[k % 2]
-        np.floor_divide(y, 10, out=q)
-        np.multiply(q, 10, out=d)
-        np.subtract(y, d, out=d)
-        if k < pad_from:
-            assert f is not None
-            # the digit is text when anything is left of it, itself included: y > 0 (y >= 0)
-            np.minimum(y, 1, out=f)
-            if higher is not None:
-                np.maximum(f, higher, out=f)
-            np.multiply(f, _ZERO, out=f)
-            np.add(d, f, out=d)
-            np.copyto(out[:, k], d, casting="unsafe")
-        else:
-            np.add(d, _ZERO, out=out[:, k], casting="unsafe")
-        y = q
+def _text_table(texts: Sequence[bytes], width: int) -> np.ndarray:
+    """The texts right-aligned in ``width`` bytes (NUL-padded on the left), as a read-only
+    ``(len(texts), width)`` ``uint8`` matrix."""
+    t = np.zeros((len(texts), width), dtype=np.uint8)
+    for i, x in enumerate(texts):
+        if x:
+            t[i, width - len(x) :] = np.frombuffer(x, dtype=np.uint8)
+    t.flags.writeable = False
+    return t
+
+
+def _u32(table: np.ndarray) -> np.ndarray:
+    """A ``(rows, 4)`` byte table as one ``uint32`` per row (read-only)."""
+    v = np.ascontiguousarray(table).view(np.uint32)[:, 0]
+    v.flags.writeable = False
+    return v
+
+
+_G = 4  # decimal digits looked up at a time
+_GV = 10**_G
+#: the four-digit groups 0000..9999 (index ``g``), then the same right-aligned without their
+#: leading zeros (index ``g + 10**4``): a group with no digits left of it. In ``_LOW`` (the
+#: units group) 0 is written ``0``; in ``_HIGH`` (a group above it) a 0 with nothing left of it
+#: is no text at all.
+_FULL = _text_table([f"{v:04d}".encode() for v in range(_GV)], _G)
+_LOW = _u32(np.vstack([_FULL, _text_table([str(v).encode() for v in range(_GV)], _G)]))
+_HIGH = _u32(np.vstack([_FULL, _text_table([str(v).encode() if v else b"" for v in range(_GV)], _G)]))
+#: ``.d`` for a first decimal d (two bytes)
+_POINT_DIGIT = _text_table([b"." + str(d).encode() for d in range(10)], 2).view("V2")[:, 0]
+#: three decimals of microseconds, as repr writes them: ``.d`` then the second and third digit
+#: only up to the last one that is not 0 (index: the three decimals as a number)
+_US_DECIMALS = _u32(
+    np.vstack([np.frombuffer(b"." + f"{v:03d}".rstrip("0").ljust(1, "0").encode().ljust(3, b"\0"), dtype=np.uint8) for v in range(1000)])
+)
+
+
+def _store(out: np.ndarray, words: np.ndarray, first: bool = False) -> None:
+    """Write the last (``first``: the first) ``out.shape[1]`` bytes of each ``uint32`` of
+    ``words`` into the rows of ``out`` (at most 4 bytes each, contiguous), one item per row."""
+    w = out.shape[1]
+    if w == 4:
+        out.view(np.uint32)[:, 0] = words
+    elif w:
+        b = words.view(np.uint8).reshape(len(words), 4)
+        src = b[:, :w] if first else b[:, 4 - w :]
+        out.view(f"V{w}")[:, 0] = src.view(f"V{w}")[:, 0]
 
 
 def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | None = None) -> None:
     """Write the decimal digits of the non-negative integers ``x`` right-aligned into the
-    ``(rows, width)`` ``out`` (``width`` at least the digits of ``x.max()``). With ``pad`` the
-    leading zeros are padding (0 stays ``0``), else they are written; ``shortest`` (the digits of
-    ``x.min()``, computed when not given) limits the columns where padding can occur."""
+    ``(rows, width)`` ``out`` (``width`` at least the digits of ``x.max()``; each row's bytes
+    contiguous). With ``pad`` the leading zeros are padding (0 stays ``0``), else they are
+    written; ``shortest`` (the digits of ``x.min()``, computed when not given) limits the
+    columns where padding can occur.
+
+    Four digits at a time, from the right: the group's text looked up in a table (``_LOW``,
+    ``_HIGH``), its padded form where nothing is left of it; two groups stored as one 8-byte
+    item."""
     n, width = out.shape
     if n == 0 or width == 0:
         return
@@ -118,75 +139,124 @@ def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | No
         pad_cols = width - shortest  # columns [0, pad_cols) may be padding
     else:
         pad_cols = 0
-    if width <= _GROUP:
-        _group_digits(x.astype(np.int32, copy=False), out, pad_cols, None)
-        return
-    # groups of nine digits from the right; a group's leading zeros are padding only where the
-    # value has no digits left of the group
     y = np.asarray(x, dtype=np.int64)
-    col = width
+    col, low = width, True
+    pending: np.ndarray | None = None  # the words of the group right of the current one
     while col > 0:
-        take = min(_GROUP, col)
-        if col > _GROUP:
-            q = y // 10**take
-            part = (y - q * 10**take).astype(np.int32)
-            higher = np.minimum(q, 1).astype(np.int32) if col - take < pad_cols else None
+        take = min(_G, col)
+        if col > take:
+            q = y // _GV
+            g = y - q * _GV
         else:
-            q, part, higher = y, y.astype(np.int32), None
-        _group_digits(part, out[:, col - take : col], max(0, pad_cols - (col - take)), higher)
+            q, g = None, y
+        table = _LOW if low else _HIGH
+        if col - take < pad_cols:  # may be padding where nothing is left of the group
+            g = g + _GV if q is None else g + (q == 0) * _GV
+        words = np.take(table, g)
+        if take == _G and pending is not None:  # this group and the one to its right: 8 bytes
+            both = np.left_shift(pending.astype(np.uint64), 32)
+            both |= words
+            out[:, col - _G : col + _G].view(np.uint64)[:, 0] = both
+            pending = None
+        elif take == _G and col > _G:
+            pending = words
+        else:
+            if pending is not None:
+                _store(out[:, col : col + _G], pending)
+                pending = None
+            _store(out[:, col - take : col], words)
         y = q
         col -= take
+        low = False
 
 
-def _number(a: np.ndarray, empty: np.ndarray | None, fraction: bool) -> np.ndarray:
-    """The field of the integers ``a`` (``fraction``: nanoseconds as seconds with nine decimals)."""
-    a = np.asarray(a, dtype=np.int64)
-    n = len(a)
-    if n == 0:
-        return np.zeros((0, 1), dtype=np.uint8)
-    if empty is not None:
-        empty = np.asarray(empty, dtype=bool)
-        if empty.any():
-            a = np.where(empty, 0, a)  # their text is dropped; keep them from widening the column
+class Field:
+    """A field of ``len(field)`` rows and ``width`` bytes, written on demand into the columns of a
+    row matrix (``fill``) or into a matrix of its own (``array``); a zero byte is no byte."""
+
+    width: int
+
+    def __len__(self) -> int:
+        raise NotImplementedError
+
+    def fill(self, out: np.ndarray) -> None:
+        """Write every byte of the field into ``out`` (``(rows, width)`` ``uint8``; each row's
+        bytes contiguous)."""
+        raise NotImplementedError
+
+    def array(self) -> np.ndarray:
+        """The field as a ``(rows, width)`` ``uint8`` matrix."""
+        m = np.empty((len(self), self.width), dtype=np.uint8)
+        self.fill(m)
+        return m
+
+
+Part = bytes | np.ndarray | Field
+"""A piece of every row: constant text, or a field (a ``Field``, or a ``(rows, width)``
+``uint8`` matrix; 0 = no byte)."""
+
+
+class _Number(Field):
+    """Integers in decimal, or integer nanoseconds as seconds with nine decimals."""
+
+    def __init__(self, a: np.ndarray, empty: np.ndarray | None, fraction: bool):
+        a = np.asarray(a, dtype=np.int64)
+        self.n = n = len(a)
+        self.fraction = fraction
+        self.empty = None
+        if n == 0:
+            self.width = 1
+            return
+        if empty is not None:
+            empty = np.asarray(empty, dtype=bool)
+            if empty.any():
+                a = np.where(empty, 0, a)  # their text is dropped; keep them from widening the column
+                self.empty = empty
+        lo, hi = int(a.min()), int(a.max())
+        self.signed = lo < 0
+        top = max(hi, -lo)
+        bottom = 0 if self.signed else lo  # the smallest magnitude, as far as padding goes
+        unit = _NS_PER_S if fraction else 1
+        self.w, self.shortest = _ndigits(top // unit), _ndigits(bottom // unit)
+        self.a = a
+        self.width = int(self.signed) + self.w + (10 if fraction else 0)
+
+    def __len__(self) -> int:
+        return self.n
+
+    def fill(self, out: np.ndarray) -> None:
+        if self.n == 0:
+            return
+        a, w = self.a, self.w
+        sign = int(self.signed)
+        if self.signed:
+            np.multiply(a < 0, ord("-"), out=out[:, 0], casting="unsafe")
+            mag = np.abs(a)
         else:
-            empty = None
-    lo, hi = int(a.min()), int(a.max())
-    signed = lo < 0
-    mag = np.abs(a) if signed else a
-    top = max(hi, -lo)
-    if top < 2**31:
-        mag = mag.astype(np.int32)
-    bottom = 0 if signed else lo  # the smallest magnitude, as far as padding goes
-    if fraction:
-        whole = mag // _NS_PER_S
-        frac = (mag - whole * _NS_PER_S).astype(np.int32, copy=False)
-        w, shortest = _ndigits(top // _NS_PER_S), _ndigits(bottom // _NS_PER_S)
-    else:
-        whole, frac = mag, None
-        w, shortest = _ndigits(top), _ndigits(bottom)
-    sign = int(signed)
-    m = np.empty((n, sign + w + (10 if fraction else 0)), dtype=np.uint8)
-    if signed:
-        np.multiply(a < 0, ord("-"), out=m[:, 0], casting="unsafe")
-    _digits(whole, m[:, sign : sign + w], pad=True, shortest=shortest)
-    if frac is not None:
-        m[:, sign + w] = ord(".")
-        _digits(frac, m[:, sign + w + 1 :], pad=False)
-    if empty is not None:
-        m[empty] = 0
-    return m
+            mag = a
+        if self.fraction:
+            whole = mag // _NS_PER_S
+            frac = mag - whole * _NS_PER_S
+            _digits(whole, out[:, sign : sign + w], pad=True, shortest=self.shortest)
+            d = frac // 10**8
+            out[:, sign + w : sign + w + 2].view("V2")[:, 0] = np.take(_POINT_DIGIT, d)
+            _digits(frac - d * 10**8, out[:, sign + w + 2 :], pad=False)
+        else:
+            _digits(mag, out[:, sign : sign + w], pad=True, shortest=self.shortest)
+        if self.empty is not None:
+            out[self.empty] = 0
 
 
-def ns_field(ns: np.ndarray, empty: np.ndarray | None = None) -> np.ndarray:
+def ns_field(ns: np.ndarray, empty: np.ndarray | None = None) -> Field:
     """Integer nanoseconds as exact decimal seconds, as ``units.format_ns`` writes one value
     (``1500`` -> ``0.000001500``, ``-1500`` -> ``-0.000001500``); rows where ``empty`` is true
     become empty fields."""
-    return _number(ns, empty, fraction=True)
+    return _Number(ns, empty, fraction=True)
 
 
-def int_field(values: np.ndarray, empty: np.ndarray | None = None) -> np.ndarray:
+def int_field(values: np.ndarray, empty: np.ndarray | None = None) -> Field:
     """Integers in decimal, as ``str(int)``; rows where ``empty`` is true become empty fields."""
-    return _number(values, empty, fraction=False)
+    return _Number(values, empty, fraction=False)
 
 
 #: below this many nanoseconds ``ns / 1000.0`` has at most 15 significant digits, so its
@@ -194,48 +264,56 @@ def int_field(values: np.ndarray, empty: np.ndarray | None = None) -> np.ndarray
 _US_EXACT = 10**15
 
 
-def us_field(ns: np.ndarray) -> np.ndarray:
+class _Micros(Field):
+    """Integer nanoseconds as ``repr(ns / 1000.0)`` writes microseconds."""
+
+    def __init__(self, ns: np.ndarray):
+        a = np.asarray(ns, dtype=np.int64)
+        self.n = n = len(a)
+        self.odd: np.ndarray | None = None
+        if n == 0:
+            self.width = 1
+            return
+        lo, hi = int(a.min()), int(a.max())
+        if lo < 0 or hi >= _US_EXACT:
+            odd = (a < 0) | (a >= _US_EXACT)
+            self.ns, self.odd = a, np.flatnonzero(odd)
+            a = np.where(odd, 0, a)
+            lo, hi = int(a.min()), int(a.max())
+        self.a = a
+        self.whole = whole = a // 1000
+        self.frac = frac = a - whole * 1000
+        # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1
+        self.fw = 3 if (frac % 10).any() else 2 if (frac % 100).any() else 1
+        self.w, self.shortest = _ndigits(hi // 1000), _ndigits(lo // 1000)
+        self.width = self.w + 1 + self.fw
+        if self.odd is not None:
+            self.texts = _bytes_matrix(np.array([repr(v / 1000.0) for v in self.ns[self.odd].tolist()], dtype="S"))
+            self.width = max(self.width, self.texts.shape[1])
+
+    def __len__(self) -> int:
+        return self.n
+
+    def fill(self, out: np.ndarray) -> None:
+        if self.n == 0:
+            return
+        w, fw = self.w, self.fw
+        _digits(self.whole, out[:, :w], pad=True, shortest=self.shortest)
+        _store(out[:, w : w + 1 + fw], np.take(_US_DECIMALS, self.frac), first=True)
+        if w + 1 + fw < self.width:
+            out[:, w + 1 + fw :] = 0
+        if self.odd is not None:
+            rows = self.odd
+            out[rows] = 0
+            out[rows, : self.texts.shape[1]] = self.texts
+
+
+def us_field(ns: np.ndarray) -> Field:
     """Integer nanoseconds as microseconds the way ``repr(ns / 1000.0)`` writes them (``1500``
     -> ``1.5``, ``7000000`` -> ``7000.0``, ``1`` -> ``0.001``): for ``0 <= ns < 10**15`` the exact
     decimal quotient with trailing zeros dropped (one kept after the point), computed a column at
     a time; any other value through ``repr`` itself."""
-    a = np.asarray(ns, dtype=np.int64)
-    n = len(a)
-    if n == 0:
-        return np.zeros((0, 1), dtype=np.uint8)
-    lo, hi = int(a.min()), int(a.max())
-    odd = None
-    if lo < 0 or hi >= _US_EXACT:
-        odd = (a < 0) | (a >= _US_EXACT)
-        a = np.where(odd, 0, a)
-        lo, hi = int(a.min()), int(a.max())
-    if hi < 2**31:
-        a = a.astype(np.int32)
-    whole = a // 1000
-    frac = (a - whole * 1000).astype(np.int32, copy=False)
-    d1 = frac // 100
-    rest = frac - d1 * 100  # the last two decimals
-    d2 = rest // 10
-    d3 = rest - d2 * 10
-    # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1
-    fw = 3 if d3.any() else 2 if d2.any() else 1
-    w = _ndigits(hi // 1000)
-    m = np.empty((n, w + 1 + fw), dtype=np.uint8)
-    _digits(whole, m[:, :w], pad=True, shortest=_ndigits(lo // 1000))
-    m[:, w] = ord(".")
-    np.add(d1, _ZERO, out=m[:, w + 1], casting="unsafe")
-    if fw > 1:  # the second decimal is text when it or the third is not 0
-        np.copyto(m[:, w + 2], (d2 + _ZERO) * (rest > 0), casting="unsafe")
-    if fw > 2:
-        np.copyto(m[:, w + 3], (d3 + _ZERO) * (d3 > 0), casting="unsafe")
-    if odd is not None:
-        rows = np.flatnonzero(odd)
-        text = _bytes_matrix(np.array([repr(v / 1000.0) for v in np.asarray(ns, dtype=np.int64)[rows].tolist()], dtype="S"))
-        if text.shape[1] > m.shape[1]:
-            m = np.hstack([m, np.zeros((n, text.shape[1] - m.shape[1]), dtype=np.uint8)])
-        m[rows] = 0
-        m[rows, : text.shape[1]] = text
-    return m
+    return _Micros(ns)
 
 
 def flag_field(flags: np.ndarray, bit: int) -> np.ndarray:
@@ -254,10 +332,25 @@ def _bytes_matrix(text: np.ndarray) -> np.ndarray:
     return text.view(np.uint8).reshape(len(text), text.dtype.itemsize)
 
 
-def name_field(names: Sequence[str], index: np.ndarray) -> np.ndarray:
+class _Names(Field):
     """``names[i]`` (UTF-8) for every index ``i`` in the column."""
-    table = _bytes_matrix(np.array([n.encode("utf-8") for n in names] or [b""], dtype="S"))
-    return np.take(table, np.asarray(index, dtype=np.intp), axis=0, mode="clip")
+
+    def __init__(self, names: Sequence[str], index: np.ndarray):
+        table = _bytes_matrix(np.array([n.encode("utf-8") for n in names] or [b""], dtype="S"))
+        self.width = table.shape[1]
+        self.table = table.view(f"V{self.width}")[:, 0]
+        self.index = np.asarray(index, dtype=np.intp)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def fill(self, out: np.ndarray) -> None:
+        out.view(f"V{self.width}")[:, 0] = np.take(self.table, self.index, mode="clip")
+
+
+def name_field(names: Sequence[str], index: np.ndarray) -> Field:
+    """``names[i]`` (UTF-8) for every index ``i`` in the column."""
+    return _Names(names, index)
 
 
 def float_field(values: np.ndarray) -> np.ndarray:
@@ -293,27 +386,31 @@ def _strip_zeros(matrix: np.ndarray) -> bytes | np.ndarray:
     return flat[flat != 0].tobytes()
 
 
+def _width(p: Part) -> int:
+    return len(p) if isinstance(p, bytes) else p.width if isinstance(p, Field) else p.shape[1]
+
+
 def _assemble(parts: Sequence[Part], out: np.ndarray | None) -> bytes | np.ndarray:
-    """``records`` into ``out`` (a flat ``uint8`` array large enough, or ``None``: a new one)."""
-    n = next(len(p) for p in parts if isinstance(p, np.ndarray))
+    """``records`` into ``out`` (a flat ``uint8`` array large enough, or ``None``: a new one).
+    Every byte of the row matrix is written once by its part: a constant is broadcast into its
+    columns, a ``Field`` fills its own, a matrix is copied as one w-byte item per row."""
+    n = next(len(p) for p in parts if not isinstance(p, bytes))
     if n == 0:
         return b""
-    widths = [len(p) if isinstance(p, bytes) else p.shape[1] for p in parts]
+    widths = [_width(p) for p in parts]
     total = sum(widths)
     rows = np.empty((n, total), dtype=np.uint8) if out is None else out[: n * total].reshape(n, total)
-    template = np.zeros(total, dtype=np.uint8)
     a = 0
     for p, w in zip(parts, widths):
+        if w == 0:
+            continue
+        dst = rows[:, a : a + w]
         if isinstance(p, bytes):
-            template[a : a + w] = np.frombuffer(p, dtype=np.uint8)
-        a += w
-    rows[:] = template
-    a = 0
-    for p, w in zip(parts, widths):
-        if not isinstance(p, bytes) and w:
-            # copied as one w-byte item per row (a uint8 slab is copied byte by byte)
-            src = np.ascontiguousarray(p).view(f"V{w}")[:, 0]
-            rows[:, a : a + w].view(f"V{w}")[:, 0] = src
+            dst.view(f"V{w}")[:, 0] = np.frombuffer(p, dtype=f"V{w}")[0]
+        elif isinstance(p, Field):
+            p.fill(dst)
+        else:  # a uint8 slab would be copied byte by byte
+            dst.view(f"V{w}")[:, 0] = np.ascontiguousarray(p).view(f"V{w}")[:, 0]
         a += w
     return _strip_zeros(rows)
 
@@ -331,15 +428,15 @@ _scratch = threading.local()
 def write_records(f: BinaryIO, parts: Sequence[Part]) -> None:
     """Write ``records(parts)`` to the binary file ``f``, laid out in a buffer kept for the next
     call (in the same thread): the pages of a chunk's matrix are touched once per writer."""
-    n = next(len(p) for p in parts if isinstance(p, np.ndarray))
-    size = n * sum(len(p) if isinstance(p, bytes) else p.shape[1] for p in parts)
+    n = next(len(p) for p in parts if not isinstance(p, bytes))
+    size = n * sum(map(_width, parts))
     buf = getattr(_scratch, "buf", None)
     if buf is None or buf.size < size:
         buf = _scratch.buf = np.empty(size, dtype=np.uint8)
     f.write(_assemble(parts, buf))
 
 
-def csv_rows(fields: Sequence[np.ndarray]) -> bytes:
+def csv_rows(fields: Sequence[np.ndarray | Field]) -> bytes:
     """The bytes of complete CSV rows (each ending in a newline) from equal-length fields."""
     if not fields or not len(fields[0]):
         return b""
