@@ -41,6 +41,8 @@ def run(name: str) -> dict:
 
     m = simparc.load(PAPER / f"{name}.yaml")
     r = simparc.simulate(m)
+    if r.summary.get("incomplete"):
+        raise RuntimeError(f"{name}: the run stopped early: {r.summary['incomplete']['reason']}")
     c = r.summary["control"]
     ts = r.timeseries
     out = {"name": name, "control": c, "criteria": criteria(r)}

@@ -64,6 +64,8 @@ def criteria(result: Any, q_max_deg: float = 10.0, settle: float = 20.0) -> dict
     """The measured figures of a run, from its recorded timeseries: collision, the share of the
     time after ``settle`` s inside y_d +- tube, the settled rms and max altitude error, and the
     longest time the pitch-rate demand q_d (``task_function.w_d[1]``) sits at its bound."""
+    if result.summary.get("incomplete"):
+        raise RuntimeError(f"the run stopped early: {result.summary['incomplete']['reason']}")
     c = result.summary["control"]
     ts = result.timeseries
     t = ts["t"] / 1e9
@@ -120,16 +122,47 @@ def table(results: dict[tuple[str, int | None], dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the estimates of the contour task's dE/dt compared (``dedt`` of the switching follower)
+DEDT_MODES = ("map", "estimate", "none")
+
+
+def dedt_table(results: dict[tuple[str, int | None], dict[str, Any]]) -> str:
+    """The Markdown table comparing the switching follower's dE/dt estimates over Fig. 21's
+    profile and the ten random ones."""
+    lines = [
+        "| dedt | Fig. 21: inside | rms | q_d at bound | random: collisions | inside (worst) | rms (mean / worst) | q_d at bound (worst) | profiles missing a target |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for mode in DEDT_MODES:
+        f = results[(mode, None)]
+        rs = [results[(mode, s)] for s in SEEDS]
+        lines.append(
+            f"| `{mode}` | {100 * f['inside']:.1f} % | {f['rms']:.2f} m | {f['rate_run']:.1f} s "
+            f"| {sum(r['collided'] for r in rs)} | {100 * min(r['inside'] for r in rs):.1f} % "
+            f"| {np.mean([r['rms'] for r in rs]):.2f} / {max(r['rms'] for r in rs):.2f} m "
+            f"| {max(r['rate_run'] for r in rs):.1f} s | {sum(bool(verdict(r)) for r in rs)} of {len(rs)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _run_dedt(mode: str, seed: int | None) -> dict[str, Any]:
+    return run("switching", seed, None if mode == "map" else {"dedt": mode})
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--docs", action="store_true", help="write docs/random-profiles.md")
     ap.add_argument("-j", type=int, default=2, help="parallel runs")
     args = ap.parse_args()
     keys = [(k, s) for k in FILES for s in SEEDS]
+    dkeys = [(m, s) for m in DEDT_MODES for s in (None, *SEEDS)]
     with ProcessPoolExecutor(args.j) as pool:
         results = dict(zip(keys, pool.map(run, [k for k, _ in keys], [s for _, s in keys])))
+        dedt = dict(zip(dkeys, pool.map(_run_dedt, [m for m, _ in dkeys], [s for _, s in dkeys])))
     text = table(results)
+    dtext = dedt_table(dedt)
     print(text)
+    print(dtext)
     if args.docs:
         head = (
             "# Bottom following over random profiles\n\n"
@@ -141,7 +174,14 @@ def main() -> None:
             "and the longest time the pitch-rate demand sits at its 10 deg/s bound. The switching follower's targets: no "
             f"collision, inside >= {100 * INSIDE_MIN:.0f} %, q_d at its bound <= {RATE_RUN_MAX:g} s in a row, rms <= {RMS_MAX:g} m.\n\n"
         )
-        (ROOT / "docs" / "random-profiles.md").write_text(head + text, encoding="utf-8")
+        dhead = (
+            "\n## The contour task's dE/dt\n\n"
+            "The term dE/dt of eq. 35 (the bottom's motion seen by the rays) estimated three ways, the switching follower "
+            "otherwise as in Fig. 21's file: `map` (the default) the surge's share of the range change over the mapped "
+            "straight run under the vehicle; `estimate` a Kalman filter on the task error (a constant-velocity model after "
+            "Santos & Chaumette 1992, `dedt_noise`, `dedt_accel`); `none` zero, as the paper's Fig. 21 leaves it.\n\n"
+        )
+        (ROOT / "docs" / "random-profiles.md").write_text(head + text + dhead + dtext, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -201,8 +201,9 @@ class CostFunctionBottomFollower(_Base):
 class _Junction:
     """A junction path planned for a mapped break: its path, the time the vehicle passes A, the
     break's kind (+1 a corner, −1 an edge), where the break is (to recognise it from one map to
-    the next), whether its Δα is still unknown (an edge's hidden far side), and when the map last
-    showed the break."""
+    the next), whether its Δα is still unknown (an edge's hidden far side), when the map last showed
+    the break, for an edge the largest Δα (negative) the rays that passed over it allow, and
+    whether the junction, its arc ended by the front ray, waits on its tangent for the map."""
 
     path: JunctionPath
     t_a: float
@@ -213,6 +214,8 @@ class _Junction:
     seen: float
     before: Line | None = None
     after: Line | None = None
+    bound: float = 0.0
+    hold: bool = False
 
     @property
     def t_end(self) -> float:
@@ -271,7 +274,9 @@ class SwitchingBottomFollower(_Base):
     (radius by 10 %, turn by ``replan_tol`` degrees). An edge whose far side is hidden starts its
     arc with Δα unknown (at most ``max_slope`` down): it ends when the map has the far side (the
     arc turns the rays down onto it) or when S3's range falls to its reference y_d / cos β3 (the
-    vehicle is then parallel to the far side). A junction ends early when its break is no longer
+    vehicle is then parallel to the far side): the reference then runs on along the arc's
+    tangent until the map has the far side under the vehicle, at most ``hold_max`` seconds and
+    while the contour rays' mean range error stays within half the tube. A junction ends early when its break is no longer
     mapped ``forget_after`` seconds before A, or when its path no longer fits the bottom: a
     corner's arc flown away from it (the lower rays' ranges over twice y_d) or an edge's arc come
     closer than the tube. Junctions are planned from ``arm_after`` seconds on.
@@ -312,6 +317,7 @@ class SwitchingBottomFollower(_Base):
         map_range: float = 2.0,
         merge_gap: float | None = None,
         replan_tol: float = 2.0,
+        hold_max: float = 6.0,
         forget_after: float = 1.0,
         stale_after: float = 0.5,
         **kw: Any,
@@ -358,6 +364,7 @@ class SwitchingBottomFollower(_Base):
         self.merge_gap = float(merge_gap) if merge_gap is not None else self.y_d
         self.valid_key = valid
         self.replan_tol = float(replan_tol)
+        self.hold_max = float(hold_max)
         self.dropout_skip = int(dropout_skip)
         self.sound_speed = float(sound_speed)
         self._last: list[float | None] = [None, None, None]
@@ -500,7 +507,7 @@ class SwitchingBottomFollower(_Base):
             if not math.isfinite(R) or R * turn <= 0 or abs(R) < self.r_min:
                 R = math.copysign(self.r_min, turn)
         path = JunctionPath(za, tha, R, turn, self.u0, self.k, xa)
-        return _Junction(path, t_a, kind, brk.x, brk.z, brk.after is None, t, brk.before, brk.after)
+        return _Junction(path, t_a, kind, brk.x, brk.z, brk.after is None, t, brk.before, brk.after, brk.bound)
 
     def _update_started(self, j: _Junction, brk: MappedBreak, t: float) -> None:
         """A started junction's break seen again, with the line after it as the map has it now.
@@ -514,8 +521,10 @@ class SwitchingBottomFollower(_Base):
         j.seen = t
         if brk.after is None:
             return
-        j.after = brk.after
         p = j.path
+        if j.kind < 0 and (j.open or j.hold) and j.before is not None and self._straddles(j, brk):
+            return
+        j.after = brk.after
         if j.kind < 0:
             turn = _wrap(brk.after.alpha - p.theta_a)
             if turn * j.kind <= 0:
@@ -541,6 +550,18 @@ class SwitchingBottomFollower(_Base):
         self.log.append((t, "replan", f"B=({brk.x:.1f}, {brk.z:.1f}) R={R:.1f} turn={math.degrees(turn):+.1f}"))
         j.path = JunctionPath(za, tha, R, turn, self.u0, self.k, xa)
         j.t_a = t0
+
+    def _straddles(self, j: _Junction, brk: MappedBreak) -> bool:
+        """Whether the far side the map now gives an open edge's junction is a run straddling
+        the edge (the top of the slope before it and the first metres after, too short yet to be
+        cut in two): its Δα above the bound of the rays that passed over the edge, or its B more
+        than 3 m before the edge's last mapped point E, up to which the rays met the line before.
+        The arc then runs on until the map has the far side."""
+        before = j.before
+        assert before is not None and brk.after is not None
+        if _wrap(brk.after.alpha - before.alpha) > j.bound + self.replan_tol * DEG:
+            return True
+        return before.along(brk.x, brk.z) < before.along(j.bx, j.bz) - 3.0
 
     def _merged(self, brks: Sequence[MappedBreak]) -> list[MappedBreak]:
         """The breaks, those of the same sign less than ``merge_gap`` metres apart taken as one
@@ -752,7 +773,9 @@ class SwitchingBottomFollower(_Base):
             self.planned.pop(0)
             self._switch(t, nxt, "junction")
         elif self.active is not None and t >= self.active.t_end - half and not self.active.open:
-            if nxt is None or nxt.t_a - self.active.t_end >= self.tau:
+            if self.active.hold and not agree and t < self.active.t_end + self.hold_max and abs(sum(self.contour.error(r[:2]))) < self.tube:
+                pass  # on the arc's tangent until the map has the bottom under the vehicle (while it fits)
+            elif nxt is None or nxt.t_a - self.active.t_end >= self.tau:
                 self._switch(t, None, "contour")  # else the next junction takes over from this one
         if self.active is not None and t < self.active.t_end - half:
             # the path no longer fits the bottom: a corner's arc flown away from it (the lower rays'
@@ -762,8 +785,16 @@ class SwitchingBottomFollower(_Base):
                 self._switch(t, None, "abort: off the bottom")
             elif self.active.open and self._front_close >= 3:
                 # an edge's arc with the far side unmapped: the front ray meets the bottom at its
-                # reference range y_d / cos(beta3) once the vehicle is parallel to the far side
-                self._switch(t, None, "far side by the front ray")
+                # reference range y_d / cos(beta3) once the vehicle is parallel to the far side.
+                # The arc ends here and the reference runs on along its tangent until the map
+                # has the far side under the vehicle (the contour rays' ranges are then filtered
+                # against it), at most ``hold_max`` seconds
+                j = self.active
+                p = j.path
+                j.path = replace(p, d_alpha=p.pose(t - j.t_a)[2] - p.theta_a)
+                j.open = False
+                j.hold = True
+                self.log.append((t, "far side by the front ray", ""))
             elif t - self.active.seen > self.forget_after and t < self.active.t_a:
                 self._switch(t, None, "abort: break gone")
         u = t - self.t_switch

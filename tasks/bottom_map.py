@@ -51,6 +51,7 @@ class Segment:
     rms: float
     run: int
     span: float
+    kinked: bool = False
 
     def z_at(self, x: float) -> float:
         """The line's depth at x."""
@@ -300,18 +301,22 @@ class BottomMap:
             cuts.sort()
             cuts = self._refine(cuts)
             for i, j in itertools.pairwise(cuts):
-                out.append(self._segment(i, j, r))
+                out.append(self._segment(i, j, r, self._kinked(i, j)))
         self._cache = out
         return out
 
     def reliable(self) -> list[Segment]:
         """The segments that stand for the bottom: ``min_span`` metres long at least, with as
-        many impacts as a split needs, and no steeper than ``max_slope`` (a few impacts spread
-        along a ray are not a wall)."""
+        many impacts as a split needs, no steeper than ``max_slope`` (a few impacts spread
+        along a ray are not a wall), and not straddling a break too young to be cut
+        (``Segment.kinked``)."""
         return [
             s
             for s in self.segments()
-            if s.span >= self.min_span and s.n >= max(self.min_points, self.density * s.span) and abs(s.line.alpha) <= self.max_slope
+            if s.span >= self.min_span
+            and s.n >= max(self.min_points, self.density * s.span)
+            and abs(s.line.alpha) <= self.max_slope
+            and not s.kinked
         ]
 
     def _sums(self, i: int, j: int) -> tuple[float, float, float, float, float, float]:
@@ -358,7 +363,24 @@ class BottomMap:
                 cuts[m] = k
         return cuts
 
-    def _segment(self, i: int, j: int, run: int) -> Segment:
+    def _kinked(self, i: int, j: int) -> bool:
+        """Whether bins [i, j) fit two lines better than one by the split test's margin, with
+        parts too short for a split (a third of ``min_span``): a run that straddles a break it
+        cannot cut yet, such as the top of a slope and the first metres past an edge."""
+        whole = _sse(*self._sums(i, j))
+        if whole < self.threshold * self.noise2:
+            return False
+        short = self.min_span / 3
+        for k in range(i + 1, j):
+            if self._pre[k][0] - self._pre[i][0] < self.min_points or self._pre[j][0] - self._pre[k][0] < self.min_points:
+                continue
+            if self._span(i, k) < short or self._span(k, j) < short:
+                continue
+            if whole - _sse(*self._sums(i, k)) - _sse(*self._sums(k, j)) >= self.threshold * self.noise2:
+                return True
+        return False
+
+    def _segment(self, i: int, j: int, run: int, kinked: bool = False) -> Segment:
         n, sx, sz, sxx, sxz, szz = self._sums(i, j)
         ox, oz = self.origin if self.origin else (0.0, 0.0)
         mx, mz = sx / n, sz / n
@@ -371,4 +393,6 @@ class BottomMap:
         if dx < 0:  # oriented forward: the bottom is a graph z(x)
             dx, dz = -dx, -dz
         rms = math.sqrt(_sse(n, sx, sz, sxx, sxz, szz) / n) if n >= 2 else 0.0
-        return Segment(Line(mx + ox, mz + oz, math.atan2(-dz, dx)), self._mx[i], self._mx[j - 1], int(n), rms, run, self._span(i, j))
+        return Segment(
+            Line(mx + ox, mz + oz, math.atan2(-dz, dx)), self._mx[i], self._mx[j - 1], int(n), rms, run, self._span(i, j), kinked
+        )

@@ -55,3 +55,50 @@ def test_cost_function_follower_stays_in_its_tube(seed):
     m = rp.run("cost_function", seed)
     assert not m["collided"]
     assert m["inside"] == 1.0
+
+
+#: bottoms drawn by hand, not by the generator, within its domain (slopes within +-55 deg,
+#: breaks from -100 to +70 deg): a -100 deg edge at the top of a 50 deg climb (the map sees
+#: the top of the climb and the first metres of the far side as one run until the far side is
+#: long enough to cut), a staircase of 30 deg breaks, and rounded slopes
+HAND = {
+    "ridge": [
+        {"line": "200 m"},
+        {"break": "50 deg"},
+        {"line": "80 m"},
+        {"break": "-100 deg"},
+        {"line": "80 m"},
+        {"break": "50 deg"},
+        {"line": "500 m"},
+    ],
+    "stairs": [
+        {"line": "150 m"},
+        {"break": "30 deg"},
+        {"line": "60 m"},
+        {"break": "-30 deg"},
+        {"line": "80 m"},
+        {"break": "30 deg"},
+        {"line": "60 m"},
+        {"break": "-30 deg"},
+        {"line": "400 m"},
+    ],
+    "rounded": [
+        {"line": "150 m"},
+        {"arc": "300 m", "angle": "25 deg"},
+        {"line": "100 m"},
+        {"arc": "200 m", "angle": "-40 deg"},
+        {"line": "500 m"},
+    ],
+}
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_switching_follower_on_hand_drawn_bottoms(name):
+    import yaml
+
+    import simparc
+
+    d = yaml.safe_load(rp.FILES["switching"].read_text(encoding="utf-8"))
+    d["plant"]["params"]["seabed"] = {"start": ["0 m", "600 m"], "segments": HAND[name]}
+    m = rp.criteria(simparc.simulate(simparc.loads(yaml.safe_dump(d), name=name)))
+    assert rp.verdict(m) == [], m

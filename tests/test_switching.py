@@ -205,6 +205,30 @@ def test_map_places_a_corner_whose_foot_no_ray_met():
     assert math.hypot(corners[0].x - b[0], corners[0].z - b[1]) < 6.0
 
 
+def test_map_run_straddling_a_young_edge_is_not_taken_for_the_bottom():
+    # the top 20 m of a 50 deg climb and the first 8 m past a -100 deg edge (50 deg down): too
+    # short a far side for a split (15 m), so one segment spans both; its line (between the two
+    # slopes) is no bottom, so it is not reliable. The same impacts on one straight 28 m run are.
+    rng = np.random.default_rng(3)
+    up, down = 50 * DEG, -50 * DEG
+    edge = (20 * math.cos(up), 300.0 - 20 * math.sin(up))
+    kinked, straight = BottomMap(min_span=15.0), BottomMap(min_span=15.0)
+    for s_ in np.arange(0.0, 28.0, 0.05):
+        n = rng.normal(0, 0.5)
+        if s_ < 20:
+            x, z = s_ * math.cos(up), 300.0 - s_ * math.sin(up)
+        else:
+            x, z = edge[0] + (s_ - 20) * math.cos(down), edge[1] - (s_ - 20) * math.sin(down)
+        kinked.add(float(x), float(z + n))
+        straight.add(float(s_ * math.cos(up)), float(300.0 - s_ * math.sin(up) + n))
+    (seg,) = kinked.segments()
+    assert seg.kinked and seg.span >= 15.0
+    assert kinked.reliable() == []
+    (line,) = straight.reliable()
+    assert not line.kinked
+    assert math.degrees(line.line.alpha) == pytest.approx(50.0, abs=1.0)
+
+
 def test_map_bins_weigh_alike_and_a_cluster_is_no_wall():
     m = BottomMap()
     rng = np.random.default_rng(2)
