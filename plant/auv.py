@@ -194,9 +194,13 @@ class TorpedoAUV3DOF(Hydrodynamics):
         self._initial = [x0, z0, init["pitch"], init["surge"], init["heave"], init["pitch_rate"]]
         self._thrusters = (p["x_fore"], p["x_aft"])
         self._make_dynamics()
-        if type(self).derivatives is not TorpedoAUV3DOF.derivatives and type(self).rk4_step is TorpedoAUV3DOF.rk4_step:
+        own = type(self).derivatives is TorpedoAUV3DOF.derivatives
+        if not own and type(self).rk4_step is TorpedoAUV3DOF.rk4_step:
             # a subclass with dynamics of its own: the fused step would integrate these ones
             self.rk4_step = None  # type: ignore[assignment]
+        if not own or type(self).rk4_step is not TorpedoAUV3DOF.rk4_step or type(self).rk4_steps is not TorpedoAUV3DOF.rk4_steps:
+            # the segment integrator is this class's step: not a subclass's dynamics or step
+            self.rk4_steps = None  # type: ignore[assignment]
 
     # ------------------------------------------------------------------ configuration
 
@@ -316,9 +320,19 @@ class TorpedoAUV3DOF(Hydrodynamics):
         which no derivative depends on, is combined only at the end)."""
         return self._rk4(s, dt, f0, fm, f1)
 
+    def rk4_steps(
+        self, s: list[float], dt: float, steps: int, cmd: list[float], act0: list[float], decay: list[float] | None
+    ) -> list[float]:
+        """``steps`` successive ``rk4_step`` calls of length ``dt`` from ``s``, the thrusts
+        ``cmd`` held (``decay`` None), or lagged (the host's first-order lags: from ``act0``,
+        each half step a + (c − a) g with g the per-input ``decay``, as the host computes its
+        u_m and u_1), fused: the same floating-point operations as the host's loop over
+        ``rk4_step``, without its per-step lists and calls."""
+        return self._rk4_steps(s, dt, steps, cmd, act0, decay)
+
     def _make_dynamics(self) -> None:
-        """Bind ``_accel`` (η̇ and ν̇ of eq. 32 from θ, ν and τ) and ``_rk4`` (the fused step)
-        as closures over the model's constants."""
+        """Bind ``_accel`` (η̇ and ν̇ of eq. 32 from θ, ν and τ), ``_rk4`` (the fused step) and
+        ``_rk4_steps`` (fused steps) as closures over the model's constants."""
         a_, b_, c_, d_ = self._mi
         m11, m13, m22, nm22, du0, ndexp, duu, dw_, dww, dwu, dq_, dqq, rest = self._bias_k
         cx, cz = self.current
@@ -389,8 +403,64 @@ class TorpedoAUV3DOF(Hydrodynamics):
                 q + sixth * (aq + 2.0 * (bq + cq) + dq),
             ]
 
+        def rk4_steps(s: list[float], dt: float, steps: int, cmd: list[float], act0: list[float], decay: list[float] | None) -> list[float]:
+            # the body of rk4 above, once per step, the thrusts as floats (u0, um, u1 as the
+            # host's lists would hold them: um = c + (u0 - c) g, u1 = c + (um - c) g)
+            x, z, th, u, w, q = s
+            half = dt / 2
+            sixth = dt / 6
+            c0, c1, c2 = cmd
+            lag = decay is not None
+            if lag:
+                g0, g1, g2 = decay  # type: ignore[misc]
+                e0, e1, e2 = act0
+            else:
+                X0 = Xm = X1 = c0
+                Z0 = Zm = Z1 = c1 + c2
+                M0 = Mm = M1 = -(x_fore * c1 + x_aft * c2)
+            for _ in range(steps):
+                if lag:
+                    m0 = c0 + (e0 - c0) * g0
+                    m1 = c1 + (e1 - c1) * g1
+                    m2 = c2 + (e2 - c2) * g2
+                    X0 = e0
+                    Z0 = e1 + e2
+                    M0 = -(x_fore * e1 + x_aft * e2)
+                    e0 = c0 + (m0 - c0) * g0
+                    e1 = c1 + (m1 - c1) * g1
+                    e2 = c2 + (m2 - c2) * g2
+                    Xm = m0
+                    Zm = m1 + m2
+                    Mm = -(x_fore * m1 + x_aft * m2)
+                    X1 = e0
+                    Z1 = e1 + e2
+                    M1 = -(x_fore * e1 + x_aft * e2)
+                ax, az, au, aw, aq = accel(th, u, w, q, X0, Z0, M0)
+                th2 = th + half * q
+                u2 = u + half * au
+                w2 = w + half * aw
+                q2 = q + half * aq
+                bx, bz, bu, bw, bq = accel(th2, u2, w2, q2, Xm, Zm, Mm)
+                th3 = th + half * q2
+                u3 = u + half * bu
+                w3 = w + half * bw
+                q3 = q + half * bq
+                cx_, cz_, cu, cw, cq = accel(th3, u3, w3, q3, Xm, Zm, Mm)
+                th4 = th + dt * q3
+                u4 = u + dt * cu
+                w4 = w + dt * cw
+                q4 = q + dt * cq
+                dx, dz, du, dw, dq = accel(th4, u4, w4, q4, X1, Z1, M1)
+                x = x + sixth * (ax + 2.0 * (bx + cx_) + dx)
+                z = z + sixth * (az + 2.0 * (bz + cz_) + dz)
+                th, q = th + sixth * (q + 2.0 * (q2 + q3) + q4), q + sixth * (aq + 2.0 * (bq + cq) + dq)
+                u = u + sixth * (au + 2.0 * (bu + cu) + du)
+                w = w + sixth * (aw + 2.0 * (bw + cw) + dw)
+            return [x, z, th, u, w, q]
+
         self._accel = accel
         self._rk4 = rk4
+        self._rk4_steps = rk4_steps
 
     # ------------------------------------------------------------------ environment queries
 

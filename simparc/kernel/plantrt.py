@@ -48,6 +48,13 @@ class PlantRT:
         self.f = model.derivatives
         #: the model's fused RK4 step (``PlantRK4Step``), used instead of four ``derivatives`` calls
         self._rk4_step: Callable[..., list[float]] | None = getattr(model, "rk4_step", None)
+        #: the model's fused steps over a segment (``rk4_steps``), used with its ``rk4_step``
+        self._rk4_steps: Callable[..., list[float]] | None = getattr(model, "rk4_steps", None)
+        self._stepper: Callable[..., list[float]] | None = getattr(model, "step", None)
+        self.h = spec.integrator.step / 1e9
+        self.method = spec.integrator.method
+        #: ``_rk4_steps`` when ``advance`` may call it directly (rk4, no solver of the model's own)
+        self._fused_steps = self._rk4_steps if self.method == "rk4" and self._stepper is None else None
         self.n = len(model.STATE)
         self.inputs_names = tuple(model.INPUTS)
         self.s = list(model.initial_state())
@@ -55,10 +62,9 @@ class PlantRT:
         self.cmd = [0.0] * len(self.inputs_names)
         self.act = [0.0] * len(self.inputs_names)
         self.tau = [0.0] * len(self.inputs_names)  # lag time constants (s); 0: none
-        self._decays: dict[float, list[float]] = {}  # half step (s) -> e^(-half/T) per input
         self._has_lag = False
-        self.h = spec.integrator.step / 1e9
-        self.method = spec.integrator.method
+        #: the one lag time constant of every input (s), when they all share one; else 0.0
+        self._one_tau = 0.0
         self.end = end
         self.clearance: Callable[[list[float]], float] | None = getattr(model, "clearance", None)
         self.min_clearance = math.inf
@@ -79,14 +85,25 @@ class PlantRT:
         commands, through their first-order lags (solved exactly: a + (u0 − a) e^(−Δt/T))."""
         if not self._has_lag:
             return self.cmd
+        T = self._one_tau
+        if T:  # one exponential for all the inputs (the same value as one per input)
+            g = math.exp(-(t - t0) / T)
+            return [c + (a - c) * g for c, a in zip(self.cmd, act0)]
         return [c + (a - c) * math.exp(-(t - t0) / T) if T else c for c, a, T in zip(self.cmd, act0, self.tau)]
+
+    def _decay(self, half: float) -> list[float]:
+        """e^(-half/T) per input (0.0 for an input without lag): a lag's decay over a half step."""
+        T = self._one_tau
+        if T:
+            return [math.exp(-half / T)] * len(self.tau)
+        return [math.exp(-half / T) if T else 0.0 for T in self.tau]
 
     def _integrate(self, y: list[float], t0: float, t1: float, act0: Sequence[float]) -> list[float]:
         if t1 <= t0:
             return y
         # a model with its own solver (a co-simulation FMU, ``simparc.fmu``) steps itself over
         # the segment, given the inputs as a function of time (``plant_contracts.PlantStepper``)
-        stepper = getattr(self.model, "step", None)
+        stepper = self._stepper
         if stepper is not None:
             self.integration_steps += 1
             return stepper(t0, t1, y, lambda t: self._inputs_at(act0, t0, t))
@@ -111,14 +128,16 @@ class PlantRT:
         lag = self._has_lag
         cmd = self.cmd
         u0 = um = u1 = cmd
+        decay = None
         if lag:
-            # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step (the
-            # segments between periodic I/O instants have a few lengths: computed once each)
-            decay = self._decays.get(half)
-            if decay is None:
-                decay = self._decays[half] = [math.exp(-half / T) if T else 0.0 for T in self.tau]
+            # exact first-order lags: a + (u - a) e^(-Δt/T), with the decay per half step
+            decay = self._decay(half)
             u1 = list(act0)
         fused = self._rk4_step
+        if fused is not None and self._rk4_steps is not None:
+            # the model's fused loop: the same operations as the loop below
+            self.integration_steps += steps
+            return self._rk4_steps(y, dt, steps, cmd, act0, decay)
         t = t0
         for _ in range(steps):
             if lag:
@@ -147,7 +166,15 @@ class PlantRT:
         y0 = self.s
         act0 = self.act  # replaced below, never changed in place before
         try:
-            y1 = self._integrate(y0, t0, t1, act0)
+            fused = self._fused_steps
+            if fused is not None and self._rk4_step is not None and t1 > t0:
+                # what ``_integrate`` does with the model's fused steps, inline
+                steps = max(1, math.ceil((t1 - t0) / self.h - 1e-9))
+                dt = (t1 - t0) / steps
+                self.integration_steps += steps
+                y1 = fused(y0, dt, steps, self.cmd, act0, self._decay(dt / 2) if self._has_lag else None)
+            else:
+                y1 = self._integrate(y0, t0, t1, act0)
             total = sum(y1)
             if total - total != 0 and not self.allow_nonfinite:  # NaN or inf somewhere
                 bad = next(i for i, v in enumerate(y1) if not math.isfinite(v))
@@ -291,7 +318,8 @@ class PlantActuator:
         for i in self.indices:
             plant.tau[i] = lag_s
         plant._has_lag = any(plant.tau)
-        plant._decays.clear()
+        taus = set(plant.tau)
+        plant._one_tau = taus.pop() if len(taus) == 1 else 0.0
 
     def apply(self, t_ns: int, value: Any) -> None:
         if value is None:

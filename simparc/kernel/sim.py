@@ -51,6 +51,7 @@ __all__ = [
     "Job",
     "Mailbox",
     "MessageRT",
+    "Signals",
     "SimulationError",
     "Simulator",
     "TaskRT",
@@ -216,6 +217,7 @@ class Simulator:
         if self.plant is not None:
             self._probe_sensors: list[SensorRT] = [dev_by[n] for n in w.probe_sensors]  # type: ignore[misc]
             self._probe_tasks = [task_by[n] for n in w.probe_tasks]
+            self._probe_signals = [(t, Signals(t.name)) for t in self._probe_tasks]
             self.plant.probes.append(self._probe)
         for t in self.tasks:
             t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
@@ -224,6 +226,7 @@ class Simulator:
             t.read_at_start = t.needs_read and not t.let
             if t.policy == "abort":
                 t.cpu.aborts = True
+            t.prepare()
         self._plain_cpus()
 
     def _plain_cpus(self) -> None:
@@ -255,9 +258,9 @@ class Simulator:
             v = d.latest
             if v is None or isinstance(v, (int, float)):
                 out[d.name] = math.nan if v is None else float(v)
-        for t in self._probe_tasks:
+        for t, signals in self._probe_signals:
             if t.code is not None and isinstance(t.last_outputs, dict):
-                flatten(t.name, t.last_outputs, out)
+                signals.flatten(t.last_outputs, out)
         return out
 
     # -------------------------------------------------------------- running
@@ -333,6 +336,37 @@ def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
         elif isinstance(v, (list, tuple)) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
             for i, x in enumerate(v):
                 out[f"{prefix}.{k}[{i}]"] = float(x)
+
+
+class Signals:
+    """``flatten(prefix, outputs, out)`` for one task, its column names made once per key (and
+    per length of a list), not once per recorded row."""
+
+    __slots__ = ("_lists", "_names", "prefix")
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+        self._names: dict[str, str] = {}
+        self._lists: dict[tuple[str, int], tuple[str, ...]] = {}
+
+    def flatten(self, outputs: dict[str, Any], out: dict[str, Any]) -> None:
+        """What ``flatten(self.prefix, outputs, out)`` does."""
+        for k, v in outputs.items():
+            if isinstance(v, (int, float)):  # a bool is an int: float(True) is 1.0
+                name = self._names.get(k)
+                if name is None:
+                    name = self._names[k] = f"{self.prefix}.{k}"
+                out[name] = float(v)
+            elif isinstance(v, (list, tuple)) and v:
+                for x in v:
+                    if type(x) is not float and (isinstance(x, bool) or not isinstance(x, (int, float))):
+                        break
+                else:
+                    names = self._lists.get((k, len(v)))
+                    if names is None:
+                        names = self._lists[k, len(v)] = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(v)))
+                    for name, x in zip(names, v):
+                        out[name] = float(x)
 
 
 def instantiate(ref: str, params: Mapping[str, Any], loader: CodeLoader | None = None) -> Callable[..., Any]:

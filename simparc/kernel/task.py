@@ -33,6 +33,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Job", "TaskRT"]
 
+# the kinds of a task's outputs in ``TaskRT._outs``: a message, an actuator command, a sensor request
+_MSG, _ACT, _REQ = 0, 1, 2
+
 
 class Job:
     """One activation of a task."""
@@ -121,6 +124,28 @@ class TaskRT:
         self.last_outputs: Any = None
         self._rec_job = kernel.jobs.add
         self._rec_chain = kernel.chain_log.add
+        self._chains = kernel.chains
+        # set by ``prepare`` once the simulator has wired the task: its inputs as (name,
+        # mailbox) and (name, read) pairs, its outputs as (kind, object, index in ``sends``)
+        self._in_boxes: list[tuple[str, Any]] = []
+        self._in_reads: list[tuple[str, Callable[[], Any]]] = []
+        self._outs: list[tuple[int, Any, int]] = []
+
+    def prepare(self) -> None:
+        """Derive the per-job plans of ``read`` and ``write`` from the task's wiring (called by
+        the simulator once ``in_msgs``, ``in_devs``, ``out_msgs``, ``out_devs``, ``out_names``
+        and ``out_inputs`` are set)."""
+        self._in_boxes = [(m.name, m.mailbox) for m in self.in_msgs]
+        self._in_reads = [(d.name, d.read) for d in self.in_devs]
+        outs: list[tuple[int, Any, int]] = [(_MSG, m, i) for i, m in enumerate(self.out_msgs)]
+        k = len(self.out_msgs)
+        for dev in self.out_devs:
+            if isinstance(dev, ActuatorRT):
+                outs.append((_ACT, dev, k))
+                k += 1
+            else:
+                outs.append((_REQ, dev, -1))
+        self._outs = outs
 
     # -------------------------------------------------------------- activation
 
@@ -233,19 +258,19 @@ class TaskRT:
         code = self.code
         inputs: dict[str, Any] | None = {} if code is not None else None
         origins: dict[int, int] | None = None
-        if self.kernel.chains:
+        if self._chains:
             origins = {self.index: now} if self.chain_head else {}
             up = job.origins
             if up:
                 for h, t in up.items():
                     if h not in origins or t < origins[h]:
                         origins[h] = t
-        for msg in self.in_msgs:
-            item = msg.mailbox.take()
+        for name, box in self._in_boxes:
+            item = box.take()
             if item is None:
                 continue
             if inputs is not None:
-                inputs[msg.name] = item[0]
+                inputs[name] = item[0]
             if origins is not None and item[1]:
                 for h, t in item[1].items():
                     if h not in origins or t < origins[h]:
@@ -253,12 +278,12 @@ class TaskRT:
         job.origins = origins
         if code is None:
             return
-        for dev in self.in_devs:
-            inputs[dev.name] = dev.read()
+        for name, read in self._in_reads:
+            inputs[name] = read()  # type: ignore[index]
         if job.trigger_data is not None:
-            inputs[job.trigger_data[0]] = job.trigger_data[1]
+            inputs[job.trigger_data[0]] = job.trigger_data[1]  # type: ignore[index]
         try:
-            result = call_code(code, now / 1e9, inputs)
+            result = call_code(code, now / 1e9, inputs)  # type: ignore[arg-type]
             if self.sampler.from_code:
                 result, seconds = split_timed(result)
                 job.remaining = self.sampler.from_seconds(seconds)
@@ -269,11 +294,38 @@ class TaskRT:
 
     def _route(self, outputs: Any) -> list[Any] | None:
         """The value for each output of the task (see ``simparc.contracts``), commands checked."""
-        sends = route(outputs, self.out_names)
-        if sends is not None:
-            for i, inputs in enumerate(self.out_inputs):
-                if inputs and sends[i] is not None:
-                    sends[i] = actuator_value(sends[i], self.out_names[i], inputs, self.allow_nonfinite)
+        names = self.out_names
+        sends = None
+        if type(outputs) is dict:
+            # the common case checked here, as ``route`` checks it: string keys, every output
+            for k in outputs:
+                if type(k) is not str:
+                    break
+            else:
+                try:
+                    sends = [outputs[n] for n in names]
+                except KeyError:
+                    pass
+        if sends is None:
+            sends = route(outputs, names)  # the general case, and the errors
+            if sends is None:
+                return None
+        for i, inputs in enumerate(self.out_inputs):
+            if inputs:
+                v = sends[i]
+                if v is None:
+                    continue
+                if (type(v) is tuple or type(v) is list) and len(v) == len(inputs):
+                    # a float per input, finite (their sum is): ``actuator_value``'s list
+                    for x in v:
+                        if type(x) is not float:
+                            break
+                    else:
+                        total = sum(v)
+                        if total - total == 0 or self.allow_nonfinite:
+                            sends[i] = list(v)
+                            continue
+                sends[i] = actuator_value(v, names[i], inputs, self.allow_nonfinite)
         return sends
 
     def write(self, job: Job, now: int) -> None:
@@ -281,27 +333,25 @@ class TaskRT:
         outputs = job.outputs
         self.last_outputs = outputs
         if self.code is None:  # timing only: messages and commands without data
-            for msg in self.out_msgs:
-                msg.send(None, job.origins, now)
-            for dev in self.out_devs:
-                if isinstance(dev, ActuatorRT):
-                    dev.command(now, None)
+            for kind, obj, _ in self._outs:
+                if kind == _MSG:
+                    obj.send(None, job.origins, now)
+                elif kind == _ACT:
+                    obj.command(now, None)
                 else:
-                    dev.request(now)
+                    obj.request(now)
         else:
             sends = job.sends  # None: the code returned None, nothing is sent
-            if sends is not None:
-                for msg, value in zip(self.out_msgs, sends):
+            for kind, obj, i in self._outs:
+                if kind == _REQ:
+                    obj.request(now)
+                elif sends is not None:
+                    value = sends[i]
                     if value is not None:
-                        msg.send(value, job.origins, now)
-            k = len(self.out_msgs)
-            for dev in self.out_devs:
-                if isinstance(dev, ActuatorRT):
-                    if sends is not None and sends[k] is not None:
-                        dev.command(now, sends[k])
-                    k += 1
-                else:
-                    dev.request(now)
+                        if kind == _MSG:
+                            obj.send(value, job.origins, now)
+                        else:
+                            obj.command(now, value)
         for f in self.followers:
             f.release(now, job.origins, (self.name, outputs))
         if self.chain_ends and job.origins:
