@@ -255,9 +255,10 @@ def run(
         result.extra["ideal_timeseries"] = ir.timeseries
         result.__dict__.pop("summary", None)
     if "trace.json" not in not_recorded(result):
-        from .output.trace import TRACE_WARN_BYTES, trace_size
+        from .output.trace import TRACE_WARN_BYTES, trace_size, trace_size_bound
 
-        size = trace_size(result, win)
+        # the bound needs no sorted slices: only a run that may reach the limit is estimated
+        size = trace_size(result, win) if trace_size_bound(result) > TRACE_WARN_BYTES else 0
         if size > TRACE_WARN_BYTES:
             click.echo(
                 f"warning: trace.json will take about {size / 1e9:.1f} GB; narrow it with --window START:END, or leave it out with --record jobs",

@@ -11,6 +11,7 @@ written unless a window narrows it (the events overlapping it) or ``max_events``
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from ..kernel.record import JOB_MISSED
 from ..result import Result
 from .columns import Part, int_field, name_field, records, slices, us_field, write_records
 
-__all__ = ["TRACE_WARN_BYTES", "chrome_trace", "trace_chunks", "trace_size", "write_chrome_trace"]
+__all__ = ["TRACE_WARN_BYTES", "Cancelled", "chrome_trace", "trace_chunks", "trace_size", "trace_size_bound", "write_chrome_trace"]
 
 #: a trace estimated larger than this is worth a warning before it is written
 TRACE_WARN_BYTES = 1_000_000_000
@@ -70,16 +71,17 @@ def _json_names(names: list[str]) -> list[str]:
     return [json.dumps(n) for n in names]
 
 
-def _selection(r: Result, window: Window) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
+def _selection(r: Result, window: Window, segments: bool = True) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
     """The rows of the trace: segments and bus frames (indices in order, ``None`` for all rows),
-    missed jobs (indices) and the misses' instants."""
-    s, f, j = r.segments, r.bus_frames, r.jobs
+    missed jobs (indices) and the misses' instants (``segments`` false: no segment rows)."""
+    f, j = r.bus_frames, r.jobs
     missed = np.flatnonzero((j["flags"] & JOB_MISSED) != 0)
     fin = j["finish"][missed]
     when = np.where(fin >= 0, fin, r.end)
     if window is None:
         return None, None, missed, when
     a, b = window
+    s = r.segments if segments else {"start": np.zeros(0, dtype=np.int64), "end": np.zeros(0, dtype=np.int64)}
     seg = np.flatnonzero((s["end"] > a) & (s["start"] < b))
     frames = np.flatnonzero((f["end"] > a) & (f["start"] < b))
     inside = (when >= a) & (when <= b)
@@ -190,10 +192,20 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
         yield piece if isinstance(piece, bytes) else bytes(records(piece))
 
 
-def write_chrome_trace(r: Result, path: Path, max_events: int | None = None, window: Window = None) -> None:
-    """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time."""
+class Cancelled(Exception):
+    """A write stopped on request (``write_chrome_trace``'s ``cancel``) before it was complete."""
+
+
+def write_chrome_trace(
+    r: Result, path: Path, max_events: int | None = None, window: Window = None, cancel: threading.Event | None = None
+) -> None:
+    """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time;
+    once ``cancel`` is set, the next chunk raises ``Cancelled`` instead (the file is then
+    incomplete: the caller discards it)."""
     with open(path, "wb") as f:
         for piece in _pieces(r, max_events, window):
+            if cancel is not None and cancel.is_set():
+                raise Cancelled(f"{path.name}: stopped before it was complete")
             if isinstance(piece, bytes):
                 f.write(piece)
             else:
@@ -217,14 +229,40 @@ def _name_bytes(lengths: list[int], index: np.ndarray) -> int:
     return int(np.dot(np.bincount(index, minlength=len(lengths)), lengths))
 
 
-def trace_size(r: Result, window: Window = None) -> int:
+def _largest(*columns: np.ndarray) -> int:
+    """The largest value in the columns (0 when they are all empty)."""
+    return max([int(c.max()) for c in columns if len(c)] + [0])
+
+
+def trace_size_bound(r: Result) -> int:
+    """A bound above ``trace_size(r)`` for the whole run, from the unsorted tables (no
+    ``Result.segments``): every job row, recorded slice and ISR counted as a slice, each with the
+    longest name and the digits of the largest time and index."""
+    j, s, i = r.jobs, r.split_segments, r.isrs
+    n = len(j["start"]) + len(s["start"]) + len(i["start"])
+    if not n:
+        return trace_size(r)
+    names = _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])
+    us = len(str(_largest(j["finish"], s["end"], i["finish"]) // 1000)) + 4  # digits, point, decimals
+    tid = len(str(sum(getattr(c, "cores", 1) + 1 for c in r.model.cpus)))
+    index = len(str(_largest(j["job"], s["index"], i["seq"])))
+    event = (
+        len(',{"ph":"X","pid":1,"tid":,"name":,"ts":,"dur":,"args":{"job":}}') + 8 + tid + max(map(len, names), default=0) + 2 * us + index
+    )
+    # the bus frames and the deadline misses, as trace_size counts them, without the slices
+    rest = trace_size(r, rows=False)
+    return rest + n * event
+
+
+def trace_size(r: Result, window: Window = None, rows: bool = True) -> int:
     """An estimate of the bytes of ``trace.json`` (slightly above the real size: the numbers of
     a table are counted with the digits of its largest), without encoding it."""
-    seg, frames, missed, when = _selection(r, window)
-    s, f, j = r.segments, r.bus_frames, r.jobs
+    seg, frames, missed, when = _selection(r, window, rows)
+    s, f, j = r.segments if rows else None, r.bus_frames, r.jobs
     total = 200 + 80 * (len(r.task_names) + len(r.model.interrupts) + sum(len(p) for p in r.bus_ports))  # metadata
-    n = _count(s, seg)
+    n = _count(s, seg) if s is not None else 0
     if n:
+        assert s is not None
         start, end, owner, kind, index = _take(s, seg, slice(None), "start", "end", "owner", "kind", "index")
         names = [len(x) for x in _json_names(r.task_names) + _json_names([q.name for q in r.model.interrupts])]
         total += _name_bytes(names, owner + (kind != 0) * len(r.task_names) if r.model.interrupts else owner)
