@@ -249,7 +249,7 @@ def _check_execution_time(ctx: Context, p: Path_, t: Task) -> None:
         if et.min > hi:
             bad(p + ("execution_time", "min"), "min exceeds max")
     elif isinstance(et, ExecEmpirical):
-        over = [j for j, s in enumerate(et.samples) if s > t.wcet]
+        over = [j for j, s in enumerate(et.samples) if s > t.wcet] if max(et.samples) > t.wcet else []
         if over:
             more = f" (and {len(over) - 1:,} more)" if len(over) > 1 else ""
             bad(p + ("execution_time", "samples"), f"item {over[0]} exceeds the task's wcet{more}")

@@ -132,6 +132,9 @@ def _duration_samples(v: object, info: ValidationInfo) -> tuple[int, ...]:
         raise ValueError("expected a list of durations, or {file: ..., unit: ...}")
     if not v:
         raise ValueError("expected at least one sample")
+    kinds = set(map(type, v))
+    if len(kinds) == 1 and kinds <= {str, int, float}:
+        return _same_type_samples(v)
     seen: dict[tuple[type, object], int] = {}
     out = []
     for i, x in enumerate(v):
@@ -148,6 +151,22 @@ def _duration_samples(v: object, info: ValidationInfo) -> tuple[int, ...]:
                 seen[key] = ns
         out.append(ns)
     return tuple(out)
+
+
+def _same_type_samples(v: list[Any] | tuple[Any, ...]) -> tuple[int, ...]:
+    """``_duration_samples`` of a list whose items are all of one type (strings, integers or
+    floats): each distinct literal converted once, then the list mapped through them; the
+    first item that fails is the one reported, as in the item-by-item loop."""
+    ns_of: dict[Any, int] = {}
+    for x in dict.fromkeys(v):
+        try:
+            ns = duration_ns(x)
+        except ValueError as exc:
+            raise ValueError(f"item {v.index(x)}: {exc}") from None
+        if ns <= 0:
+            raise ValueError(f"item {v.index(x)}: must be positive")
+        ns_of[x] = ns
+    return tuple(map(ns_of.__getitem__, v))
 
 
 #: positive durations: a list, or a text file of numbers ``{file: times.csv, unit: us}``
