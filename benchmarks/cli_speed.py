@@ -14,8 +14,7 @@ done). Its start-up is subtracted: the same command on the same file with ``--se
 (no plots), which loads the model, checks and replaces the output folder and prints the tables,
 but simulates and writes next to nothing. Every figure is the best of ``--repeat`` rounds, the
 measurements of a round taken one after the other; in wall time, and in CPU time of this process
-(``time.process_time``: every thread of it, so the thread that writes trace.json beside the
-other outputs counts in full; less disturbed by other processes on a shared machine).
+(``time.process_time``: less disturbed by other processes on a shared machine).
 """
 
 from __future__ import annotations

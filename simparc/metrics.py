@@ -96,7 +96,9 @@ def _task_figures(r: RunTables) -> list[dict[str, Any]]:
     jobs = r.jobs
     task, release, start, finish, flags = (jobs[c] for c in ("task", "release", "start", "finish", "flags"))
     n = task.size
-    if n <= _SLICE or len(r.model.tasks) * n > _GROUPED:
+    if n <= _SLICE:
+        return _few_rows_task_figures(len(r.model.tasks), task, release, start, finish, flags)
+    if len(r.model.tasks) * n > _GROUPED:
         return _grouped_task_figures(len(r.model.tasks), task, release, start, finish, flags)
     parts = [slice(a, min(a + _SLICE, n)) for a in range(0, n, _SLICE)]
     for i in range(len(r.model.tasks)):
@@ -146,29 +148,71 @@ def _rows_of(key: np.ndarray, groups: int) -> Any:
     return lambda i: order[bounds[i] : bounds[i + 1]]
 
 
-#: above this many (tasks x job rows), or at most ``_SLICE`` rows, the rows are grouped by task
-#: once instead of a pass per task
+#: above this many (tasks x job rows), the rows are grouped by task once instead of a pass per task
 _GROUPED = 50_000_000
+
+
+#: up to this many tasks, ``_few_rows_task_figures`` picks each task's rows by a mask
+_MASKED = 8
+
+
+def _few_rows_task_figures(
+    tasks: int, task: np.ndarray, release: np.ndarray, start: np.ndarray, finish: np.ndarray, flags: np.ndarray
+) -> list[dict[str, Any]]:
+    """``_task_figures`` for at most ``_SLICE`` rows: the response times and start latencies of
+    all rows computed at once, then each task's picked by a mask (up to ``_MASKED`` tasks) or by
+    one stable sort of the task column (a radix sort on 16 bits below 2^15 tasks); the flags
+    counted per task over the rows that have any. The order of a task's sample changes none of
+    its figures (see ``stats``)."""
+    done = finished(finish, flags)
+    started = start >= 0
+    resp_all, lat_all = finish - release, start - release
+    if tasks <= _MASKED:
+        mine = [task == i for i in range(tasks)]
+        responses = [resp_all[done & m] for m in mine]
+        latencies = [lat_all[started & m] for m in mine]
+    else:
+
+        def by_task(values: np.ndarray, rows: np.ndarray) -> list[np.ndarray]:
+            key = task[rows]
+            order = np.argsort(key.astype(np.int16) if tasks < 2**15 else key, kind="stable")
+            bounds = np.concatenate(([0], np.cumsum(np.bincount(key, minlength=tasks)))).tolist()
+            grouped = values[rows][order]
+            return [grouped[bounds[i] : bounds[i + 1]] for i in range(tasks)]
+
+        responses, latencies = by_task(resp_all, done), by_task(lat_all, started)
+    bits = JOB_MISSED | JOB_ABORTED | JOB_UNFINISHED
+    flagged = np.flatnonzero(flags & bits)
+    fl, ft = flags[flagged], task[flagged]
+    per_flag = {b: np.bincount(ft[(fl & b) != 0], minlength=tasks).tolist() for b in (JOB_MISSED, JOB_ABORTED, JOB_UNFINISHED)}
+    out: list[dict[str, Any]] = []
+    for i in range(tasks):
+        resp = responses[i]
+        out.append(
+            {
+                "completed": int(resp.size),
+                "response_time": stats(resp),
+                "response_jitter": (int(resp.max() - resp.min()) / 1e9) if resp.size else None,
+                "start_latency": stats(latencies[i], p99=False),
+                "deadline_misses": per_flag[JOB_MISSED][i],
+                "unfinished": per_flag[JOB_UNFINISHED][i],
+                "aborted": per_flag[JOB_ABORTED][i],
+            }
+        )
+    return out
 
 
 def _grouped_task_figures(
     tasks: int, task: np.ndarray, release: np.ndarray, start: np.ndarray, finish: np.ndarray, flags: np.ndarray
 ) -> list[dict[str, Any]]:
-    """``_task_figures`` for many tasks, or few rows: the rows grouped by task with one stable
-    sort (a radix sort on 16 bits below 2^15 tasks; the same figures, a temporary of one index
-    per row), each task's columns then read as one slice."""
-    key = task.astype(np.int16) if tasks < 2**15 else task
-    order = np.argsort(key, kind="stable")
-    bounds = np.searchsorted(key[order], np.arange(tasks + 1))
-    # a few rows: each column gathered once in task order; many: each task's rows gathered
-    grouped = [c[order] for c in (release, start, finish, flags)] if task.size <= _SLICE else None
+    """``_task_figures`` for many tasks: the rows grouped by task with one stable sort (the
+    same figures; a temporary of one index per row)."""
+    order = np.argsort(task, kind="stable")
+    bounds = np.searchsorted(task[order], np.arange(tasks + 1))
     out: list[dict[str, Any]] = []
     for i in range(tasks):
-        if grouped is not None:
-            rel, st, fin, fl = (c[bounds[i] : bounds[i + 1]] for c in grouped)
-        else:
-            idx = order[bounds[i] : bounds[i + 1]]
-            rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
+        idx = order[bounds[i] : bounds[i + 1]]
+        rel, st, fin, fl = release[idx], start[idx], finish[idx], flags[idx]
         done = finished(fin, fl)
         resp = fin[done] - rel[done]
         lat = st[st >= 0] - rel[st >= 0]

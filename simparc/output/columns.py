@@ -108,6 +108,11 @@ _US_DECIMALS = _u32(
 )
 
 
+#: the decimals repr needs for three decimals of microseconds (index: the three as a number)
+_US_NEED = np.array([len(f"{v:03d}".rstrip("0")) or 1 for v in range(1000)], dtype=np.uint8)
+_US_NEED.flags.writeable = False
+
+
 def _store(out: np.ndarray, words: np.ndarray, first: bool = False) -> None:
     """Write the last (``first``: the first) ``out.shape[1]`` bytes of each ``uint32`` of
     ``words`` into the rows of ``out`` (at most 4 bytes each, contiguous), one item per row."""
@@ -284,7 +289,7 @@ class _Micros(Field):
         self.whole = whole = a // 1000
         self.frac = frac = a - whole * 1000
         # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1
-        self.fw = 3 if (frac % 10).any() else 2 if (frac % 100).any() else 1
+        self.fw = int(np.take(_US_NEED, frac).max())
         self.w, self.shortest = _ndigits(hi // 1000), _ndigits(lo // 1000)
         self.width = self.w + 1 + self.fw
         if self.odd is not None:

@@ -5,7 +5,6 @@ failed or interrupted write never leaves a half-written folder behind."""
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -15,7 +14,7 @@ import numpy as np
 from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
 from .columns import chunks, float_field, int_field, name_field, ns_field, slices, write_records
-from .folder import _hold_signals, _release_signals, atomic_folder
+from .folder import atomic_folder
 from .trace import write_chrome_trace
 
 __all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "not_recorded", "write_jobs_csv", "write_messages_csv", "write_run"]
@@ -126,68 +125,6 @@ def not_recorded(r: Result) -> dict[str, str]:
     return out
 
 
-class _Worker:
-    """``fn(*args, cancel=event, **kwargs)`` run in a thread of its own (numpy's loops and the
-    file writes release the GIL, so two writers share the two halves of a machine). ``finish``
-    waits for it and raises what it raised; ``stop`` asks it to stop at its next chunk and waits
-    (Ctrl-C and SIGTERM held meanwhile), so nothing writes into the folder once it is left."""
-
-    def __init__(self, fn: Callable[..., Any], *args: Any, **kwargs: Any):
-        self.cancel = threading.Event()
-        self.error: BaseException | None = None
-
-        def run() -> None:
-            try:
-                fn(*args, cancel=self.cancel, **kwargs)
-            except BaseException as exc:  # handed to the caller by finish()
-                self.error = exc
-
-        self.thread = threading.Thread(target=run, name="simparc-writer", daemon=True)
-        self.thread.start()
-
-    def finish(self) -> None:
-        """Wait for the worker; raise its error, if any. Interrupted, it is stopped first."""
-        try:
-            self.thread.join()
-        except BaseException:
-            self.stop()
-            raise
-        if self.error is not None:
-            raise self.error
-
-    def stop(self) -> None:
-        """Ask the worker to stop, and wait for it (its error, if any, is dropped)."""
-        self.cancel.set()
-        mask = _hold_signals()
-        try:
-            self.thread.join()
-        finally:
-            _release_signals(mask)
-
-
-def _write_rest(
-    r: Result, tmp: Path, skip: dict[str, str], plots: bool, window: tuple[int, int] | None, extra: Callable[[Path], Any] | None
-) -> None:
-    """Every output of ``write_run`` but the trace, into ``tmp``."""
-    (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
-    if "jobs.csv" not in skip:
-        write_jobs_csv(r, tmp / "jobs.csv")
-    write_messages_csv(r, tmp / "messages.csv")
-    if r.timeseries is not None:
-        write_timeseries_csv(r.timeseries, tmp / "timeseries.csv")
-    if plots:
-        from .plots import gantt, plant_figures
-
-        if "gantt.png" not in skip:
-            gantt(r, tmp / "gantt.png", window)
-        plant_figures(r, tmp)
-        from .signals import signals_figure
-
-        signals_figure(r, tmp)
-    if extra is not None:
-        extra(tmp)
-
-
 def write_run(
     r: Result,
     out: Path,
@@ -204,16 +141,24 @@ def write_run(
     """
     skip = not_recorded(r)
     with atomic_folder(out, "run", force, inputs) as tmp:
-        trace = None
+        (tmp / "summary.json").write_text(summary_json(r), encoding="utf-8")
+        if "jobs.csv" not in skip:
+            write_jobs_csv(r, tmp / "jobs.csv")
+        write_messages_csv(r, tmp / "messages.csv")
         if "trace.json" not in skip:
-            trace = _Worker(write_chrome_trace, r, tmp / "trace.json", window=window)
-        try:
-            _write_rest(r, tmp, skip, plots, window, extra)
-        except BaseException:
-            if trace is not None:
-                trace.stop()
-            raise
-        if trace is not None:
-            trace.finish()
+            write_chrome_trace(r, tmp / "trace.json", window=window)
+        if r.timeseries is not None:
+            write_timeseries_csv(r.timeseries, tmp / "timeseries.csv")
+        if plots:
+            from .plots import gantt, plant_figures
+
+            if "gantt.png" not in skip:
+                gantt(r, tmp / "gantt.png", window)
+            plant_figures(r, tmp)
+            from .signals import signals_figure
+
+            signals_figure(r, tmp)
+        if extra is not None:
+            extra(tmp)
         names = sorted(p.name for p in tmp.iterdir() if not p.name.startswith("."))
     return [out / n for n in names]

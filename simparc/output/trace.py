@@ -11,7 +11,6 @@ written unless a window narrows it (the events overlapping it) or ``max_events``
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from ..kernel.record import JOB_MISSED
 from ..result import Result
 from .columns import Part, int_field, name_field, records, slices, us_field, write_records
 
-__all__ = ["TRACE_WARN_BYTES", "Cancelled", "chrome_trace", "trace_chunks", "trace_size", "trace_size_bound", "write_chrome_trace"]
+__all__ = ["TRACE_WARN_BYTES", "chrome_trace", "trace_chunks", "trace_size", "trace_size_bound", "write_chrome_trace"]
 
 #: a trace estimated larger than this is worth a warning before it is written
 TRACE_WARN_BYTES = 1_000_000_000
@@ -56,6 +55,7 @@ class _Tracks:
             self.isr[i] = tid
             self.meta.append({"ph": "M", "pid": 1, "tid": tid, "name": "thread_name", "args": {"name": f"{c.name} ISRs"}})
             tid += 1
+        self.flat = self.task.ravel()
         self.port = np.full((max(len(r.bus_ports), 1), max((len(p) for p in r.bus_ports), default=1)), -1, dtype=np.int64)
         tid = 0
         for b, ports in enumerate(r.bus_ports):
@@ -64,6 +64,12 @@ class _Tracks:
                 label = m.buses[b].name if len(ports) == 1 else f"{m.buses[b].name} {name}"
                 self.meta.append({"ph": "M", "pid": 2, "tid": tid, "name": "thread_name", "args": {"name": label}})
                 tid += 1
+
+    def task_tid(self, cpu: np.ndarray, core: np.ndarray) -> np.ndarray:
+        """The task tracks' thread ids of (cpu, core) pairs (one lookup in the flattened table)."""
+        if self.flat.size == 1:  # one cpu, one core: every slice on track 0's tid
+            return np.take(self.flat, np.zeros(len(cpu), dtype=np.intp))
+        return np.take(self.flat, cpu * self.task.shape[1] + core)
 
 
 def _json_names(names: list[str]) -> list[str]:
@@ -119,11 +125,11 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
         kind, owner, cpu, core, start, end, index = _take(s, seg, part, "kind", "owner", "cpu", "core", "start", "end", "index")
         isr = kind != 0
         if isr.any():
-            tid = np.where(isr, tracks.isr[cpu], tracks.task[cpu, np.where(isr, 0, core)])
+            tid = np.where(isr, tracks.isr[cpu], tracks.task_tid(cpu, np.where(isr, 0, core)))
             name = name_field(owners, owner + isr * len(tasks))
             key: bytes | np.ndarray = name_field([',"args":{"job":', ',"args":{"n":'], isr)
         else:
-            tid, name, key = tracks.task[cpu, core], name_field(tasks, owner), b',"args":{"job":'
+            tid, name, key = tracks.task_tid(cpu, core), name_field(tasks, owner), b',"args":{"job":'
         yield (
             [
                 b',{"ph":"X","pid":1,"tid":',
@@ -192,20 +198,10 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
         yield piece if isinstance(piece, bytes) else bytes(records(piece))
 
 
-class Cancelled(Exception):
-    """A write stopped on request (``write_chrome_trace``'s ``cancel``) before it was complete."""
-
-
-def write_chrome_trace(
-    r: Result, path: Path, max_events: int | None = None, window: Window = None, cancel: threading.Event | None = None
-) -> None:
-    """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time;
-    once ``cancel`` is set, the next chunk raises ``Cancelled`` instead (the file is then
-    incomplete: the caller discards it)."""
+def write_chrome_trace(r: Result, path: Path, max_events: int | None = None, window: Window = None) -> None:
+    """Write the trace document to ``path`` (see ``trace_chunks``), a chunk of events at a time."""
     with open(path, "wb") as f:
         for piece in _pieces(r, max_events, window):
-            if cancel is not None and cancel.is_set():
-                raise Cancelled(f"{path.name}: stopped before it was complete")
             if isinstance(piece, bytes):
                 f.write(piece)
             else:
@@ -256,7 +252,8 @@ def trace_size_bound(r: Result) -> int:
 
 def trace_size(r: Result, window: Window = None, rows: bool = True) -> int:
     """An estimate of the bytes of ``trace.json`` (slightly above the real size: the numbers of
-    a table are counted with the digits of its largest), without encoding it."""
+    a table are counted with the digits of its largest), without encoding it; ``rows`` false:
+    without the execution slices."""
     seg, frames, missed, when = _selection(r, window, rows)
     s, f, j = r.segments if rows else None, r.bus_frames, r.jobs
     total = 200 + 80 * (len(r.task_names) + len(r.model.interrupts) + sum(len(p) for p in r.bus_ports))  # metadata
