@@ -7,8 +7,10 @@ The plain loop is what one would write by hand: the same plant code (its fused R
 model has one, else RK4 on ``derivatives``), the thrusters' first-order lag solved exactly as the
 simulator solves it, the same task code at the same rates and offsets, the same step (the file's
 ``integrator.step``), the altitude computed at every record instant; commands take effect at the
-next step (no splitting at I/O instants, no answer latencies, no CPU). ``--quick`` runs a 60 s
-mission (for CI) and prints the same lines."""
+next step (no splitting at I/O instants, no answer latencies, no CPU). Both are timed warm: a 1 s
+mission is simulated first, so that the modules a run imports on first use (scipy's special
+functions for a normal execution time) are not counted, as the plain loop's set-up is not.
+``--quick`` runs a 60 s mission (for CI) and prints the same lines."""
 
 from __future__ import annotations
 
@@ -103,6 +105,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="best of N runs of each (default 1)")
     args = ap.parse_args()
     m = simparc.load(args.file, ["duration=60 s"] if args.quick else [])
+    simparc.simulate(simparc.load(args.file, ["duration=1 s"]))  # warm: first-use imports done
     sim_wall = loop_wall = math.inf
     for _ in range(max(1, args.repeat)):
         t = time.perf_counter()

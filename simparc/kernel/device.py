@@ -66,6 +66,9 @@ class SensorRT:
         self.irq = irq
         self.latest: Any = None
         self.samples = 0
+        self._sample = model.sample
+        self._rec = kernel.rec_samples
+        self._end = kernel.end
 
     def start(self) -> None:
         """Schedule the first free-running sample (if the sensor has a period)."""
@@ -84,14 +87,18 @@ class SensorRT:
 
     def request(self, now: int) -> None:
         """Take a measurement now (a period tick, or a task writing to the sensor)."""
-        if now >= self.kernel.end:
+        if now >= self._end:
             return
-        value, latency = self.model.sample(now)
+        value, latency = self._sample(now)
         if latency:
             ev = Timeout(self.env, latency, (value, now))
             ev.callbacks.append(self._answer)
-        else:
-            self._ready(value, now, now)
+        else:  # ready at once (``_ready``, inline)
+            self.latest = value
+            self.samples += 1
+            self._rec(self.index, now, now)
+            if self.irq is not None:
+                self.irq.fire(now)
 
     def _answer(self, ev: Timeout) -> None:
         value, sampled = ev.value
@@ -122,6 +129,8 @@ class ActuatorRT:
         self.model = model
         self.delay = delay
         self.commands = 0
+        self._apply_model = model.apply
+        self._rec = kernel.rec_actuations
 
     def command(self, now: int, value: Any) -> None:
         """A task writes ``value``; it is applied after the delay."""
@@ -138,8 +147,8 @@ class ActuatorRT:
         self.kernel.flush()
 
     def _applied(self, value: Any, commanded: int, now: int) -> None:
-        self.model.apply(now, value)
-        self.kernel.rec_actuations(self.index, commanded, now)
+        self._apply_model(now, value)
+        self._rec(self.index, commanded, now)
 
     def request(self, now: int) -> None:  # a write to an actuator is a command
         self.command(now, None)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 from simpy.events import Timeout
@@ -29,7 +30,7 @@ from ..config import Architecture, PlantSpec
 from ..errors import PlantError
 from ..plant_contracts import PlantHost, PlantModel
 
-__all__ = ["CLOSING_SPEED", "DeviceActuator", "DeviceSensor", "PlantActuator", "PlantRT", "build_plant_rt"]
+__all__ = ["CLOSING_SPEED", "DeviceActuator", "DeviceSensor", "PlantActuator", "PlantRT", "PlantSensor", "build_plant_rt"]
 
 #: an upper bound on how fast the plant's clearance can shrink (m/s), for collision checks
 CLOSING_SPEED = 20.0
@@ -167,14 +168,30 @@ class PlantRT:
         act0 = self.act  # replaced below, never changed in place before
         try:
             fused = self._fused_steps
+            tau = self._one_tau
             if fused is not None and self._rk4_step is not None and t1 > t0:
-                # what ``_integrate`` does with the model's fused steps, inline
-                steps = max(1, math.ceil((t1 - t0) / self.h - 1e-9))
-                dt = (t1 - t0) / steps
+                # what ``_integrate`` and ``_inputs_at`` do, inline: the model's fused steps and,
+                # when every input has the one lag ``tau``, one exponential per decay
+                span = t1 - t0
+                steps = math.ceil(span / self.h - 1e-9)
+                if steps < 1:
+                    steps = 1
+                dt = span / steps
                 self.integration_steps += steps
-                y1 = fused(y0, dt, steps, self.cmd, act0, self._decay(dt / 2) if self._has_lag else None)
+                cmd = self.cmd
+                if not self._has_lag:
+                    y1 = fused(y0, dt, steps, cmd, act0, None)
+                    act1 = list(cmd)
+                elif tau:
+                    y1 = fused(y0, dt, steps, cmd, act0, [math.exp(-(dt / 2) / tau)] * len(cmd))
+                    g = math.exp(-(t1 - t0) / tau)
+                    act1 = [c + (a - c) * g for c, a in zip(cmd, act0)]
+                else:
+                    y1 = fused(y0, dt, steps, cmd, act0, self._decay(dt / 2))
+                    act1 = self._inputs_at(act0, t0, t1)
             else:
                 y1 = self._integrate(y0, t0, t1, act0)
+                act1 = self._inputs_at(act0, t0, t1) if self._has_lag else list(self.cmd)
             total = sum(y1)
             if total - total != 0 and not self.allow_nonfinite:  # NaN or inf somewhere
                 bad = next(i for i, v in enumerate(y1) if not math.isfinite(v))
@@ -182,7 +199,7 @@ class PlantRT:
                     t_ns,
                     f"the state {self.model.STATE[bad]} became {y1[bad]!r} (set allow_nonfinite: true to let non-finite values through)",
                 )
-            if self.clearance is not None and self.collided_at is None and t1 >= self._next_check:
+            if t1 >= self._next_check and self.clearance is not None and self.collided_at is None:
                 c = self.clearance(y1)
                 self.min_clearance = min(self.min_clearance, c)
                 # the clearance cannot shrink faster than CLOSING_SPEED: no check is needed before
@@ -196,7 +213,7 @@ class PlantRT:
         except Exception as exc:  # the model's code: anything
             raise self._fail(t_ns, f"the model raised {type(exc).__name__}: {exc}") from None
         self.s = y1
-        self.act = self._inputs_at(act0, t0, t1) if self._has_lag else list(self.cmd)
+        self.act = act1
         self.t = t_ns
 
     def _fail(self, t_ns: int, message: str) -> PlantError:
@@ -233,6 +250,10 @@ class PlantRT:
     def sample(self, device: str, t_ns: int) -> tuple[Any, int]:
         """Device ``device`` measures the plant at ``t_ns``: (value, answer latency in ns)."""
         fn, rng = self.sensors[device]
+        return self._measure(device, fn, rng, t_ns)
+
+    def _measure(self, device: str, fn: Callable[..., tuple[Any, float]], rng: Any, t_ns: int) -> tuple[Any, int]:
+        """``sample``, given the device's sensor function and random stream."""
         self.advance(t_ns)
         try:
             value, latency = fn(t_ns / 1e9, self.s, rng)
@@ -291,6 +312,18 @@ class DeviceSensor:
 
     def sample(self, t_ns: int) -> tuple[Any, int]:
         return self.host.sample(self.name, t_ns)
+
+
+class PlantSensor:
+    """A kernel ``SensorModel`` for a device that measures an in-process ``PlantRT``: what
+    ``DeviceSensor`` does through ``PlantRT.sample``, its sensor function found once."""
+
+    __slots__ = ("sample",)
+
+    def __init__(self, plant: PlantRT, name: str):
+        fn, rng = plant.sensors[name]
+        #: ``sample(t_ns) -> (value, latency_ns)``
+        self.sample = partial(plant._measure, name, fn, rng)
 
 
 class DeviceActuator:

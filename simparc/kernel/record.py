@@ -30,6 +30,10 @@ MSG_OVERFLOW = 2
 
 _N = TypeVar("_N", int, np.ndarray)
 
+#: a kept table's columns grow by their size, within these bounds (rows)
+_GROW_MIN = 1024
+_GROW_MAX = 1 << 17
+
 
 def finished(finish: _N, flags: _N) -> _N:
     """Whether a job row is a finished job: it has a finish time and was not aborted (the jobs
@@ -46,7 +50,7 @@ class Table:
     (kept tables), or through ``fold(rows)`` (a table whose rows only feed running totals), so
     the buffer never holds more than one chunk of the run."""
 
-    __slots__ = ("_cols", "_fold", "_moved", "_width", "buf", "columns", "pack", "write")
+    __slots__ = ("_cap", "_cols", "_fold", "_moved", "_width", "buf", "columns", "pack", "write")
 
     def __init__(self, *columns: str, fold: Callable[[np.ndarray], None] | None = None):
         """``fold``: rows are not kept but handed, as a ``(rows, fields)`` int64 matrix valid
@@ -59,6 +63,7 @@ class Table:
         self._width = rec.size
         self._fold = fold
         self._cols: list[np.ndarray] = [np.empty(0, dtype=np.int64) for _ in columns]
+        self._cap = 0  # rows the columns can hold (they hold ``_moved``; trimmed when handed over)
         self._moved = 0  # rows moved out of the buffer (kept or folded)
 
     @property
@@ -85,10 +90,18 @@ class Table:
             self._fold(rows)
         else:
             at = self._moved
+            need = at + n
+            if need > self._cap:
+                # grown in place (a large array is remapped, not copied: no transient double),
+                # doubled up to 2^17 rows, then by 2^17 rows (1 MB a column), so that a run's
+                # chunks cost a few reallocations, not one each; the spare rows are trimmed
+                # when the columns are handed over
+                cap = max(need, self._cap + min(self._cap, _GROW_MAX), _GROW_MIN)
+                for col in self._cols:
+                    col.resize(cap, refcheck=False)
+                self._cap = cap
             for i, col in enumerate(self._cols):
-                # in place: a large array is remapped, not copied (no transient double)
-                col.resize(at + n, refcheck=False)
-                col[at:] = rows[:, i]
+                col[at:need] = rows[:, i]
         del rows
         self._moved += n
         buf.clear()
@@ -110,10 +123,15 @@ class Table:
         ``release`` the table hands its columns over and forgets them (no copy), else it keeps
         them and returns copies."""
         self.compact()
+        moved = self._moved if self._fold is None else 0  # a folded table kept no rows
         if release:
+            if self._cap != moved:
+                for col in self._cols:
+                    col.resize(moved, refcheck=False)
             out = dict(zip(self.columns, self._cols))
             self._cols = [np.empty(0, dtype=np.int64) for _ in self.columns]
+            self._cap = 0
             self._moved = 0
         else:
-            out = {c: v.copy() for c, v in zip(self.columns, self._cols)}
+            out = {c: v[:moved].copy() for c, v in zip(self.columns, self._cols)}
         return out

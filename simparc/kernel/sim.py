@@ -149,17 +149,20 @@ class Simulator:
         bus_by = {b.name: b for b in self.buses}
         self.plant: PlantHost | None = None
         if m.plant is not None:
-            from .plantrt import DeviceActuator, DeviceSensor, build_plant_rt
+            from .plantrt import DeviceActuator, DeviceSensor, PlantRT, PlantSensor, build_plant_rt
 
             factory = self._plant_factory or build_plant_rt
-            self.plant = factory(self.env, m, self.seed, self.end)
+            self.plant = host = factory(self.env, m, self.seed, self.end)
+            # an in-process plant is reached directly; any other host through its interface
+            local = type(host) is PlantRT
             sensors = dict(sensors)
             actuators = dict(actuators)
             for d in m.devices:
                 if d.sensor is not None and d.name not in sensors:
-                    sensors[d.name] = DeviceSensor(self.plant, d.name)
+                    sensors[d.name] = PlantSensor(host, d.name) if local and d.name in host.sensors else DeviceSensor(host, d.name)
                 if d.inputs and d.name not in actuators:
-                    actuators[d.name] = DeviceActuator(self.plant, d.name)
+                    direct = host.actuators.get(d.name) if local else None
+                    actuators[d.name] = direct if direct is not None else DeviceActuator(host, d.name)
         self.devices: list[SensorRT | ActuatorRT] = []
         for i, d in enumerate(m.devices):
             if d.kind == "sensor":
@@ -270,6 +273,9 @@ class Simulator:
         after each."""
         from ..result import Result
 
+        # the model's objects leave the collections before the first releases are made, not
+        # only for the run's loop (a full collection of them in between costs up to seconds)
+        gc.freeze()
         for t in self.tasks:
             t.start()
         for q in self.irqs:
