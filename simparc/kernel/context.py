@@ -19,7 +19,7 @@ from typing import Any
 
 import simpy
 
-from .clock import event_queue, schedule_late
+from .clock import WakeCalendar, event_queue, schedule_late
 from .record import Table
 from .tally import JobTally, SliceTally
 
@@ -45,6 +45,8 @@ class KernelContext:
         self.dirty: list[Any] = []
         self._late_pending = False
         self._queue = event_queue(env)
+        #: the CPUs' wake-ups, outside SimPy's queue (``clock.WakeCalendar``)
+        self.wakes = WakeCalendar(env)
         self.record = record
         self.tables: list[Table] = []
         #: busy time of the slices not kept (record "jobs" and "none")
@@ -96,7 +98,8 @@ class KernelContext:
         if not self.dirty:
             return
         queue = self._queue
-        if not queue or queue[0][0] > self.env.now:
+        now = self.env.now
+        if (not queue or queue[0][0] > now) and not self.wakes.due(now):
             self._dispatch_all()
         elif not self._late_pending:
             self._late_pending = True

@@ -2,9 +2,11 @@
 
 Each CPU owns one pending wake-up at a time: the earliest of its running item's completion (or
 round-robin quantum end) and the next entry of its release calendar (the periodic tasks and timer
-interrupts mapped on it). Re-arming it earlier leaves the old event in SimPy's queue, tagged with
-a stale token, and it is ignored when it fires (invalidated, not waited out). Releases by other
-components (an ISR, a message, a predecessor's completion) arrive through ``add``.
+interrupts mapped on it). Wake-ups go to the run's ``clock.WakeCalendar`` (``kernel.wakes``),
+which calls ``wake`` in the order SimPy would have processed them as events. Re-arming it earlier
+leaves the old entry queued, tagged with a stale token, and it is ignored when it comes
+(invalidated, not waited out). Releases by other components (an ISR, a message, a predecessor's
+completion) arrive through ``add``.
 
 The scheduler is a plug-in (``simparc.policy.SCHEDULERS``); the uniprocessor ones share the keyed
 ready heap below and differ by their class attributes (``key``, ``preemptive``), round robin has
@@ -32,7 +34,7 @@ from heapq import heappop, heappush, heapreplace
 from typing import TYPE_CHECKING, Any
 
 from ..policy import SCHEDULERS
-from .clock import Wake, event_queue, make_push, new_wake, run_ahead, run_fused
+from .clock import event_queue
 from .record import JOB_SPLIT
 
 if TYPE_CHECKING:
@@ -83,11 +85,13 @@ class CpuRT:
         self._seg_write = kernel.segments.write
         self._seg_pack = kernel.segments.pack
         self._job_write = kernel.jobs.write
-        self._wake_cb = self._on_wake
-        self._spare: Wake | None = None
         self._job_pack = kernel.jobs.pack
         self._queue = event_queue(env)
-        self._push = make_push(env)
+        #: the run's calendar of CPU wake-ups (``clock.WakeCalendar``): it calls ``wake``
+        self._wakes = kernel.wakes
+        self._wtimes = kernel.wakes.times
+        self.fused = False
+        self.wake = self._wake
         #: a closed CPU (``use_plain``): its own fused loop, jobs as tuples (see ``_run_plain``)
         self.plain = False
         self._cur: tuple | None = None  # plain: the current job's entry (its fields 4-6 stale)
@@ -175,17 +179,12 @@ class CpuRT:
         self.wake_at = t
         if t < 0:
             return -1
-        queue = self._queue
-        if ahead and queue and t < queue[0][0]:
-            return t
-        ev = self._spare
-        if ev is None:
-            ev = new_wake()
-        else:
-            self._spare = None
-        ev.callbacks = [self._wake_cb]
-        ev.token = token
-        self._push(t, ev)
+        if ahead:
+            queue = self._queue
+            wtimes = self._wtimes
+            if queue and t < queue[0][0] and (not wtimes or t < wtimes[0]):
+                return t
+        self._wakes.push(t, self, token)
         return -1
 
     def dispatch(self) -> None:
@@ -196,9 +195,10 @@ class CpuRT:
         """Decide what runs at ``now``, then re-arm the wake-up.
 
         With ``ahead`` (only from this CPU's own wake-up handler), a wake-up earlier than every
-        event in SimPy's queue is not queued but returned for the handler to process at once
-        (``clock.run_ahead``): nothing else can happen before it, so this is exactly what the
-        next ``env.step()`` would do, without the round trip through the queue. Else -1.
+        event in SimPy's queue and every other wake-up is not queued but returned for the
+        handler to process at once (``clock.WakeCalendar`` runs it ahead): nothing else can
+        happen before it, so this is exactly what the next ``env.step()`` would do, without the
+        round trip through a queue. Else -1.
         """
         self.dirty = False
         pend = self.isr_pending
@@ -269,12 +269,6 @@ class CpuRT:
         self.current = cur
         return cur
 
-    def _on_wake(self, ev: Wake) -> None:
-        # SimPy is done with a processed event: it is kept to carry the next wake-up
-        self._spare = ev
-        if ev.token == self.token:  # else stale: re-armed since
-            run_ahead(self.env, self._wake)
-
     def _wake(self, now: int) -> int:
         """The wake-up at ``now``: completion, due releases, then the decision; the time of the
         next wake-up if it is to run at once (see ``_decide``), else -1."""
@@ -326,8 +320,9 @@ class CpuRT:
                     heappop(cal)
             self.dirty = was_dirty
         queue = self._queue
+        wtimes = self._wtimes
         dirty = kernel.dirty
-        if (queue and queue[0][0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
+        if (queue and queue[0][0] == now) or (wtimes and wtimes[0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
             # more happens at this instant, or other components wait for a decision
             if not self.dirty:
                 self.dirty = True
@@ -346,16 +341,12 @@ class CpuRT:
         only periodic tasks that no other component releases, with no code, inputs, outputs,
         LET or miss policy. Called by the simulator before the tasks start."""
         self.plain = True
-        self._wake_cb = self._on_wake_plain
-
-    def _on_wake_plain(self, ev: Wake) -> None:
-        self._spare = ev
-        if ev.token == self.token:
-            run_fused(self.env, self._run_plain)
+        self.fused = True
+        self.wake = self._run_plain
 
     def _run_plain(self, now: int) -> int:
         """The wake-ups of a plain CPU from ``now`` on, in one loop, while each is earlier than
-        every queued event; the time of the last one processed.
+        every queued event and every other CPU's wake-up; the time of the last one processed.
 
         The same decisions as ``_wake`` and ``_decide`` (completion, the calendar's releases
         due, then the choice), fused: a job is a tuple ``(key0, release, task index, job
@@ -367,6 +358,7 @@ class CpuRT:
         cal = self.calendar
         ready = self.ready
         queue = self._queue
+        wtimes = self._wtimes
         seg_write = self._seg_write
         seg_pack = self._seg_pack
         job_write = self._job_write
@@ -436,7 +428,7 @@ class CpuRT:
                 c0 = cal[0][0]
                 if t < 0 or c0 < t:
                     t = c0
-            if t >= 0 and queue and t < queue[0][0]:
+            if t >= 0 and queue and t < queue[0][0] and (not wtimes or t < wtimes[0]):
                 now = t
                 continue
             break
@@ -451,14 +443,7 @@ class CpuRT:
         self.token = token = self.token + 1
         self.wake_at = t
         if t >= 0:
-            ev = self._spare
-            if ev is None:
-                ev = new_wake()
-            else:
-                self._spare = None
-            ev.callbacks = [self._wake_cb]
-            ev.token = token
-            self._push(t, ev)
+            self._wakes.push(t, self, token)
         return now
 
     # ------------------------------------------------------------------ end of run

@@ -244,8 +244,9 @@ class MultiCoreRT(CpuRT):
                     heappop(cal)
             self.dirty = was_dirty
         queue = self._queue
+        wtimes = self._wtimes
         dirty = kernel.dirty
-        if (queue and queue[0][0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
+        if (queue and queue[0][0] == now) or (wtimes and wtimes[0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
             if not self.dirty:
                 self.dirty = True
                 dirty.append(self)

@@ -106,6 +106,8 @@ class Kernel(Protocol):
     rec_actuations: Callable[..., None]
     #: what the run keeps: "all", "jobs" (no execution slices) or "none" (no slices, no job rows)
     record: str
+    #: the CPUs' wake-ups (``clock.WakeCalendar``)
+    wakes: Any
 
     def table(self, *columns: str, kind: str = "rows") -> Table:
         """A new recording table (``kind``: "slices", "jobs", "per_job" or "rows")."""
