@@ -1,0 +1,387 @@
+"""The simulator: builds the runtime components of an ``Architecture`` from its wiring and runs
+them on SimPy.
+
+The components live each in its module: ``cpu.py`` / ``multicore.py`` (dispatchers),
+``task.py`` (``TaskRT``, ``Job``), ``interrupt.py`` (``IrqRT``, ``Isr``), ``message.py``
+(``MessageRT``, ``Mailbox``, ``Transmission``), ``bus.py``, ``device.py``, ``plantrt.py``; they
+share a ``context.KernelContext`` (clock, end, recorders, same-instant decisions), not the
+``Simulator``. Only ``clock.py`` touches SimPy's internals.
+
+Order of events at one instant (deterministic): every state change at time t (releases,
+completions, interrupts, deliveries, in the order they were scheduled) happens before any
+dispatch decision at t; the CPUs and bus ports that changed then decide, in the order they
+changed. Nothing is released, raised or sampled at or after ``duration``; a job that completes
+exactly at ``duration`` is finished.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import math
+from collections.abc import Callable, Iterator, Mapping
+from typing import TYPE_CHECKING, Any
+
+import simpy
+
+from ..config import Architecture, CodeLoader, model_loader, resolve_code
+from ..errors import PeerError, RunError, SimparcError
+from ..policy import SCHEDULERS
+from ..wiring import wiring
+from .bus import BusRT
+from .context import KernelContext
+from .cpu import CpuRT
+from .device import ActuatorModel, ActuatorRT, FixedLatencySensor, NullActuator, SensorModel, SensorRT
+from .exectime import scale
+from .interrupt import IrqRT, Isr
+from .message import Mailbox, MessageRT, Transmission
+from .multicore import MultiCoreRT
+from .record import NO_DEADLINE
+from .streams import stream
+from .tally import JobTally
+from .task import Job, TaskRT
+
+if TYPE_CHECKING:
+    from ..plant_contracts import PlantHost
+
+__all__ = [
+    "NO_DEADLINE",
+    "IrqRT",
+    "Isr",
+    "Job",
+    "Mailbox",
+    "MessageRT",
+    "Signals",
+    "SimulationError",
+    "Simulator",
+    "TaskRT",
+    "Transmission",
+    "flatten",
+    "instantiate",
+    "priority_ranks",
+]
+
+
+class SimulationError(SimparcError):
+    """The architecture cannot be simulated as given (remote code without a co-simulation,
+    task code whose constructor fails); nothing has run yet."""
+
+
+def priority_ranks(model: Architecture) -> dict[str, int]:
+    """Each task's fixed priority: explicit, or deadline monotonic (deadline, period, order)
+    (``simparc.wiring.TaskWiring.rank``)."""
+    return wiring(model).ranks
+
+
+class Simulator:
+    """One run of an architecture: ``Simulator(model).run() -> Result``."""
+
+    def __init__(
+        self,
+        model: Architecture,
+        seed: int | None = None,
+        sensors: Mapping[str, SensorModel] | None = None,
+        actuators: Mapping[str, ActuatorModel] | None = None,
+        end: int | None = None,
+        plant: Callable[[Any, Architecture, int, int], PlantHost] | None = None,
+        codes: Mapping[str, Callable[..., Any]] | None = None,
+        record: str = "all",
+    ):
+        """``plant`` builds the plant host (default: in-process, ``build_plant_rt``) from
+        (env, model, seed, end); ``codes`` replaces tasks' code by name (remote code);
+        ``record`` is what the run keeps: ``"all"``, ``"jobs"`` (no execution slices) or
+        ``"none"`` (no slices and no job rows: the summary's per-task figures are totalled
+        during the run; see ``context.KernelContext``)."""
+        self.model = model
+        self._plant_factory = plant
+        self._codes = dict(codes or {})
+        #: (reason, virtual time, kind) when the run stopped early: a co-simulation peer failed
+        #: (kind "peer"), the task code broke its contract ("task") or the plant failed ("plant")
+        self.incomplete: tuple[str, int, str] | None = None
+        self.seed = model.seed if seed is None else seed
+        self.env = simpy.Environment()
+        self.end = model.duration if end is None else end
+        self.chains = bool(model.chains)
+        #: what the components share (clock, end, recorders, same-instant decisions)
+        self.kernel = k = KernelContext(self.env, self.end, self.seed, self.chains, record)
+        self.record = record
+        self.slice_tally = k.slice_tally
+        # the recording tables, read by ``Result.from_simulator``
+        self.jobs = k.jobs
+        self.segments = k.segments
+        self.isrs = k.isrs
+        self.messages = k.messages
+        self.bus_frames = k.bus_frames
+        self.samples = k.samples
+        self.actuations = k.actuations
+        self.chain_log = k.chain_log
+        self._build(sensors or {}, actuators or {})
+        if record == "none":
+            k.job_tally = JobTally([t.rel_deadline for t in self.tasks])
+        self.job_tally = k.job_tally
+
+    # -------------------------------------------------------------- building
+
+    def _build(self, sensors: Mapping[str, SensorModel], actuators: Mapping[str, ActuatorModel]) -> None:
+        m = self.model
+        k = self.kernel
+        w = self.wiring = wiring(m)
+        self.cpus = [
+            MultiCoreRT(k, i, c.name, c.scheduler, c.context_switch, c.cores, c.migration)
+            if SCHEDULERS[c.scheduler].runtime == "global"
+            else CpuRT(k, i, c.name, c.scheduler, c.context_switch, c.quantum, c.interrupt_nesting)
+            for i, c in enumerate(m.cpus)
+        ]
+        cpu_by = {c.name: c for c in self.cpus}
+        speed = {c.name: c.speed for c in m.cpus}
+        ranks = w.ranks
+        self.tasks = [TaskRT(k, i, t, cpu_by[t.cpu], ranks[t.name], speed[t.cpu], m.allow_nonfinite) for i, t in enumerate(m.tasks)]
+        task_by = {t.name: t for t in self.tasks}
+        self.irqs = [
+            IrqRT(k, i, q.name, cpu_by[q.cpu], scale(q.handler, speed[q.cpu]), q.priority, q.period, q.offset)
+            for i, q in enumerate(m.interrupts)
+        ]
+        irq_by = {q.name: q for q in self.irqs}
+        for c in self.cpus:
+            c.irq_lines = self.irqs
+        cpu_names = [c.name for c in m.cpus]
+        self.buses = [BusRT(k, i, b, cpu_names) for i, b in enumerate(m.buses)]
+        bus_by = {b.name: b for b in self.buses}
+        self.plant: PlantHost | None = None
+        if m.plant is not None:
+            from .plantrt import DeviceActuator, DeviceSensor, PlantRT, PlantSensor, build_plant_rt
+
+            factory = self._plant_factory or build_plant_rt
+            self.plant = host = factory(self.env, m, self.seed, self.end)
+            # an in-process plant is reached directly; any other host through its interface
+            local = type(host) is PlantRT
+            sensors = dict(sensors)
+            actuators = dict(actuators)
+            for d in m.devices:
+                if d.sensor is not None and d.name not in sensors:
+                    sensors[d.name] = PlantSensor(host, d.name) if local and d.name in host.sensors else DeviceSensor(host, d.name)
+                if d.inputs and d.name not in actuators:
+                    direct = host.actuators.get(d.name) if local else None
+                    actuators[d.name] = direct if direct is not None else DeviceActuator(host, d.name)
+        self.devices: list[SensorRT | ActuatorRT] = []
+        for i, d in enumerate(m.devices):
+            if d.kind == "sensor":
+                model = sensors.get(d.name) or FixedLatencySensor(d.latency)
+                self.devices.append(SensorRT(k, i, d.name, model, d.period, d.offset, irq_by.get(d.irq) if d.irq else None))
+            else:
+                self.devices.append(ActuatorRT(k, i, d.name, actuators.get(d.name) or NullActuator(), d.delay, d.inputs))
+        dev_by = {d.name: d for d in self.devices}
+        self.msgs: list[MessageRT] = []
+        for x, xw in zip(m.messages, w.messages):
+            rt = MessageRT(
+                k,
+                xw.index,
+                x.name,
+                task_by[xw.sender],
+                task_by[xw.receiver],
+                bus_by[xw.bus] if xw.bus else None,
+                x.size,
+                xw.priority,
+                Mailbox(x.mailbox.kind, x.mailbox.capacity),
+            )
+            rt.latency = xw.latency
+            if xw.irq:
+                rt.irq = irq_by[xw.irq]
+            rt.triggers = [task_by[n] for n in xw.triggers]
+            if rt.bus is not None and rt.bus.model.loss:
+                rt.loss = rt.bus.model.loss
+                rt.rng = stream(self.seed, "loss", x.name)
+            self.msgs.append(rt)
+        msg_by = {x.name: x for x in self.msgs}
+        for q, qw in zip(self.irqs, w.interrupts):
+            q.activates.extend(task_by[n] for n in qw.activates)
+        loader = model_loader(m)
+        for t, tm, tw in zip(self.tasks, m.tasks, w.tasks):
+            if tm.name in self._codes:
+                t.code = self._codes[tm.name]
+            elif tm.code is not None:
+                if tm.code.startswith("zenoh://"):
+                    raise SimulationError(f"task {tm.name!r}: its code is remote ({tm.code}): run with --cosim zenoh")
+                try:
+                    t.code = instantiate(tm.code, tm.params, loader)
+                except Exception as exc:  # the user's constructor: anything
+                    raise SimulationError(f"task {tm.name!r}: {tm.code} could not be created: {type(exc).__name__}: {exc}") from None
+            t.followers = [task_by[n] for n in tw.followers]
+            t.in_msgs = [msg_by[n] for n in tw.in_messages]
+            t.out_msgs = [msg_by[n] for n in tw.out_messages]
+            t.in_devs = [dev_by[n] for n in tw.in_devices]  # type: ignore[misc]
+            t.out_devs = [dev_by[n] for n in tw.out_devices]
+            t.out_names = list(tw.outputs)
+            t.out_inputs = list(tw.output_inputs)
+        for ci, ch in enumerate(m.chains):
+            head = task_by[ch.tasks[0]]
+            head.chain_head = True
+            task_by[ch.tasks[-1]].chain_ends.append((ci, head.index))
+        if self.plant is not None:
+            self._probe_sensors: list[SensorRT] = [dev_by[n] for n in w.probe_sensors]  # type: ignore[misc]
+            self._probe_tasks = [task_by[n] for n in w.probe_tasks]
+            self._probe_signals = [(t, Signals(t.name)) for t in self._probe_tasks]
+            self.plant.probes.append(self._probe)
+        for t in self.tasks:
+            t.needs_read = t.code is not None or bool(t.in_msgs) or self.chains
+            t.has_outputs = bool(t.out_msgs or t.out_devs or t.followers or t.chain_ends)
+            t.after_done = t.special or t.has_outputs
+            t.read_at_start = t.needs_read and not t.let
+            if t.policy == "abort":
+                t.cpu.aborts = True
+            t.prepare()
+        self._plain_cpus()
+
+    def _plain_cpus(self) -> None:
+        """Put on their fused loop (``CpuRT.use_plain``) the CPUs that only their own calendar
+        gives work: no interrupt line, a keyed ready heap, and only periodic tasks that no other
+        component releases and that read, run and publish nothing (no code, inputs, outputs,
+        chains, LET or miss policy)."""
+        released = {id(t) for q in self.irqs for t in q.activates}
+        released |= {id(t) for x in self.msgs for t in x.triggers}
+        released |= {id(f) for t in self.tasks for f in t.followers}
+        busy = {id(q.cpu) for q in self.irqs}
+        tasks_of: dict[int, list[Any]] = {}
+        for t in self.tasks:
+            tasks_of.setdefault(id(t.cpu), []).append(t)
+        for c in self.cpus:
+            if type(c) is not CpuRT or c.policy.runtime != "heap" or c.policy.key not in ("priority", "deadline") or id(c) in busy:
+                continue
+            mine = tasks_of.get(id(c), [])
+            if all(
+                t.period is not None and id(t) not in released and not (t.special or t.after_done or t.needs_read or t.sampler.from_code)
+                for t in mine
+            ):
+                c.use_plain()
+
+    def _probe(self) -> dict[str, Any]:
+        """Signals recorded beside the plant state: sensor readings and task outputs."""
+        out: dict[str, Any] = {}
+        for d in self._probe_sensors:
+            v = d.latest
+            if v is None or isinstance(v, (int, float)):
+                out[d.name] = math.nan if v is None else float(v)
+        for t, signals in self._probe_signals:
+            if t.code is not None and isinstance(t.last_outputs, dict):
+                signals.flatten(t.last_outputs, out)
+        return out
+
+    # -------------------------------------------------------------- running
+
+    def run(self, progress: Callable[[float], None] | None = None, chunks: int = 100) -> Any:
+        """Simulate ``[0, duration)`` in ``chunks`` steps; ``progress(fraction)`` is called
+        after each."""
+        from ..result import Result
+
+        # the model's objects leave the collections before the first releases are made, not
+        # only for the run's loop (a full collection of them in between costs up to seconds)
+        gc.freeze()
+        for t in self.tasks:
+            t.start()
+        for q in self.irqs:
+            q.start()
+        for d in self.devices:
+            if isinstance(d, SensorRT):
+                d.start()
+        for c in self.cpus:
+            c.arm()
+        if self.plant is not None:
+            self.plant.start_recording()
+        env = self.env
+        stop = self.end + 1  # completions at exactly `end` are processed
+        # in chunks, the tables compacted after each one (their buffers stay small); the
+        # boundaries change nothing: nothing happens between two events, chunked or not
+        step = max(1, stop // chunks)
+        at = 0
+        try:
+            with _quiet_collector():
+                while at < stop:
+                    at = min(stop, at + step)
+                    env.run(until=at)
+                    if progress is not None:
+                        progress(at / stop)
+                    self.kernel.compact()
+        except (PeerError, RunError) as exc:
+            # what was simulated up to the failure is kept, and marked incomplete
+            self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
+            self.end = env.now
+        unfinished: list[Job] = []
+        for c in self.cpus:
+            unfinished.extend(c.close(self.end))
+        self.kernel.compact()  # the slices cut by the end, into their table or tally
+        return Result.from_simulator(self, unfinished)
+
+
+#: the cyclic collector's first threshold during a run (Python's default is 700)
+_GC_THRESHOLD0 = 50_000
+
+
+@contextlib.contextmanager
+def _quiet_collector() -> Iterator[None]:
+    """The cyclic garbage collector kept off the model's objects during a run: what exists when
+    the run starts (the validated model, the components: millions of objects for 20,000 tasks)
+    is frozen out of the collections, and the young generation is collected less often. Jobs and
+    events are freed by reference counting; the interpreter's settings are restored after."""
+    old = gc.get_threshold()
+    gc.freeze()
+    gc.set_threshold(max(old[0], _GC_THRESHOLD0), old[1], old[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+        gc.unfreeze()
+
+
+def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
+    """Numeric entries of a task's outputs as ``task.key`` / ``task.key[i]`` columns."""
+    for k, v in outputs.items():
+        if isinstance(v, bool):
+            out[f"{prefix}.{k}"] = float(v)
+        elif isinstance(v, (int, float)):
+            out[f"{prefix}.{k}"] = float(v)
+        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            for i, x in enumerate(v):
+                out[f"{prefix}.{k}[{i}]"] = float(x)
+
+
+class Signals:
+    """``flatten(prefix, outputs, out)`` for one task, its column names made once per key (and
+    per length of a list), not once per recorded row."""
+
+    __slots__ = ("_lists", "_names", "prefix")
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+        self._names: dict[str, str] = {}
+        self._lists: dict[tuple[str, int], tuple[str, ...]] = {}
+
+    def flatten(self, outputs: dict[str, Any], out: dict[str, Any]) -> None:
+        """What ``flatten(self.prefix, outputs, out)`` does."""
+        for k, v in outputs.items():
+            if isinstance(v, (int, float)):  # a bool is an int: float(True) is 1.0
+                name = self._names.get(k)
+                if name is None:
+                    name = self._names[k] = f"{self.prefix}.{k}"
+                out[name] = float(v)
+            elif isinstance(v, (list, tuple)) and v:
+                for x in v:
+                    if type(x) is not float and (isinstance(x, bool) or not isinstance(x, (int, float))):
+                        break
+                else:
+                    names = self._lists.get((k, len(v)))
+                    if names is None:
+                        names = self._lists[k, len(v)] = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(v)))
+                    for name, x in zip(names, v):
+                        out[name] = float(x)
+
+
+def instantiate(ref: str, params: Mapping[str, Any], loader: CodeLoader | None = None) -> Callable[..., Any]:
+    """Task code: a class (instantiated with ``params``; its ``step`` or the instance is called)
+    or a function ``f(t, inputs)``; ``loader`` imports it (``config.model_loader(model)``)."""
+    obj = resolve_code(ref) if loader is None else loader.resolve(ref)
+    if isinstance(obj, type):
+        inst = obj(**params)
+        return inst.step if hasattr(inst, "step") else inst
+    if params:
+        return lambda t, inputs: obj(t, inputs, **params)
+    return obj
