@@ -40,17 +40,27 @@ def best(fn, repeat: int) -> tuple[float, object]:
     return min(times), value
 
 
+def best_run(model: object, repeat: int) -> tuple[float, object]:
+    """The best CPU time of ``repeat`` runs of ``model``, each on a fresh ``Simulator`` (its
+    build not timed), and the last result."""
+    times, result = [], None
+    for _ in range(repeat):
+        sim = Simulator(model)  # type: ignore[arg-type]
+        t0 = time.process_time()
+        result = sim.run()
+        times.append(time.process_time() - t0)
+    return min(times), result
+
+
 def scale_row(
     folder: Path, name: str, cpus: int, tasks: int, messages: int, duration_ms: int, repeat: int
 ) -> tuple[float, float, float, int]:
     f = folder / f"{name}.yaml"
     f.write_text(generate(cpus, tasks, messages, duration_ms))
     t_load, m = best(lambda: simparc.load(f), repeat)
-    t_build, sim = best(lambda: Simulator(m), repeat)
-    t0 = time.process_time()
-    r = sim.run()  # type: ignore[union-attr]
-    t_run = time.process_time() - t0
-    return t_load, t_build, t_run, len(r.jobs["task"])
+    t_build, _ = best(lambda: Simulator(m), repeat)
+    t_run, r = best_run(m, repeat)
+    return t_load, t_build, t_run, len(r.jobs["task"])  # type: ignore[attr-defined]
 
 
 def main() -> None:
