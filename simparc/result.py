@@ -189,13 +189,28 @@ def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray)
         return out
 
     scratch = np.empty(n, dtype=np.int64)
-    order = _track_order(
-        lay_out("cpu", np.empty(n, dtype=np.int64)), lay_out("core", np.empty(n, dtype=np.int64)), lay_out("start", scratch)
-    )
+    cpus = [split["cpu"], jobs["cpu"], isr_part["cpu"]]
+    cores = [split["core"], jobs["core"], np.zeros(min(irq.size, 1), dtype=np.int64)]
+    if _one_track(cpus, cores):  # then np.lexsort's order by (cpu, core, start) is the order by start
+        order = np.argsort(lay_out("start", scratch), kind="stable")
+    else:
+        order = _track_order(
+            lay_out("cpu", np.empty(n, dtype=np.int64)), lay_out("core", np.empty(n, dtype=np.int64)), lay_out("start", scratch)
+        )
     seg = {}
     for c in split:
         seg[c] = np.take(lay_out(c, scratch), order) if n else scratch[:0].copy()
     return seg
+
+
+def _one_track(cpus: list[np.ndarray], cores: list[np.ndarray]) -> bool:
+    """Whether every value in the ``cpus`` columns is one cpu and every value in the ``cores``
+    columns one core (columns that hold the slices' values, and possibly more)."""
+    for columns in (cpus, cores):
+        values = {v for c in columns if c.size for v in (int(c.min()), int(c.max()))}
+        if len(values) > 1:
+            return False
+    return True
 
 
 def _track_order(cpu: np.ndarray, core: np.ndarray, start: np.ndarray) -> np.ndarray:
