@@ -80,6 +80,60 @@ class Job:
 class TaskRT:
     """Runtime of a task: releases jobs, feeds them their inputs, publishes their outputs."""
 
+    # its attributes in slots: 20,000 tasks as compact objects, not one 1.5 kB dict each (an
+    # instance dict of more than 30 keys is not shared); ``__dict__`` keeps any other attribute
+    __slots__ = (
+        "__dict__",
+        "_act_outs",
+        "_chains",
+        "_in_boxes",
+        "_in_reads",
+        "_jbuf",
+        "_jk",
+        "_outs",
+        "_rec_chain",
+        "_rec_job",
+        "_track",
+        "after_done",
+        "allow_nonfinite",
+        "chain_ends",
+        "chain_head",
+        "code",
+        "count",
+        "cpu",
+        "edf",
+        "env",
+        "followers",
+        "has_outputs",
+        "in_devs",
+        "in_msgs",
+        "index",
+        "jitter",
+        "jitter_rng",
+        "jitter_trace",
+        "kernel",
+        "last_outputs",
+        "let",
+        "live",
+        "model",
+        "name",
+        "needs_read",
+        "offset",
+        "out_devs",
+        "out_inputs",
+        "out_msgs",
+        "out_names",
+        "period",
+        "policy",
+        "rank",
+        "read_at_start",
+        "rel_deadline",
+        "rr",
+        "sampler",
+        "skipped",
+        "special",
+    )
+
     def __init__(self, kernel: Kernel, index: int, model: Task, cpu: CpuRT, rank: int, speed: float, allow_nonfinite: bool = False):
         self.kernel = kernel
         self.env = kernel.env
@@ -130,6 +184,8 @@ class TaskRT:
         self._in_boxes: list[tuple[str, Any]] = []
         self._in_reads: list[tuple[str, Callable[[], Any]]] = []
         self._outs: list[tuple[int, Any, int]] = []
+        self._act_outs: list[tuple[int, tuple[str, ...]]] = []
+        self._track = self._chains
 
     def prepare(self) -> None:
         """Derive the per-job plans of ``read`` and ``write`` from the task's wiring (called by
@@ -146,6 +202,11 @@ class TaskRT:
             else:
                 outs.append((_REQ, dev, -1))
         self._outs = outs
+        #: the outputs that command plant inputs: (index in ``sends``, the inputs)
+        self._act_outs = [(i, inputs) for i, inputs in enumerate(self.out_inputs) if inputs]
+        #: the chains' origins are followed only where something carries them on: a message
+        #: sent, a follower released or a chain ended by this task
+        self._track = self._chains and bool(self.out_msgs or self.followers or self.chain_ends)
 
     # -------------------------------------------------------------- activation
 
@@ -258,7 +319,7 @@ class TaskRT:
         code = self.code
         inputs: dict[str, Any] | None = {} if code is not None else None
         origins: dict[int, int] | None = None
-        if self._chains:
+        if self._track:
             origins = {self.index: now} if self.chain_head else {}
             up = job.origins
             if up:
@@ -310,22 +371,21 @@ class TaskRT:
             sends = route(outputs, names)  # the general case, and the errors
             if sends is None:
                 return None
-        for i, inputs in enumerate(self.out_inputs):
-            if inputs:
-                v = sends[i]
-                if v is None:
-                    continue
-                if (type(v) is tuple or type(v) is list) and len(v) == len(inputs):
-                    # a float per input, finite (their sum is): ``actuator_value``'s list
-                    for x in v:
-                        if type(x) is not float:
-                            break
-                    else:
-                        total = sum(v)
-                        if total - total == 0 or self.allow_nonfinite:
-                            sends[i] = list(v)
-                            continue
-                sends[i] = actuator_value(v, names[i], inputs, self.allow_nonfinite)
+        for i, inputs in self._act_outs:
+            v = sends[i]
+            if v is None:
+                continue
+            if (type(v) is tuple or type(v) is list) and len(v) == len(inputs):
+                # a float per input, finite (their sum is): ``actuator_value``'s list
+                for x in v:
+                    if type(x) is not float:
+                        break
+                else:
+                    total = sum(v)
+                    if total - total == 0 or self.allow_nonfinite:
+                        sends[i] = list(v)
+                        continue
+            sends[i] = actuator_value(v, names[i], inputs, self.allow_nonfinite)
         return sends
 
     def write(self, job: Job, now: int) -> None:
