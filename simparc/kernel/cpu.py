@@ -48,6 +48,56 @@ __all__ = ["CpuRT"]
 class CpuRT:
     """Runtime state of one CPU."""
 
+    # its attributes in slots: compact objects, not one 1.5 kB dict each (an instance dict of
+    # more than 30 keys is not shared); ``__dict__`` keeps any other (``MultiCoreRT``'s)
+    __slots__ = (
+        "__dict__",
+        "_cur",
+        "_job_pack",
+        "_job_write",
+        "_queue",
+        "_rem",
+        "_seg_pack",
+        "_seg_write",
+        "_split",
+        "_start",
+        "_wakes",
+        "_wtimes",
+        "aborts",
+        "calendar",
+        "cs",
+        "current",
+        "dirty",
+        "done_at",
+        "edf",
+        "env",
+        "fused",
+        "index",
+        "irq_lines",
+        "isr_order",
+        "isr_pending",
+        "isr_stack",
+        "kernel",
+        "last_job",
+        "name",
+        "nesting",
+        "plain",
+        "policy",
+        "preemptions",
+        "preemptive",
+        "q_left",
+        "quantum",
+        "ready",
+        "rr",
+        "running",
+        "scheduler",
+        "since",
+        "switches",
+        "token",
+        "wake",
+        "wake_at",
+    )
+
     def __init__(self, kernel: Kernel, index: int, name: str, scheduler: str, context_switch: int, quantum: int | None, nesting: bool):
         self.kernel = kernel
         self.env = env = kernel.env
