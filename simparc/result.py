@@ -197,9 +197,11 @@ def _segments(split: Columns, jobs: Columns, isrs: Columns, irq_cpu: np.ndarray)
         order = _track_order(
             lay_out("cpu", np.empty(n, dtype=np.int64)), lay_out("core", np.empty(n, dtype=np.int64)), lay_out("start", scratch)
         )
+    # the columns as rows of one block: one allocation (large enough for huge pages) for all
+    block = np.empty((len(split), n), dtype=np.int64)
     seg = {}
-    for c in split:
-        seg[c] = np.take(lay_out(c, scratch), order) if n else scratch[:0].copy()
+    for k, c in enumerate(split):
+        seg[c] = np.take(lay_out(c, scratch), order, out=block[k], mode="clip")
     return seg
 
 

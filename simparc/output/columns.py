@@ -101,6 +101,9 @@ _LOW = _u32(np.vstack([_FULL, _text_table([str(v).encode() for v in range(_GV)],
 _HIGH = _u32(np.vstack([_FULL, _text_table([str(v).encode() if v else b"" for v in range(_GV)], _G)]))
 #: ``.d`` for a first decimal d (two bytes)
 _POINT_DIGIT = _text_table([b"." + str(d).encode() for d in range(10)], 2).view("V2")[:, 0]
+#: ``s.d`` for 0 <= s < 1000 and a first decimal d (index 10 s + d): the seconds without their
+#: leading zeros, right-aligned in 8 bytes (one ``uint64`` each)
+_HEAD = _text_table([f"{v // 10}.{v % 10}".encode() for v in range(10**4)], 8).view(np.uint64)[:, 0]
 #: three decimals of microseconds, as repr writes them: ``.d`` then the second and third digit
 #: only up to the last one that is not 0 (index: the three decimals as a number)
 _US_DECIMALS = _u32(
@@ -242,9 +245,13 @@ class _Number(Field):
         if self.fraction:
             whole = mag // _NS_PER_S
             frac = mag - whole * _NS_PER_S
-            _digits(whole, out[:, sign : sign + w], pad=True, shortest=self.shortest)
             d = frac // 10**8
-            out[:, sign + w : sign + w + 2].view("V2")[:, 0] = np.take(_POINT_DIGIT, d)
+            if w <= 3:  # the whole seconds, the point and the first decimal: one lookup
+                head = np.take(_HEAD, whole * 10 + d).view(np.uint8).reshape(len(a), 8)[:, 8 - (w + 2) :]
+                out[:, sign : sign + w + 2].view(f"V{w + 2}")[:, 0] = head.view(f"V{w + 2}")[:, 0]
+            else:
+                _digits(whole, out[:, sign : sign + w], pad=True, shortest=self.shortest)
+                out[:, sign + w : sign + w + 2].view("V2")[:, 0] = np.take(_POINT_DIGIT, d)
             _digits(frac - d * 10**8, out[:, sign + w + 2 :], pad=False)
         else:
             _digits(mag, out[:, sign : sign + w], pad=True, shortest=self.shortest)
