@@ -9,11 +9,13 @@ files use; a plant provides its own.
 
 from __future__ import annotations
 
+from collections import deque
+from heapq import heappop, heappush
 from typing import TYPE_CHECKING, Any, Protocol
 
 from simpy.events import Timeout
 
-from .clock import make_push
+from .clock import Wake, make_push, new_wake
 
 if TYPE_CHECKING:
     from .services import IrqLine as IrqRT
@@ -69,6 +71,11 @@ class SensorRT:
         self._sample = model.sample
         self._rec = kernel.rec_samples
         self._end = kernel.end
+        #: answers on their way: (ready time, order, value, sampling time), a heap; each has a
+        #: bare event queued at its ready time (what a Timeout would be, without its value)
+        self._answers: list[tuple[int, int, Any, int]] = []
+        self._order = 0
+        self._spare: list[Wake] = []  # processed events, reused
 
     def start(self) -> None:
         """Schedule the first free-running sample (if the sensor has a period)."""
@@ -91,8 +98,12 @@ class SensorRT:
             return
         value, latency = self._sample(now)
         if latency:
-            ev = Timeout(self.env, latency, (value, now))
-            ev.callbacks.append(self._answer)
+            t = self.env.now + latency
+            self._order += 1
+            heappush(self._answers, (t, self._order, value, now))
+            ev = self._spare.pop() if self._spare else new_wake()
+            ev.callbacks = [self._answer]
+            self._push(t, ev)
         else:  # ready at once (``_ready``, inline)
             self.latest = value
             self.samples += 1
@@ -100,8 +111,10 @@ class SensorRT:
             if self.irq is not None:
                 self.irq.fire(now)
 
-    def _answer(self, ev: Timeout) -> None:
-        value, sampled = ev.value
+    def _answer(self, ev: Wake) -> None:
+        # this device's answer events come in (time, queueing order): the heap's first is this one
+        self._spare.append(ev)
+        _, _, value, sampled = heappop(self._answers)
         self._ready(value, sampled, self.env.now)
         self.kernel.flush()
 
@@ -131,18 +144,26 @@ class ActuatorRT:
         self.commands = 0
         self._apply_model = model.apply
         self._rec = kernel.rec_actuations
+        self._push = make_push(kernel.env)
+        #: commands on their way, (value, command time), in order: the delay is the same for
+        #: all, so they are applied in the order given, each by a bare event queued at its time
+        self._pending: deque[tuple[Any, int]] = deque()
+        self._spare: list[Wake] = []  # processed events, reused
 
     def command(self, now: int, value: Any) -> None:
         """A task writes ``value``; it is applied after the delay."""
         self.commands += 1
         if self.delay:
-            ev = Timeout(self.env, self.delay, (value, now))
-            ev.callbacks.append(self._apply)
+            self._pending.append((value, now))
+            ev = self._spare.pop() if self._spare else new_wake()
+            ev.callbacks = [self._apply]
+            self._push(self.env.now + self.delay, ev)
         else:
             self._applied(value, now, now)
 
-    def _apply(self, ev: Timeout) -> None:
-        value, commanded = ev.value
+    def _apply(self, ev: Wake) -> None:
+        self._spare.append(ev)
+        value, commanded = self._pending.popleft()
         self._applied(value, commanded, self.env.now)
         self.kernel.flush()
 
