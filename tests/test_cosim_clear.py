@@ -70,6 +70,42 @@ def test_a_huge_peer_error_is_cut_to_one_short_line():
     assert len(msg) < MAX_ERROR + 100 and "\n" not in msg and "more characters)" in msg and msg.startswith("plant node: boom boom")
 
 
+def _answer(doc: dict, replier: str | None) -> SimpleNamespace:
+    data = encode({"v": PROTOCOL_VERSION, **doc})
+    return SimpleNamespace(ok=SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: data)), err=None, replier_id=replier)
+
+
+def _timeout() -> SimpleNamespace:
+    # zenoh's own timeout, made on the querying side: an error reply with no replier
+    return SimpleNamespace(ok=None, err=SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: b"Timeout")), replier_id=None)
+
+
+class _Replies:
+    """A zenoh session stand-in whose queries get ``replies`` every time."""
+
+    def __init__(self, *replies: SimpleNamespace):
+        self.replies = list(replies)
+
+    def get(self, key, payload, timeout):
+        return list(self.replies)
+
+
+def test_a_peer_that_stopped_answering_is_reported_so_not_as_two_nodes():
+    # a stopped node: each query ends in error replies of zenoh's own timeout, none from a node
+    link = Link(_Replies(_timeout(), _timeout()), "simparc/r/plant", "plant node", 0.2)
+    with pytest.raises(PeerError) as e:
+        link.request({"op": "step"})
+    assert "plant node stopped answering" in str(e.value) and "nodes answer" not in str(e.value)
+
+
+def test_two_nodes_answering_one_run_id_are_named_and_a_timeout_beside_an_answer_is_ignored():
+    two = Link(_Replies(_answer({"seq": 0}, "a1"), _answer({"seq": 0}, "b2")), "simparc/r/plant", "plant node", 1.0)
+    with pytest.raises(PeerError, match="2 nodes answer on simparc/r/plant: give each co-simulation its own --run-id"):
+        two.request({"op": "step"})
+    one = Link(_Replies(_timeout(), _answer({"seq": 0, "n": 7}, "a1")), "simparc/r/plant", "plant node", 1.0)
+    assert one.request({"op": "step"})["n"] == 7
+
+
 def test_a_bad_zenoh_config_file_is_a_located_user_error(tmp_path):
     pytest.importorskip("zenoh")
     bad = tmp_path / "z.json5"

@@ -109,12 +109,15 @@ class Link:
             if not replies:
                 time.sleep(min(0.02, max(0.0, deadline - time.monotonic())))
                 continue
-            if len(replies) > 1:
-                repliers = {str(getattr(r, "replier_id", None) or i) for i, r in enumerate(replies)}
+            answers = [r for r in replies if r.ok is not None]
+            if len(answers) > 1:
+                # only answers count: an error reply (zenoh's own timeout, made on this side, with
+                # no replier) is no node
+                repliers = {str(getattr(r, "replier_id", None) or i) for i, r in enumerate(answers)}
                 if len(repliers) > 1:
                     raise PeerError(f"{len(repliers)} nodes answer on {self.key}: give each co-simulation its own --run-id")
                 # one node's reply delivered twice (it resumed after a stop): the same answer
-            rep = replies[0]
+            rep = answers[0] if answers else replies[0]
             if rep.ok is None:
                 why = rep.err.payload.to_bytes().decode(errors="replace")[:200]
                 if why.lower().startswith("timeout"):
