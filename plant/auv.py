@@ -362,21 +362,26 @@ class TorpedoAUV3DOF(Hydrodynamics):
             # M⁻¹ (τ − bias)
             return u * ct + w * st, -u * st + w * ct, a_ * r0 + b_ * r2, c_ * r1, b_ * r0 + d_ * r2
 
-        def rk4(s: list[float], dt: float, f0: list[float], fm: list[float], f1: list[float]) -> list[float]:
-            x, z, th, u, w, q = s
+        def step(
+            x: float,
+            z: float,
+            th: float,
+            u: float,
+            w: float,
+            q: float,
+            dt: float,
+            X0: float,
+            Z0: float,
+            M0: float,
+            Xm: float,
+            Zm: float,
+            Mm: float,
+            X1: float,
+            Z1: float,
+            M1: float,
+        ) -> tuple[float, float, float, float, float, float]:
+            # one RK4 step of the state under the forces at its start, middle and end
             half = dt / 2
-            X0 = f0[0]
-            Z0 = f0[1] + f0[2]
-            M0 = -(x_fore * f0[1] + x_aft * f0[2])
-            if fm is f0 and f1 is f0:
-                Xm, Zm, Mm, X1, Z1, M1 = X0, Z0, M0, X0, Z0, M0
-            else:
-                Xm = fm[0]
-                Zm = fm[1] + fm[2]
-                Mm = -(x_fore * fm[1] + x_aft * fm[2])
-                X1 = f1[0]
-                Z1 = f1[1] + f1[2]
-                M1 = -(x_fore * f1[1] + x_aft * f1[2])
             ax, az, au, aw, aq = accel(th, u, w, q, X0, Z0, M0)
             th2 = th + half * q
             u2 = u + half * au
@@ -394,21 +399,34 @@ class TorpedoAUV3DOF(Hydrodynamics):
             q4 = q + dt * cq
             dx, dz, du, dw, dq = accel(th4, u4, w4, q4, X1, Z1, M1)
             sixth = dt / 6
-            return [
+            return (
                 x + sixth * (ax + 2.0 * (bx + cx_) + dx),
                 z + sixth * (az + 2.0 * (bz + cz_) + dz),
                 th + sixth * (q + 2.0 * (q2 + q3) + q4),
                 u + sixth * (au + 2.0 * (bu + cu) + du),
                 w + sixth * (aw + 2.0 * (bw + cw) + dw),
                 q + sixth * (aq + 2.0 * (bq + cq) + dq),
-            ]
+            )
+
+        def rk4(s: list[float], dt: float, f0: list[float], fm: list[float], f1: list[float]) -> list[float]:
+            X0 = f0[0]
+            Z0 = f0[1] + f0[2]
+            M0 = -(x_fore * f0[1] + x_aft * f0[2])
+            if fm is f0 and f1 is f0:
+                Xm, Zm, Mm, X1, Z1, M1 = X0, Z0, M0, X0, Z0, M0
+            else:
+                Xm = fm[0]
+                Zm = fm[1] + fm[2]
+                Mm = -(x_fore * fm[1] + x_aft * fm[2])
+                X1 = f1[0]
+                Z1 = f1[1] + f1[2]
+                M1 = -(x_fore * f1[1] + x_aft * f1[2])
+            return list(step(*s, dt, X0, Z0, M0, Xm, Zm, Mm, X1, Z1, M1))
 
         def rk4_steps(s: list[float], dt: float, steps: int, cmd: list[float], act0: list[float], decay: list[float] | None) -> list[float]:
-            # the body of rk4 above, once per step, the thrusts as floats (u0, um, u1 as the
-            # host's lists would hold them: um = c + (u0 - c) g, u1 = c + (um - c) g)
+            # ``step`` once per step, the thrusts as floats (u0, um, u1 as the host's lists would
+            # hold them: um = c + (u0 - c) g, u1 = c + (um - c) g)
             x, z, th, u, w, q = s
-            half = dt / 2
-            sixth = dt / 6
             c0, c1, c2 = cmd
             lag = decay is not None
             if lag:
@@ -435,27 +453,7 @@ class TorpedoAUV3DOF(Hydrodynamics):
                     X1 = e0
                     Z1 = e1 + e2
                     M1 = -(x_fore * e1 + x_aft * e2)
-                ax, az, au, aw, aq = accel(th, u, w, q, X0, Z0, M0)
-                th2 = th + half * q
-                u2 = u + half * au
-                w2 = w + half * aw
-                q2 = q + half * aq
-                bx, bz, bu, bw, bq = accel(th2, u2, w2, q2, Xm, Zm, Mm)
-                th3 = th + half * q2
-                u3 = u + half * bu
-                w3 = w + half * bw
-                q3 = q + half * bq
-                cx_, cz_, cu, cw, cq = accel(th3, u3, w3, q3, Xm, Zm, Mm)
-                th4 = th + dt * q3
-                u4 = u + dt * cu
-                w4 = w + dt * cw
-                q4 = q + dt * cq
-                dx, dz, du, dw, dq = accel(th4, u4, w4, q4, X1, Z1, M1)
-                x = x + sixth * (ax + 2.0 * (bx + cx_) + dx)
-                z = z + sixth * (az + 2.0 * (bz + cz_) + dz)
-                th, q = th + sixth * (q + 2.0 * (q2 + q3) + q4), q + sixth * (aq + 2.0 * (bq + cq) + dq)
-                u = u + sixth * (au + 2.0 * (bu + cu) + du)
-                w = w + sixth * (aw + 2.0 * (bw + cw) + dw)
+                x, z, th, u, w, q = step(x, z, th, u, w, q, dt, X0, Z0, M0, Xm, Zm, Mm, X1, Z1, M1)
             return [x, z, th, u, w, q]
 
         self._accel = accel
