@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
 from typing import Annotated, Any
@@ -141,31 +142,30 @@ def _duration_samples(v: object, info: ValidationInfo) -> tuple[int, ...]:
         key = (type(x), x)
         ns = seen.get(key) if not isinstance(x, (list, dict)) else None
         if ns is None:
-            try:
-                ns = duration_ns(x)
-            except ValueError as exc:
-                raise ValueError(f"item {i}: {exc}") from None
-            if ns <= 0:
-                raise ValueError(f"item {i}: must be positive")
+            ns = _sample_ns(x, lambda i=i: i)
             if not isinstance(x, (list, dict)):
                 seen[key] = ns
         out.append(ns)
     return tuple(out)
 
 
+def _sample_ns(x: object, item: Callable[[], int]) -> int:
+    """A sample of a list as a positive duration in ns; a bad one names its item (``item()``,
+    asked only then)."""
+    try:
+        ns = duration_ns(x)
+    except ValueError as exc:
+        raise ValueError(f"item {item()}: {exc}") from None
+    if ns <= 0:
+        raise ValueError(f"item {item()}: must be positive")
+    return ns
+
+
 def _same_type_samples(v: list[Any] | tuple[Any, ...]) -> tuple[int, ...]:
     """``_duration_samples`` of a list whose items are all of one type (strings, integers or
     floats): each distinct literal converted once, then the list mapped through them; the
     first item that fails is the one reported, as in the item-by-item loop."""
-    ns_of: dict[Any, int] = {}
-    for x in dict.fromkeys(v):
-        try:
-            ns = duration_ns(x)
-        except ValueError as exc:
-            raise ValueError(f"item {v.index(x)}: {exc}") from None
-        if ns <= 0:
-            raise ValueError(f"item {v.index(x)}: must be positive")
-        ns_of[x] = ns
+    ns_of = {x: _sample_ns(x, lambda x=x: v.index(x)) for x in dict.fromkeys(v)}
     return tuple(map(ns_of.__getitem__, v))
 
 
