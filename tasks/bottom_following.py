@@ -331,6 +331,24 @@ class SwitchingBottomFollower(_Base):
             raise ValueError("dedt is 'estimate' (Kalman, after Santos & Chaumette 1992), 'map' or 'none'")
         if not 0 < rate_margin <= 1:
             raise ValueError("rate_margin must be within (0, 1]")
+        positive = {"tau": tau, "k": k, "filter_jump": filter_jump, "sound_speed": sound_speed, "map_noise": map_noise}
+        positive |= {"map_threshold": map_threshold, "map_points": map_points, "map_span": map_span, "map_cap": map_cap}
+        positive |= {"map_range": map_range, "replan_tol": replan_tol, "stale_after": stale_after}
+        positive |= {"dedt_noise": dedt_noise, "dedt_accel": dedt_accel}
+        for name, v in positive.items():
+            if not v > 0:
+                raise ValueError(f"{name} must be positive, not {v!r}")
+        not_negative = {"min_break": min_break, "arm_after": arm_after, "range_filter": range_filter, "range_age": range_age}
+        not_negative |= {"dropout_skip": dropout_skip, "map_density": map_density, "hold_max": hold_max, "forget_after": forget_after}
+        if merge_gap is not None:
+            not_negative["merge_gap"] = merge_gap
+        for name, v in not_negative.items():
+            if not v >= 0:
+                raise ValueError(f"{name} must be zero or more, not {v!r}")
+        if not 0 < max_slope < 90:
+            raise ValueError(f"max_slope must be within (0, 90) deg, not {max_slope!r}: the bottom map takes the bottom for a graph z(x)")
+        if len(betas) != 3:
+            raise ValueError(f"betas: three angles in deg (S1 and S2 below, S3 ahead), not {len(betas)}")
         f = _features(betas, mounts)
         self.contour = ContourFollowing((f[0], f[1]), self.y_d, self.k2, self.u0)
         self.rays = f[:3]

@@ -309,3 +309,21 @@ def test_fig21_edge_seen_while_climbing_and_the_corner_behind_it():
     assert np.any(mode[(x > 220.0) & (x < 245.0)] == 1)
     c = r.summary["control"]
     assert not c["collided"] and c["tube_violation_time"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"tau": 0}, "tau must be positive, not 0"),
+        ({"k": -2}, "k must be positive, not -2"),
+        ({"map_span": 0}, "map_span must be positive, not 0"),
+        ({"hold_max": -1}, "hold_max must be zero or more, not -1"),
+        ({"merge_gap": -5}, "merge_gap must be zero or more, not -5"),
+        ({"max_slope": 100}, "max_slope must be within (0, 90) deg, not 100"),
+        ({"betas": [0, 0]}, "betas: three angles in deg (S1 and S2 below, S3 ahead), not 2"),
+    ],
+)
+def test_switching_follower_refuses_out_of_range_params_by_name(params, message):
+    with pytest.raises(ValueError) as e:
+        SwitchingBottomFollower(y_d=50.0, u0=3.0, **params)
+    assert message in str(e.value)
