@@ -10,7 +10,9 @@ simulator solves it, the same task code at the same rates and offsets, the same 
 next step (no splitting at I/O instants, no answer latencies, no CPU). Both are timed warm: a 1 s
 mission is simulated first, so that the modules a run imports on first use (scipy's special
 functions for a normal execution time) are not counted, as the plain loop's set-up is not.
-``--quick`` runs a 60 s mission (for CI) and prints the same lines."""
+``--quick`` runs a 60 s mission (for CI) and prints the same lines. A last, instrumented run
+says where simparc's time goes (plant steps, sensors, task code, the kernel) and what the ratio
+would be with a kernel that cost nothing."""
 
 from __future__ import annotations
 
@@ -18,12 +20,16 @@ import argparse
 import math
 import platform
 import time
+from collections.abc import Callable
+from functools import partial
+from typing import Any
 
 import numpy as np
 
 import simparc
 from simparc.config import build_plant
-from simparc.kernel.sim import instantiate
+from simparc.kernel.device import SensorRT
+from simparc.kernel.sim import Simulator, instantiate
 
 TARGET_RATIO = 1.5
 
@@ -98,6 +104,49 @@ def plain_loop(m: simparc.config.Architecture) -> float:
     return time.perf_counter() - t0
 
 
+def _timed(fn: Callable[..., Any], spent: dict[str, float], key: str) -> Callable[..., Any]:
+    """``fn``, adding its wall time to ``spent[key]``."""
+    clock = time.perf_counter
+
+    def timed(*args: Any) -> Any:
+        t = clock()
+        try:
+            return fn(*args)
+        finally:
+            spent[key] += clock() - t
+
+    return timed
+
+
+def breakdown(m: simparc.config.Architecture) -> tuple[dict[str, float], int]:
+    """Where a run's time goes: the plant's integration steps, its sensors and clearance, the
+    task code, and the rest (the kernel), in seconds of one instrumented run (the timers add a
+    little to each part); and the run's RK4 steps."""
+    spent = {"total": 0.0, "plant steps": 0.0, "sensors and clearance": 0.0, "task code": 0.0}
+    sim = Simulator(m)
+    plant = sim.plant
+    assert plant is not None
+    if plant._fused_steps is not None:
+        plant._fused_steps = _timed(plant._fused_steps, spent, "plant steps")
+    else:
+        plant._integrate = _timed(plant._integrate, spent, "plant steps")  # type: ignore[method-assign]
+    if plant.clearance is not None:
+        plant.clearance = _timed(plant.clearance, spent, "sensors and clearance")
+    for d in sim.devices:
+        if isinstance(d, SensorRT) and d.name in plant.sensors:
+            fn, rng = plant.sensors[d.name]
+            d._sample = partial(plant._measure, d.name, _timed(fn, spent, "sensors and clearance"), rng)
+    for t in sim.tasks:
+        if t.code is not None:
+            t.code = _timed(t.code, spent, "task code")
+            t.prepare()
+    t0 = time.perf_counter()
+    sim.run()
+    spent["total"] = time.perf_counter() - t0
+    spent["kernel (the rest)"] = spent["total"] - sum(v for k, v in spent.items() if k != "total")
+    return spent, plant.integration_steps
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--file", default="architecture/auv_vortex.yaml")
@@ -121,6 +170,17 @@ def main() -> None:
     print(f"simparc.simulate (kernel + plant): {sim_wall:.2f} s wall -> {dur / sim_wall:.1f}x real time")
     print(f"plain fixed-step loop:             {loop_wall:.2f} s wall -> {dur / loop_wall:.1f}x real time")
     print(f"ratio simparc / plain loop:        {ratio:.2f} (target <= {TARGET_RATIO:g}: {verdict})")
+    spent, steps = breakdown(m)
+    loop_steps = round(m.duration / m.plant.integrator.step)  # type: ignore[union-attr]
+    print(f"where simparc's time goes (one instrumented run, {spent['total']:.2f} s):")
+    for key in ("plant steps", "sensors and clearance", "task code", "kernel (the rest)"):
+        print(f"  {key + ':':<24} {spent[key]:5.2f} s  {100 * spent[key] / spent['total']:4.0f} %")
+    # the plain loop spends about what simparc spends on the plant and tasks, with fewer steps
+    floor = (spent["total"] - spent["kernel (the rest)"]) / spent["total"] * sim_wall / loop_wall
+    print(
+        f"RK4 steps: simparc {steps:,} (each I/O instant ends a segment), the plain loop {loop_steps:,}; "
+        f"with a kernel that cost nothing the ratio would be about {floor:.2f}"
+    )
 
 
 if __name__ == "__main__":

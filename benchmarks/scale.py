@@ -75,10 +75,14 @@ def main() -> None:
         # the same kinds of task (periodic, some sending a message, so on the general path) at
         # two sizes, each running about as many jobs
         small = scale_row(folder, "small", 1, 10, 3, 200_000 // k, a.repeat)
+        # a tenth of the large model, its structure the same (many CPUs waking at one instant,
+        # an overloaded bus): what the large one costs more per job is its size, not its kind
+        mid = scale_row(folder, "mid", 100 // k, 2000 // k, 500 // k, 1000, a.repeat)
         big = scale_row(folder, "big", 1000 // k, 20_000 // k, 5000 // k, 100, a.repeat)
         print(f"{'model':<34} {'validate s':>10} {'build s':>8} {'run s':>7} {'jobs':>9} {'us/job':>7}")
         for label, (tl, tb, tr, jobs) in (
             ("10 tasks, 1 cpu, 3 msgs", small),
+            (f"{2000 // k:,} tasks, {100 // k:,} cpus, {500 // k:,} msgs", mid),
             (f"{20_000 // k:,} tasks, {1000 // k:,} cpus, {5000 // k:,} msgs", big),
         ):
             print(f"{label:<34} {tl:>10.2f} {tb:>8.2f} {tr:>7.2f} {jobs:>9,} {1e6 * tr / max(jobs, 1):>7.2f}")
