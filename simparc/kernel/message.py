@@ -34,23 +34,27 @@ class Mailbox:
         self.fifo = kind == "fifo"
         self.capacity = capacity
         self.item: tuple[Any, dict | None] | None = None
-        self.queue: deque = deque()
+        #: a FIFO mailbox's queue (none for the latest-value kind: 20,000 of them stay small)
+        self.queue: deque | None = deque() if self.fifo else None
 
     def put(self, item: tuple[Any, dict | None]) -> bool:
         """Store an arrival; False when a full FIFO drops it."""
         if not self.fifo:
             self.item = item
             return True
-        if len(self.queue) >= self.capacity:
+        queue = self.queue
+        assert queue is not None
+        if len(queue) >= self.capacity:
             return False
-        self.queue.append(item)
+        queue.append(item)
         return True
 
     def take(self) -> tuple[Any, dict | None] | None:
         """What a reading job gets: the latest value (kept), or the oldest queued (consumed)."""
         if not self.fifo:
             return self.item
-        return self.queue.popleft() if self.queue else None
+        queue = self.queue
+        return queue.popleft() if queue else None
 
 
 class Transmission:

@@ -167,7 +167,8 @@ class TaskRT:
         self.followers: list[TaskRT] = []
         self.chain_head = False
         self.chain_ends: list[tuple[int, int]] = []  # (chain index, head task index)
-        self.live: deque[Job] = deque()
+        #: the released, unfinished jobs of a ``skip_next`` task (only such a task has the deque)
+        self.live: deque[Job] | None = deque() if model.miss_policy == "skip_next" else None
         self.count = 0
         self.skipped = 0
         self.needs_read = False
@@ -279,7 +280,8 @@ class TaskRT:
         if now >= self.kernel.end:
             return
         if self.special:
-            if self.policy == "skip_next" and self.live and self.live[0].deadline <= now:
+            live = self.live
+            if live and live[0].deadline <= now:
                 self.skipped += 1
                 return
         k = self.count
@@ -299,7 +301,7 @@ class TaskRT:
             job.origins = origins
             job.trigger_data = trigger_data
         if self.special:
-            if self.policy == "skip_next":
+            if self.live is not None:
                 self.live.append(job)
             if self.let:
                 self.read(job, now)
@@ -424,7 +426,7 @@ class TaskRT:
         """``job`` completed at ``now`` (called by the CPU when the task has ``after_done``)."""
         job.done = True
         if self.special:
-            if self.policy == "skip_next":
+            if self.live is not None:
                 self.live.remove(job)
             if self.let and now <= job.deadline:
                 return  # written at the deadline
@@ -443,7 +445,7 @@ class TaskRT:
             return
         now = self.env.now
         job.aborted = True
-        if self.policy == "skip_next":
+        if self.live is not None:
             self.live.remove(job)
         self.cpu.abort(job, now)
         self._rec_job(self.index, job.index, job.release, job.start, now, JOB_ABORTED | (JOB_SPLIT if job.split else 0))
