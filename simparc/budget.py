@@ -130,6 +130,37 @@ def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[st
     return task, irq, msg, dev
 
 
+#: timeseries columns assumed for a plant whose class does not list its state and inputs, and
+#: for the signals of a task's code beside the outputs it must return
+_UNKNOWN_PLANT_COLUMNS = 16
+_SPARE_TASK_SIGNALS = 4
+
+
+def _columns(m: Architecture) -> int:
+    """The timeseries columns a run of ``m`` records, estimated: the time, the plant's state and
+    inputs (from its class, when it lists them) and two outputs, a column per sensor, and per
+    task with code its outputs (a command per actuator input, a value per message) and a few
+    signals more."""
+    assert m.plant is not None
+    plant = _UNKNOWN_PLANT_COLUMNS
+    try:
+        from .config import model_loader
+
+        cls = model_loader(m).resolve(m.plant.model)
+        listed = len(getattr(cls, "STATE", ())) + len(getattr(cls, "INPUTS", ()))
+        if listed:
+            plant = listed + 2
+    except Exception:  # an FMU, a module that does not import: the run says what is wrong
+        pass
+    w = wiring(m)
+    inputs = {d.name: len(d.inputs) for d in m.devices}
+    tasks = 0
+    for t in w.tasks:
+        if t.name in w.probe_tasks:
+            tasks += len(t.out_messages) + sum(max(1, inputs.get(d, 1)) for d in t.out_devices) + _SPARE_TASK_SIGNALS
+    return 1 + plant + len(w.probe_sensors) + tasks
+
+
 def estimate(m: Architecture, record: str = "all") -> Budget:
     """The rows a run of ``m`` will record with ``record`` (``all``, ``jobs``, ``none``) and
     their bytes (see the module)."""
@@ -155,10 +186,7 @@ def estimate(m: Architecture, record: str = "all") -> Budget:
     sizes = dict(ROW_BYTES)
     if record == "none":
         sizes["jobs"] = 0
-    columns = 0
-    if m.plant is not None:
-        # state, inputs, sensors and task signals: a generous count when the model cannot say
-        columns = 2 * len(m.devices) + 2 * len(m.tasks) + 16
+    columns = _columns(m) if m.plant is not None else 0
     out = {k: counts[k] * sizes.get(k, 0) for k in counts if k != "rows"}
     out["rows"] = counts["rows"] * columns * ROW_VALUE_BYTES
     return Budget(counts, out)

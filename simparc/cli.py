@@ -200,6 +200,10 @@ def run(
     win = parse_window(window)
     limit = _memory_limit(max_memory)
     m = load_model(file, overrides, seed)
+    if win is not None and win[0] >= m.duration:
+        from .units import human_ns
+
+        fail(ValueError(f"--window {window!r}: starts at or after the end of the run ({human_ns(m.duration)}): it would show nothing"))
     _check_budget(m, record, limit, max_memory)
     from .errors import PeerError, SimparcError
     from .output.files import not_recorded, summary_json, write_run
@@ -207,9 +211,10 @@ def run(
 
     folder = Path(out) if out else Path("out") / m.name
     try:
-        from .digest import code_files, code_folders, code_refs
+        from .digest import code_files, code_folders, code_refs, data_files
 
-        inputs = [Path(file), *code_files(code_refs(m), code_folders(m)).values()]  # never replaced, even with --force
+        # never replaced, even with --force: the file, its code, the data files it reads
+        inputs = [Path(file), *code_files(code_refs(m), code_folders(m)).values(), *data_files(file)]
         check_target(folder, force, inputs)  # refused before the run, not after it
     except SimparcError as exc:
         fail(exc)
@@ -270,6 +275,8 @@ def run(
         fail(exc)
     except KeyboardInterrupt as exc:
         stopped(exc)
+    except OSError as exc:  # a full disk, a file size limit, a folder made read-only meanwhile
+        fail(ValueError(f"output folder {folder}: could not be written ({exc.strerror or exc}); it is left as it was"))
     skipped = {f: why for f, why in not_recorded(result).items() if f != "gantt.png" or not no_plots}
     if skipped:
         click.echo(f"note: --record {record}: not written: " + ", ".join(f"{f} ({why})" for f, why in skipped.items()), err=True)

@@ -21,7 +21,7 @@ from .config import Architecture, model_loader
 from .contracts import ContractError, actuator_value, call_code, route, split_timed
 from .errors import TaskCodeError
 from .kernel.plantrt import build_plant_rt
-from .kernel.sim import flatten, instantiate
+from .kernel.sim import flatten, instantiate, signal_value
 from .result import Columns, control_metrics, rows_to_columns
 from .wiring import wiring
 
@@ -120,8 +120,9 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         for name in w.probe_sensors:
             if name in latest:
                 v = latest[name]
-                if v is None or isinstance(v, (int, float)):
-                    out[name] = float("nan") if v is None else float(v)
+                x = float("nan") if v is None else signal_value(v)
+                if x is not None:
+                    out[name] = x
         for name in w.probe_tasks:
             o = last_out.get(name)
             if isinstance(o, dict):

@@ -56,7 +56,9 @@ class NullActuator:
 class SensorRT:
     """Runtime of a sensor device."""
 
-    def __init__(self, kernel: Kernel, index: int, name: str, model: SensorModel, period: int | None, offset: int, irq: IrqRT | None):
+    def __init__(
+        self, kernel: Kernel, index: int, name: str, model: SensorModel, period: int | None, offset: int, irq: IrqRT | None, extra: int = 0
+    ):
         self.kernel = kernel
         self.env = kernel.env
         self._push = make_push(kernel.env)
@@ -66,6 +68,8 @@ class SensorRT:
         self.period = period
         self.offset = offset
         self.irq = irq
+        #: added to every answer time of the model (ns): the device's own latency after a plant's
+        self.extra = extra
         self.latest: Any = None
         self.samples = 0
         self._sample = model.sample
@@ -97,6 +101,7 @@ class SensorRT:
         if now >= self._end:
             return
         value, latency = self._sample(now)
+        latency += self.extra
         if latency:
             t = self.env.now + latency
             self._order += 1

@@ -19,9 +19,11 @@ from __future__ import annotations
 import contextlib
 import gc
 import math
+import numbers
 from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import simpy
 
 from ..config import Architecture, CodeLoader, model_loader, resolve_code
@@ -166,8 +168,12 @@ class Simulator:
         self.devices: list[SensorRT | ActuatorRT] = []
         for i, d in enumerate(m.devices):
             if d.kind == "sensor":
-                model = sensors.get(d.name) or FixedLatencySensor(d.latency)
-                self.devices.append(SensorRT(k, i, d.name, model, d.period, d.offset, irq_by.get(d.irq) if d.irq else None))
+                plant_model = sensors.get(d.name)
+                model = plant_model or FixedLatencySensor(d.latency)
+                # a plant sensor's answer time comes from the plant; the device's own latency
+                # (its electronics, a conversion) comes after it
+                extra = d.latency if plant_model is not None else 0
+                self.devices.append(SensorRT(k, i, d.name, model, d.period, d.offset, irq_by.get(d.irq) if d.irq else None, extra))
             else:
                 self.devices.append(ActuatorRT(k, i, d.name, actuators.get(d.name) or NullActuator(), d.delay, d.inputs))
         dev_by = {d.name: d for d in self.devices}
@@ -257,13 +263,25 @@ class Simulator:
     def _probe(self) -> dict[str, Any]:
         """Signals recorded beside the plant state: sensor readings and task outputs."""
         out: dict[str, Any] = {}
-        for d in self._probe_sensors:
-            v = d.latest
-            if v is None or isinstance(v, (int, float)):
-                out[d.name] = math.nan if v is None else float(v)
+        try:
+            for d in self._probe_sensors:
+                v = d.latest
+                if v is None:
+                    out[d.name] = math.nan
+                else:
+                    x = signal_value(v)
+                    if x is not None:
+                        out[d.name] = x
+        except OverflowError:
+            raise RunError(
+                self.kernel.env.now, f"sensor {d.name!r} answered a number too large for a float (a recorded signal must fit one)"
+            ) from None
         for t, signals in self._probe_signals:
             if t.code is not None and isinstance(t.last_outputs, dict):
-                signals.flatten(t.last_outputs, out)
+                try:
+                    signals.flatten(t.last_outputs, out)
+                except OverflowError as exc:
+                    raise RunError(self.kernel.env.now, f"task {t.name!r}: {exc}") from None
         return out
 
     # -------------------------------------------------------------- running
@@ -332,21 +350,41 @@ def _quiet_collector() -> Iterator[None]:
         gc.unfreeze()
 
 
+def signal_value(v: Any) -> float | None:
+    """A recorded signal's value: a real number (Python's or numpy's; a bool is 0.0 or 1.0) as a
+    float, else None (not a signal). An integer too large for a float is an ``OverflowError``."""
+    if type(v) is float:
+        return v
+    if isinstance(v, numbers.Real):
+        return float(v)
+    return None
+
+
+def _signal_list(v: Any) -> list[float] | None:
+    """A non-empty list, tuple or one-dimensional numpy array of real numbers (no bools) as
+    floats, else None."""
+    if isinstance(v, np.ndarray):
+        if v.ndim != 1 or v.dtype.kind not in "iuf" or not v.size:
+            return None
+        return [float(x) for x in v.tolist()]
+    if not isinstance(v, (list, tuple)) or not v:
+        return None
+    for x in v:
+        if type(x) is not float and (isinstance(x, bool) or not isinstance(x, numbers.Real)):
+            return None
+    return [float(x) for x in v]
+
+
 def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
     """Numeric entries of a task's outputs as ``task.key`` / ``task.key[i]`` columns."""
-    for k, v in outputs.items():
-        if isinstance(v, bool):
-            out[f"{prefix}.{k}"] = float(v)
-        elif isinstance(v, (int, float)):
-            out[f"{prefix}.{k}"] = float(v)
-        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
-            for i, x in enumerate(v):
-                out[f"{prefix}.{k}[{i}]"] = float(x)
+    Signals(prefix).flatten(outputs, out)
 
 
 class Signals:
-    """``flatten(prefix, outputs, out)`` for one task, its column names made once per key (and
-    per length of a list), not once per recorded row."""
+    """``flatten(outputs, out)`` for one task: its numeric outputs as ``task.key`` and
+    ``task.key[i]`` columns (a number, or a list, tuple or 1-D array of numbers; anything else is
+    not recorded), the column names made once per key (and per length of a list), not once per
+    recorded row. An integer too large for a float is an ``OverflowError`` naming the key."""
 
     __slots__ = ("_lists", "_names", "prefix")
 
@@ -356,23 +394,24 @@ class Signals:
         self._lists: dict[tuple[str, int], tuple[str, ...]] = {}
 
     def flatten(self, outputs: dict[str, Any], out: dict[str, Any]) -> None:
-        """What ``flatten(self.prefix, outputs, out)`` does."""
+        """Add the numeric entries of ``outputs`` to ``out``."""
         for k, v in outputs.items():
-            if isinstance(v, (int, float)):  # a bool is an int: float(True) is 1.0
+            try:
+                x = signal_value(v)
+                values = _signal_list(v) if x is None else None
+            except OverflowError:
+                raise OverflowError(f"its output {k!r} is a number too large for a float (a recorded signal must fit one)") from None
+            if x is not None:
                 name = self._names.get(k)
                 if name is None:
                     name = self._names[k] = f"{self.prefix}.{k}"
-                out[name] = float(v)
-            elif isinstance(v, (list, tuple)) and v:
-                for x in v:
-                    if type(x) is not float and (isinstance(x, bool) or not isinstance(x, (int, float))):
-                        break
-                else:
-                    names = self._lists.get((k, len(v)))
-                    if names is None:
-                        names = self._lists[k, len(v)] = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(v)))
-                    for name, x in zip(names, v):
-                        out[name] = float(x)
+                out[name] = x
+            elif values is not None:
+                names = self._lists.get((k, len(values)))
+                if names is None:
+                    names = self._lists[k, len(values)] = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(values)))
+                for name, x in zip(names, values):
+                    out[name] = x
 
 
 def instantiate(ref: str, params: Mapping[str, Any], loader: CodeLoader | None = None) -> Callable[..., Any]:

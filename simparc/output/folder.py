@@ -81,17 +81,19 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_stale(parent: Path, name: str) -> list[Path]:
-    """Remove the temporary folders of ``name`` under ``parent`` left by dead processes."""
+def remove_stale(parent: Path) -> list[Path]:
+    """Remove the temporary folders simparc left under ``parent`` (for any output name) when its
+    process died: ``.NAME.tmp-PID-*`` and ``.NAME.old-PID`` folders whose process is gone and
+    that hold simparc's marker (or nothing)."""
     removed = []
-    for p in Path(parent).glob(f".{name}.tmp-*-*"):
-        m = re.fullmatch(rf"\.{re.escape(name)}\.tmp-(\d+)-.*", p.name)
+    for p in Path(parent).glob(".*.tmp-*-*"):
+        m = re.fullmatch(r"\..+\.tmp-(\d+)-[^-]*", p.name)
         ours = m is not None and p.is_dir() and not p.is_symlink() and (is_simparc_folder(p) or not any(p.iterdir()))
         if ours and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
-    for p in Path(parent).glob(f".{name}.old-*"):
-        m = re.fullmatch(rf"\.{re.escape(name)}\.old-(\d+)", p.name)
+    for p in Path(parent).glob(".*.old-*"):
+        m = re.fullmatch(r"\..+\.old-(\d+)", p.name)
         if m and p.is_dir() and not p.is_symlink() and not _alive(int(m.group(1))) and is_simparc_folder(p):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
@@ -106,6 +108,40 @@ def _contains(folder: Path, path: Path) -> bool:
     return True
 
 
+#: what a temporary folder's name adds to the target's (``.NAME.tmp-PID-XXXXXXXX``)
+_TMP_EXTRA = len(".") + len(".tmp-4194304-") + 8
+
+
+def _check_writable(target: Path) -> None:
+    """Raise ``OutputFolderError`` when ``target`` (and its temporary folder beside it) could
+    not be written: a name too long for the file system, a parent that is a file, or a parent
+    (its nearest existing folder) that this user may not write into."""
+    name_max = 255
+    ancestor = target.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if ancestor.is_dir():
+        try:
+            name_max = os.pathconf(ancestor, "PC_NAME_MAX")
+        except (OSError, ValueError, AttributeError):
+            pass
+    for part in target.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise OutputFolderError(
+                f"output folder {target}: a name in it is longer than the file system allows ({name_max} bytes); choose another -o"
+            )
+    if len(os.fsencode(target.name)) + _TMP_EXTRA > name_max:
+        raise OutputFolderError(
+            f"output folder {target}: its name is too long to write beside it ({name_max - _TMP_EXTRA} bytes at most); choose another -o"
+        )
+    if not ancestor.is_dir():
+        raise OutputFolderError(f"output folder {target}: {ancestor} is not a folder; choose another -o")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputFolderError(
+            f"output folder {target}: {ancestor} cannot be written (no permission, or a read-only file system); choose another -o"
+        )
+
+
 def check_target(target: Path, force: bool = False, inputs: Iterable[Path] = (), kind: str = "run") -> None:
     """Raise ``OutputFolderError`` unless simparc may write a folder of ``kind`` at ``target``;
     touches nothing.
@@ -116,6 +152,7 @@ def check_target(target: Path, force: bool = False, inputs: Iterable[Path] = (),
     """
     target = Path(target)
     verb = "replace it" if kind == "run" else "write into it"
+    _check_writable(target)
     if target.is_symlink():
         raise OutputFolderError(f"output folder {target}: is a symbolic link; give the folder it points to")
     if not target.exists():
@@ -209,7 +246,7 @@ def atomic_folder(target: Path, kind: str = "run", force: bool = False, inputs: 
     inputs = list(inputs)
     check_target(target, force, inputs, kind)
     target.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale(target.parent, target.name)
+    remove_stale(target.parent)
     # Ctrl-C and SIGTERM are held while the temporary folder is made, removed or renamed into
     # place: a signal then arrives between these steps, never in the middle of one (which could
     # leave a half-removed folder behind)

@@ -128,6 +128,11 @@ def _sorted_rows(start: np.ndarray, end: np.ndarray, a: int, b: int) -> np.ndarr
     return window_rows(start, end, np.zeros(len(start), dtype=np.int8), a, b)
 
 
+#: rows (cores and bus ports) a Gantt chart draws at most, and tasks its legend lists at most
+GANTT_ROWS = 48
+GANTT_LEGEND = 40
+
+
 def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     """A Gantt chart of CPUs (one row per core: tasks and ISRs, ISRs on core 0's row) and bus
     ports over ``window`` (ns)."""
@@ -147,11 +152,12 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         for pi, (name, _, _) in enumerate(ports):
             port_row[bi, pi] = len(rows)
             rows.append(m.buses[bi].name if len(ports) == 1 else f"{m.buses[bi].name} {name}")
-    top = len(rows) - 1
+    shown = min(len(rows), GANTT_ROWS)  # the first rows only: a figure stays readable
+    top = shown - 1
     unit, scale = ("ms", 1e6) if b - a >= 2_000_000 else ("us", 1e3)
     thin = (b - a) / scale / 600  # narrowest bar drawn, so short ISRs and frames stay visible
     cmap = plt.get_cmap("tab10" if len(m.tasks) <= 10 else "tab20")
-    fig, ax = plt.subplots(figsize=(12, 1.0 + 0.7 * len(rows)))
+    fig, ax = plt.subplots(figsize=(12, 1.0 + 0.7 * shown))
 
     def bars(y: np.ndarray, start: np.ndarray, end: np.ndarray, colors: Any, height: float, **style: Any) -> None:
         """One collection of bars per row: [max(start, a), min(end, b)] at least ``thin`` wide."""
@@ -164,6 +170,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
 
     s = r.segments
     sel = window_rows(s["start"], s["end"], s["cpu"] * core_row.shape[1] + s["core"], a, b)
+    sel = sel[core_row[s["cpu"][sel], s["core"][sel]] < shown]
     kind, owner = s["kind"][sel], s["owner"][sel]
     y = top - core_row[s["cpu"][sel], s["core"][sel]]
     task = kind == 0
@@ -173,33 +180,41 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         bars(y[~task], s["start"][sel][~task], s["end"][sel][~task], "black", 0.9, hatch="////", edgecolor="white", linewidth=0)
     f = r.bus_frames
     fsel = _sorted_rows(f["start"], f["end"], a, b)
+    fsel = fsel[port_row[f["bus"][fsel], f["port"][fsel]] < shown]
     if len(fsel):
         pastel = plt.get_cmap("Pastel1")
         y = top - port_row[f["bus"][fsel], f["port"][fsel]]
         bars(y, f["start"][fsel], f["end"][fsel], pastel(f["message"][fsel] % 9), 0.7, edgecolor="black", linewidth=0.3)
     j = r.jobs
     lo, hi = np.searchsorted(j["release"], [a, b], "left").tolist()  # jobs are sorted by release
-    rel = j["release"][lo:hi]
-    t = j["task"][lo:hi]
-    y = top - core_row[j["cpu"][lo:hi], np.maximum(j["core"][lo:hi], 0)]
+    row = core_row[j["cpu"][lo:hi], np.maximum(j["core"][lo:hi], 0)]
+    on_rows = row < shown
+    rel = j["release"][lo:hi][on_rows]
+    t = j["task"][lo:hi][on_rows]
+    y = top - row[on_rows]
     for i in np.unique(t).tolist():
         on = t == i
         ax.plot(rel[on] / scale, y[on] + 0.42, linestyle="none", marker="v", markersize=4, color=cmap(i % cmap.N))
-    fin = j["finish"][lo:hi]
-    miss = ((j["flags"][lo:hi] & JOB_MISSED) != 0) & (fin >= 0) & (fin <= b)
+    fin = j["finish"][lo:hi][on_rows]
+    miss = ((j["flags"][lo:hi][on_rows] & JOB_MISSED) != 0) & (fin >= 0) & (fin <= b)
     if miss.any():
         ax.plot(fin[miss] / scale, y[miss], linestyle="none", marker="x", color="red", markersize=8, mew=2)
-    ax.set_yticks(np.arange(len(rows)), list(reversed(rows)))
+    ax.set_yticks(np.arange(shown), list(reversed(rows[:shown])))
     ax.set_ylim(-0.7, top + 0.7)
     ax.set_xlim(a / scale, b / scale)
     ax.set_xlabel(f"time [{unit}]")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % cmap.N)) for i in range(len(m.tasks))]
-    labels = [t.name for t in m.tasks]
+    listed = min(len(m.tasks), GANTT_LEGEND)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % cmap.N)) for i in range(listed)]
+    labels = [t.name for t in m.tasks[:listed]]
+    if listed < len(m.tasks):
+        handles.append(plt.Rectangle((0, 0), 1, 1, color="white"))
+        labels.append(f"... {len(m.tasks) - listed} more tasks")
     if m.interrupts:
         handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="black", hatch="////", edgecolor="white"))
         labels.append("ISR")
     ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False)
-    ax.set_title(f"{m.name}: schedule (v release, x deadline miss)")
+    more = f"; the first {shown} of {len(rows)} rows (trace.json has all)" if shown < len(rows) else ""
+    ax.set_title(f"{m.name}: schedule (v release, x deadline miss{more})")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110, pil_kwargs=_PNG)
