@@ -147,7 +147,10 @@ def main() -> None:
     ap.add_argument("--jobs-duration", default="600s", help="simulated time of the jobs model (default 600s)")
     ap.add_argument("--plant-duration", default="60s", help="simulated time of the AUV model (default 60s)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="60 s of the jobs model, 10 s of the AUV, 2 rounds (for CI)")
     args = ap.parse_args()
+    if args.quick:
+        args.jobs_duration, args.plant_duration, args.repeat = "60s", "10s", 2
     minimal = simparc.simulate(simparc.load(ROOT / "architecture/timing/minimal.yaml", [f"duration={args.jobs_duration}"]))
     auv = simparc.simulate(simparc.load(ROOT / "architecture/auv_vortex.yaml", [f"duration={args.plant_duration}"]))
     assert auv.timeseries is not None

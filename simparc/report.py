@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .units import human_ns
@@ -111,8 +112,8 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             t.add_row(*row)
         con.print(t)
     for w in s["warnings"]:
-        con.print(f"[yellow]warning:[/] {w}")
-    con.print(f"outputs in {folder}/")
+        con.print(f"[yellow]warning:[/] {escape(w)}", soft_wrap=True)  # one line each, as written
+    con.print(f"outputs in {escape(str(folder))}/", soft_wrap=True)
 
 
 #: labels (with units) of the metrics the shipped AUV reports, in the order they are shown

@@ -207,3 +207,21 @@ def test_stale_temporary_folders_of_other_output_names_are_removed(tmp_path):
     (users / "notes.txt").write_text("mine")
     assert cli("run", str(ROOT / "architecture" / "timing" / "minimal.yaml"), "-o", str(tmp_path / "o"), "--no-plots").returncode == 0
     assert sorted(x.name for x in tmp_path.iterdir()) == sorted(["o", users.name])
+
+
+def test_a_name_with_a_newline_is_reported_on_one_line(tmp_path):
+    f = _write(
+        tmp_path,
+        "nl.yaml",
+        'duration: 5 ms\ncpus: [{name: c0, scheduler: fixed_priority}]\ntasks:\n  - {name: "nl\\nx", cpu: c0, period: 1 ms, wcet: 10 us}\n',
+    )
+    p = cli("validate", str(f))
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and "nl\\nx" in p.stderr and "is not a valid name" in p.stderr, p.stderr
+
+
+def test_run_warnings_are_one_line_each(tmp_path):
+    p = cli("run", str(ROOT / "architecture" / "timing" / "minimal.yaml"), "-o", str(tmp_path / "o"), "--record", "none", "--no-plots")
+    assert p.returncode == 0, p.stderr
+    (line,) = [x for x in p.stdout.splitlines() if "record none" in x]
+    assert line.startswith("warning:") and line.endswith("response_time.p99 is null")
