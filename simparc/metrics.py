@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, finished
+from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_IN_FLIGHT, MSG_LOST, finished
 
 __all__ = ["RunTables", "finite_document", "stats", "summarize"]
 
@@ -307,13 +307,14 @@ def summarize(r: RunTables) -> dict[str, Any]:
     msg_rows = _rows_of(msgs["message"], len(m.messages))
     for i, x in enumerate(m.messages):
         rows = msg_rows(i)
-        rows = rows[(msgs["flags"][rows] & MSG_LOST) == 0]
+        rows = rows[(msgs["flags"][rows] & (MSG_LOST | MSG_IN_FLIGHT)) == 0]
         st = r.message_stats[i]
         out["messages"][x.name] = {
             "sent": st["sent"],
             "delivered": int(rows.size),
             "lost": st["lost"],
             "overflows": st["overflows"],
+            "in_flight": st.get("in_flight", 0),
             "latency": stats(msgs["delivered"][rows] - msgs["sent"][rows]),
         }
     ch = r.chains

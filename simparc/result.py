@@ -351,6 +351,9 @@ class Result:
             for j in unfinished:
                 sim.jobs.add(j.task.index, j.index, j.release, j.start, -1, JOB_UNFINISHED | (JOB_SPLIT if j.split else 0))
         jobs = _job_columns(sim, unfinished)
+        # the message instances still in flight get their rows (flag ``MSG_IN_FLIGHT``), as the
+        # unfinished jobs do
+        in_flight = [x.close(sim.end) for x in sim.msgs]
         isrs = _columns(sim.isrs)
         split = _split_segments(sim)
         irq_cpu = [q.cpu.index for q in sim.irqs]
@@ -401,7 +404,7 @@ class Result:
                 | ({"wcet_overruns": t.sampler.overruns, "worst_overrun": t.sampler.worst_overrun} if t.sampler.from_code else {})
                 for t in sim.tasks
             ],
-            message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows} for x in sim.msgs],
+            message_stats=[{"sent": x.sent, "lost": x.lost, "overflows": x.overflows, "in_flight": n} for x, n in zip(sim.msgs, in_flight)],
             bus_ports=[[(p.name, p.busy_ns, p.frames) for p in b.ports] for b in sim.buses],
             irq_counts=[q.count for q in sim.irqs],
             recorded=record,

@@ -5,7 +5,9 @@ A message sent without a bus is delivered at once; on a bus it may be lost (the 
 rate, its own random stream), else the bus carries its frames and hands it back through
 ``arrive`` after the last port, delivered after the bus's propagation delay. Delivery fills the
 mailbox (a full FIFO drops it: an overflow), raises the message's interrupt and releases the
-tasks it triggers.
+tasks it triggers. An instance not delivered by the end of the run (queued for or on a bus
+port, between two hops, in the propagation delay or a memory's latency) is recorded by
+``close`` with the flag ``MSG_IN_FLIGHT``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from simpy.events import Timeout
 
-from .record import MSG_LOST, MSG_OVERFLOW
+from .record import MSG_IN_FLIGHT, MSG_LOST, MSG_OVERFLOW
 
 if TYPE_CHECKING:
     from .bus import BusRT
@@ -110,6 +112,9 @@ class MessageRT:
         self.sent = 0
         self.lost = 0
         self.overflows = 0
+        #: the instances sent and not yet delivered nor lost, by sequence number (recorded as in
+        #: flight by ``close`` when the run ends)
+        self.live: dict[int, Transmission] = {}
         self._rec = kernel.messages.add
 
     def send(self, value: Any, origins: dict | None, now: int) -> None:
@@ -119,12 +124,15 @@ class MessageRT:
         tx = Transmission(self, seq, value, origins, now)
         if self.bus is None:
             tx.first_start = now
+            if self.latency:
+                self.live[seq] = tx
             self.arrive(tx, self.latency)
             return
         if self.loss and self.rng.random() < self.loss:
             self.lost += 1
             self._rec(self.index, seq, now, -1, -1, MSG_LOST)
             return
+        self.live[seq] = tx
         self.bus.submit(tx)
 
     def arrive(self, tx: Transmission, propagation: int) -> None:
@@ -141,6 +149,7 @@ class MessageRT:
 
     def deliver(self, tx: Transmission, now: int) -> None:
         """``tx`` reaches the receiver now: mailbox, interrupt, triggered tasks."""
+        self.live.pop(tx.seq, None)
         ok = self.mailbox.put((tx.value, tx.origins))
         flags = 0
         if not ok:
@@ -151,3 +160,14 @@ class MessageRT:
             self.irq.fire(now)
         for t in self.triggers:
             t.release(now, tx.origins)
+
+    def close(self, end: int) -> int:
+        """Record the instances still in flight when the run ends at ``end`` (no delivery time;
+        a transmission start only if their first frame started by then); their number."""
+        live = self.live
+        for seq, tx in live.items():
+            start = tx.first_start if 0 <= tx.first_start <= end else -1
+            self._rec(self.index, seq, tx.sent, start, -1, MSG_IN_FLIGHT)
+        n = len(live)
+        live.clear()
+        return n

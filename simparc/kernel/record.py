@@ -14,7 +14,18 @@ from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["JOB_ABORTED", "JOB_MISSED", "JOB_SPLIT", "JOB_UNFINISHED", "MSG_LOST", "MSG_OVERFLOW", "NO_DEADLINE", "Table", "finished"]
+__all__ = [
+    "JOB_ABORTED",
+    "JOB_MISSED",
+    "JOB_SPLIT",
+    "JOB_UNFINISHED",
+    "MSG_IN_FLIGHT",
+    "MSG_LOST",
+    "MSG_OVERFLOW",
+    "NO_DEADLINE",
+    "Table",
+    "finished",
+]
 
 #: the absolute deadline of a job without one (sorts after every real deadline)
 NO_DEADLINE = 1 << 62
@@ -27,6 +38,9 @@ JOB_UNFINISHED = 4
 JOB_SPLIT = 8
 MSG_LOST = 1
 MSG_OVERFLOW = 2
+#: the message instance was neither delivered nor lost by the end of the run (queued, on a
+#: bus, between hops or in a delay): no delivery time
+MSG_IN_FLIGHT = 4
 
 _N = TypeVar("_N", int, np.ndarray)
 

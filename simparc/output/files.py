@@ -4,6 +4,8 @@ failed or interrupted write never leaves a half-written folder behind."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -17,7 +19,7 @@ from .columns import chunks, float_field, int_field, name_field, ns_field, slice
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
-__all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "not_recorded", "write_jobs_csv", "write_messages_csv", "write_run"]
+__all__ = ["JOB_COLUMNS", "atomic_folder", "chunks", "csv_header", "not_recorded", "write_jobs_csv", "write_messages_csv", "write_run"]
 
 JOB_COLUMNS = ("task", "job", "cpu", "release", "start", "finish", "response_time", "deadline", "missed", "unfinished", "aborted", "core")
 
@@ -100,13 +102,21 @@ def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
     sample is an empty field)."""
     names = [n for n in ts if n != "t"]
     with open(path, "wb") as f:
-        f.write((",".join(["t", *names]) + "\n").encode("utf-8"))
+        f.write(csv_header(["t", *names]))
         for s in slices(len(ts["t"])):
             parts: list[bytes | np.ndarray] = [ns_field(ts["t"][s])]
             for n in names:
                 parts += [b",", float_field(ts[n][s])]
             # with no signals, each row is the time and one empty field (as the header has none)
             write_records(f, [*parts, b"\n" if names else b",\n"])
+
+
+def csv_header(names: Iterable[str]) -> bytes:
+    """A CSV header line (UTF-8): each name quoted as CSV requires (only one with a comma, a
+    quote or a line break; a quote doubled), ordinary names as they are."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_MINIMAL).writerow(names)
+    return buf.getvalue().encode("utf-8")
 
 
 def summary_json(r: Result) -> str:
