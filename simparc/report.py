@@ -81,12 +81,20 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         con.print(t)
     if s["messages"]:
         t = Table(title="messages", title_justify="left")
-        for col in ("message", "sent", "delivered", "lost", "overflows", "latency min", "mean", "max"):
+        for col in ("message", "sent", "delivered", "lost", "overflows", "in flight", "latency min", "mean", "max"):
             t.add_column(col, justify="left" if col == "message" else "right")
         for name, v in s["messages"].items():
             la = v["latency"]
             t.add_row(
-                name, str(v["sent"]), str(v["delivered"]), str(v["lost"]), str(v["overflows"]), _t(la["min"]), _t(la["mean"]), _t(la["max"])
+                name,
+                str(v["sent"]),
+                str(v["delivered"]),
+                str(v["lost"]),
+                str(v["overflows"]),
+                str(v.get("in_flight", 0)),
+                _t(la["min"]),
+                _t(la["mean"]),
+                _t(la["max"]),
             )
         con.print(t)
     if s["chains"]:
