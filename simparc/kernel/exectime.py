@@ -15,7 +15,12 @@ from ..config import ExecCode, ExecEmpirical, ExecNormal, ExecUniform, Execution
 
 __all__ = ["ExecSampler", "scale", "truncated_normal"]
 
-_BATCH = 4096
+#: draws are made in batches that start small and double up to this many (a short run of
+#: 20,000 tasks draws a few values per task, not 4,096; a long one holds at most this many per
+#: task); the values handed out are the same whatever the batches (each draw takes the
+#: generator's next words)
+_BATCH = 256
+_FIRST_BATCH = 8
 
 
 def scale(ns: int, speed: float) -> int:
@@ -64,6 +69,9 @@ class ExecSampler:
         self.worst_overrun = 0.0
         self._buf: list[int] = []
         self._i = 0
+        self._next = _FIRST_BATCH  # the size of the next batch
+        #: the speed as an exact fraction num / den (``scale`` in integers: ceil(ns * den / num))
+        self._num, self._den = Fraction(speed).as_integer_ratio() if speed != 1.0 else (1, 1)
 
     @property
     def bounds(self) -> tuple[int, int]:
@@ -102,15 +110,21 @@ class ExecSampler:
     def _refill(self) -> None:
         m, rng = self.model, self.rng
         assert rng is not None
+        size = self._next
+        self._next = min(2 * size, _BATCH)
         if isinstance(m, ExecUniform):
-            raw = rng.integers(m.min, m.max + 1, size=_BATCH)
+            raw = rng.integers(m.min, m.max + 1, size=size)
         elif isinstance(m, ExecNormal):
             hi = m.max if m.max is not None else self.wcet
-            raw = truncated_normal(rng, m.mean, m.std, m.min, hi, _BATCH)
+            raw = truncated_normal(rng, m.mean, m.std, m.min, hi, size)
         elif isinstance(m, ExecEmpirical):
-            raw = rng.choice(np.asarray(m.samples, dtype=np.int64), size=_BATCH)
+            raw = rng.choice(np.asarray(m.samples, dtype=np.int64), size=size)
         else:  # pragma: no cover - fixed and code never refill
             raise AssertionError(m)
-        speed = self.speed
-        self._buf = [scale(int(v), speed) for v in raw] if speed != 1.0 else raw.tolist()
+        values = raw.tolist()
+        if self.speed != 1.0:
+            # ``scale`` for each value, in integers: max(1, ceil(v / speed)), speed = num / den
+            num, den = self._num, self._den
+            values = [max(1, -(-v * den // num)) for v in values]
+        self._buf = values
         self._i = 0

@@ -90,6 +90,7 @@ class TaskRT:
         "_in_reads",
         "_jbuf",
         "_jk",
+        "_jn",
         "_outs",
         "_rec_chain",
         "_rec_job",
@@ -152,6 +153,7 @@ class TaskRT:
         self._jbuf: list[int] = []
         self.jitter_trace = model.jitter_trace  # fixed jitters of successive releases (the last repeats)
         self._jk = 0
+        self._jn = 8
         self.let = model.io == "let"
         self.policy = model.miss_policy
         self.edf = cpu.policy.key == "deadline"  # job key: (deadline, ...) or (rank, ...); None: FIFO
@@ -226,7 +228,9 @@ class TaskRT:
         if self.jitter_rng is None:
             return 0
         if not self._jbuf:
-            self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=4096).tolist()[::-1]
+            size = self._jn  # batches start small and double (the same draws whatever their sizes)
+            self._jn = min(2 * size, 256)
+            self._jbuf = self.jitter_rng.integers(0, self.jitter + 1, size=size).tolist()[::-1]
         return self._jbuf.pop()
 
     def plain_spec(self) -> tuple:
