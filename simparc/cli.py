@@ -45,6 +45,18 @@ def main() -> None:
         signal.signal(signal.SIGTERM, _interrupt)
 
 
+def _hold_on_exit() -> None:
+    """Ignore Ctrl-C and SIGTERM from now on (the command's work is done and said: the process
+    only exits), when ``simparc`` is the program (not a command run in another's process)."""
+    import signal
+    import threading
+
+    program = Path(sys.argv[0]).stem if sys.argv and sys.argv[0] else ""
+    if threading.current_thread() is threading.main_thread() and program in ("simparc", "cli", "__main__"):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _interrupt(signum: int, _frame: Any) -> None:
     from .errors import UserInterrupt
 
@@ -277,16 +289,20 @@ def run(
         stopped(exc)
     except OSError as exc:  # a full disk, a file size limit, a folder made read-only meanwhile
         fail(ValueError(f"output folder {folder}: could not be written ({exc.strerror or exc}); it is left as it was"))
-    skipped = {f: why for f, why in not_recorded(result).items() if f != "gantt.png" or not no_plots}
-    if skipped:
-        click.echo(f"note: --record {record}: not written: " + ", ".join(f"{f} ({why})" for f, why in skipped.items()), err=True)
     incomplete = result.extra.get("incomplete")
-    if as_json:
-        click.echo(summary_json(result), nl=False)
-    else:
-        from .report import print_summary
+    try:  # the folder is in place: a stop from now on loses nothing, and says so
+        skipped = {f: why for f, why in not_recorded(result).items() if f != "gantt.png" or not no_plots}
+        if skipped:
+            click.echo(f"note: --record {record}: not written: " + ", ".join(f"{f} ({why})" for f, why in skipped.items()), err=True)
+        if as_json:
+            click.echo(summary_json(result), nl=False)
+        else:
+            from .report import print_summary
 
-        print_summary(result, folder, wall)
+            print_summary(result, folder, wall)
+        _hold_on_exit()
+    except KeyboardInterrupt as exc:
+        stopped(exc, f"the outputs in {folder}/ are {'incomplete' if incomplete else 'complete'}")
     if incomplete:
         peer = incomplete.get("kind", "peer") == "peer"  # else the reason names the instant itself
         when = f"run stopped at t = {incomplete['at']:.6f} s; " if peer else ""

@@ -52,6 +52,10 @@ DIMENSIONS: dict[str, dict[str, Fraction]] = {
         "KiB": Fraction(1024),
         "MB": Fraction(10**6),
         "MiB": Fraction(1024**2),
+        "GB": Fraction(10**9),
+        "GiB": Fraction(1024**3),
+        "TB": Fraction(10**12),
+        "TiB": Fraction(1024**4),
     },
     "rate": {
         "bit/s": Fraction(1),

@@ -225,3 +225,32 @@ def test_run_warnings_are_one_line_each(tmp_path):
     assert p.returncode == 0, p.stderr
     (line,) = [x for x in p.stdout.splitlines() if "record none" in x]
     assert line.startswith("warning:") and line.endswith("response_time.p99 is null")
+
+
+def test_memory_limits_take_the_units_the_refusal_speaks(tmp_path):
+    minimal = str(ROOT / "architecture" / "timing" / "minimal.yaml")
+    for given in ("4GB", "1 GiB", "2 TB"):
+        p = cli("run", minimal, "-o", str(tmp_path / "o"), "--no-plots", "--max-memory", given)
+        assert p.returncode == 0, p.stderr
+    p = cli("run", minimal, "-o", str(tmp_path / "o"), "--no-plots", "--max-memory", "1 kB")
+    assert p.returncode == 2 and "more than --max-memory 1 kB" in p.stderr, p.stderr
+
+
+def test_a_frame_payload_of_nothing_is_refused(tmp_path):
+    f = _write(
+        tmp_path,
+        "fp.yaml",
+        """\
+        duration: 1 s
+        cpus: [{name: a, scheduler: fixed_priority}, {name: b, scheduler: fixed_priority}]
+        tasks:
+          - {name: s1, cpu: a, period: 5 ms, wcet: 1 ms}
+          - {name: r1, cpu: b, trigger: m1, wcet: 100 us}
+        buses:
+          - {name: vme, kind: shared, bandwidth: 1 Mbit/s, frame_payload: 0 B}
+        messages:
+          - {name: m1, from: s1, to: r1, bus: vme, size: 1 MB}
+        """,
+    )
+    p = cli("validate", str(f))
+    assert p.returncode == 2 and "fp.yaml:7: buses.vme.frame_payload: must be positive" in p.stderr, p.stderr

@@ -20,6 +20,7 @@ from .types import (
     Name,
     NonNegativeDuration,
     PositiveDuration,
+    PositiveSizeBits,
     Priority,
     Rate,
     SizeBits,
@@ -131,7 +132,7 @@ class Bus(Model):
     overhead: NonNegativeDuration = Field(0, description="per-frame time added to size/bandwidth")
     propagation: NonNegativeDuration = 0
     arbitration: Literal["priority", "fifo"] = "priority"
-    frame_payload: SizeBits | None = Field(None, description="shared/tdma: largest payload of one frame (default: whole message)")
+    frame_payload: PositiveSizeBits | None = Field(None, description="shared/tdma: largest payload of one frame (default: whole message)")
     id_format: Literal["standard", "extended"] = "standard"
     slots: tuple[Slot, ...] = ()
     switch_delay: NonNegativeDuration = 0

@@ -25,6 +25,7 @@ __all__ = [
     "Name",
     "NonNegativeDuration",
     "PositiveDuration",
+    "PositiveSizeBits",
     "Priority",
     "Rate",
     "SizeBits",
@@ -191,6 +192,7 @@ PositiveDuration = Annotated[Duration, AfterValidator(_positive)]
 NonNegativeDuration = Annotated[Duration, AfterValidator(_non_negative)]
 """A duration of zero or more."""
 SizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_non_negative), _schema("size", "'64 B'")]
+PositiveSizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_positive), _schema("size", "'64 B'")]
 """A size, stored as integer bits (``64 B`` -> 512)."""
 Rate = Annotated[Fraction, BeforeValidator(_rate), _schema("rate", "'1 Mbit/s'")]
 """A data rate in bit/s, stored exactly."""
