@@ -159,6 +159,8 @@ def parse_quantity(value: object, dimension: str) -> Fraction:
         raise ValueError(f"malformed {dimension}: {len(value)} characters")
     match = _QUANTITY.match(value)
     if not match:
+        if not units:  # a plain number: no unit to give
+            raise ValueError(f"malformed {dimension} {value!r}: expected a number, e.g. {_example(dimension)}")
         raise ValueError(f"malformed {dimension} {value!r}: expected a number and a unit, e.g. {_example(dimension)}")
     number, unit = match.group(1), match.group(2)
     if unit is None:

@@ -1,7 +1,8 @@
-"""Edges a reviewer found in the run's outputs: a plant sensor's device latency, numpy and
-oversized task signals, the inputs an output folder must not hold, folders that cannot be
+"""Edges reviewers found in the run's inputs and outputs: a plant sensor's device latency, numpy
+and oversized task signals, the inputs an output folder must not hold, folders that cannot be
 written, a window after the run, the memory estimate's timeseries columns, a Gantt chart of many
-cores, and stale temporary folders of other output names."""
+cores, stale temporary folders of other output names, one-line messages, size units, frame
+payloads, plant parameters located at their key, bad lines of a samples file."""
 
 from __future__ import annotations
 
@@ -254,3 +255,68 @@ def test_a_frame_payload_of_nothing_is_refused(tmp_path):
     )
     p = cli("validate", str(f))
     assert p.returncode == 2 and "fp.yaml:7: buses.vme.frame_payload: must be positive" in p.stderr, p.stderr
+
+
+TANK = """\
+class Tank:
+    STATE = ("h",)
+    INPUTS = ("q",)
+
+    def __init__(self, area):
+        self.area = area
+
+    @classmethod
+    def from_config(cls, params, initial, quantity):
+        return cls(quantity(params["area"], "number") if QUANTITY else params["area"])
+
+    def initial_state(self):
+        return [0.0]
+
+    def derivatives(self, t, s, u):
+        return [u[0] / self.area]
+"""
+
+TANK_YAML = """\
+duration: 1 s
+cpus: [{name: a, scheduler: fixed_priority}]
+tasks: [{name: t, cpu: a, period: 10 ms, wcet: 1 ms}]
+plant:
+  model: ./tank.py:Tank
+  params:
+    foo: 1
+    area: AREA
+"""
+
+
+def test_a_plant_parameter_the_model_reads_is_located_at_its_key(tmp_path):
+    (tmp_path / "tank.py").write_text(TANK.replace("QUANTITY", "True"))
+    f = _write(tmp_path, "t.yaml", TANK_YAML.replace("AREA", "two"))
+    p = cli("validate", str(f))
+    assert p.returncode == 2
+    assert "t.yaml:8: plant.params.area: malformed number 'two': expected a number, e.g." in p.stderr, p.stderr
+
+
+def test_a_number_yaml_read_as_text_is_explained(tmp_path):
+    (tmp_path / "tank.py").write_text(TANK.replace("QUANTITY", "False"))
+    f = _write(tmp_path, "t.yaml", TANK_YAML.replace("AREA", "1e-3"))
+    p = cli("validate", str(f))
+    assert p.returncode == 2 and "TypeError" in p.stderr and "YAML read area: '1e-3' as text" in p.stderr, p.stderr
+
+
+def test_samples_files_name_the_line_of_a_bad_value(tmp_path):
+    (tmp_path / "times.csv").write_text("# measured\nvalue\n1e-3\n0.002\nabc\n")
+    f = _write(
+        tmp_path,
+        "e.yaml",
+        """\
+        duration: 50 ms
+        cpus: [{name: c, scheduler: fixed_priority}]
+        tasks:
+          - {name: t, cpu: c, period: 10 ms, wcet: 1 ms, execution_time: {distribution: empirical, samples: {file: times.csv}}}
+        """,
+    )
+    p = cli("validate", str(f))
+    assert p.returncode == 2 and "line 5: 'abc' is not a number" in p.stderr, p.stderr
+    g = _write(tmp_path, "z.yaml", f.read_text().replace("times.csv", "/dev/null"))
+    p = cli("validate", str(g))
+    assert p.returncode == 2 and "/dev/null is not a regular file" in p.stderr, p.stderr

@@ -37,21 +37,37 @@ def plant_quantity(value: Any, dimension: str) -> float:
     return float(v) / 1e9 if dimension == "duration" else float(v)
 
 
-def _trial(model: Any, ref: str) -> None:
+def _string_numbers(params: Any) -> str:
+    """A hint naming the top-level parameters written as numbers that YAML read as strings
+    (``1e-3`` without a dot is text in YAML 1.1), for a model that failed on them; else ''."""
+    keys = []
+    for k, v in params.items() if isinstance(params, dict) else ():
+        if isinstance(v, str):
+            try:
+                float(v)
+            except ValueError:
+                continue
+            keys.append(f"{k}: {v!r}")
+    if not keys:
+        return ""
+    return f" (YAML read {', '.join(keys)} as text, not a number: write it with a dot, such as 1.0e-3, or read it with the quantity reader)"
+
+
+def _trial(model: Any, ref: str, hint: str = "") -> None:
     """The model's state and derivatives have one value per ``STATE`` name, at the initial state
     with zero inputs (``ValueError(("model",), ...)`` otherwise)."""
     n = len(model.STATE)
     try:
         x0 = list(model.initial_state())
     except Exception as exc:  # the model's code
-        raise ValueError(("model",), f"{ref}: initial_state() raised {type(exc).__name__}: {exc}") from None
+        raise ValueError(("model",), f"{ref}: initial_state() raised {type(exc).__name__}: {exc}{hint}") from None
     if len(x0) != n:
         raise ValueError(("model",), f"{ref}: initial_state() gives {len(x0)} values for the {n} states {', '.join(model.STATE)}")
     try:
         dx = list(model.derivatives(0.0, x0, [0.0] * len(model.INPUTS)))
     except Exception as exc:  # the model's code
         raise ValueError(
-            ("model",), f"{ref}: derivatives(t, s, u) raised {type(exc).__name__}: {exc} at the initial state, inputs 0"
+            ("model",), f"{ref}: derivatives(t, s, u) raised {type(exc).__name__}: {exc} at the initial state, inputs 0{hint}"
         ) from None
     if len(dx) != n:
         raise ValueError(("model",), f"{ref}: derivatives(t, s, u) gives {len(dx)} values for the {n} states {', '.join(model.STATE)}")
@@ -63,16 +79,29 @@ def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any,
     if spec.fmu is not None:
         return _build_fmu_plant(spec)
     cls = resolve_code(spec.model) if loader is None else loader.resolve(spec.model)
+
+    def quantity(value: Any, dimension: str) -> float:
+        """``plant_quantity``, its error located at the parameter that holds ``value``."""
+        try:
+            return plant_quantity(value, dimension)
+        except ValueError as exc:
+            keys = [k for k, v in spec.params.items() if v is value]
+            if len(keys) == 1:
+                raise ValueError((keys[0],), str(exc)) from None
+            raise
+
     try:
-        model = cls.from_config(spec.params, spec.initial, plant_quantity)
+        model = cls.from_config(spec.params, spec.initial, quantity)
     except ValueError as exc:
         path, msg = exc.args if len(exc.args) == 2 and isinstance(exc.args[0], tuple) else ((), str(exc))
         if not path or path[0] != "initial":
             path = ("params", *path)
         raise ValueError(path, msg) from None
     except Exception as exc:  # the model's own code failed on these parameters: still the user's to fix
-        raise ValueError(("params",), f"{spec.model} rejects its parameters: {type(exc).__name__}: {exc}") from None
-    _trial(model, spec.model)
+        raise ValueError(
+            ("params",), f"{spec.model} rejects its parameters: {type(exc).__name__}: {exc}{_string_numbers(spec.params)}"
+        ) from None
+    _trial(model, spec.model, _string_numbers(spec.params))
     sensors = {}
     for name, sspec in spec.sensors.items():
         if not hasattr(model, "sensor"):

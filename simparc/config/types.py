@@ -85,6 +85,24 @@ def _header_lines(path: Path, column: int) -> int:
     return 0
 
 
+def _first_bad_line(path: Path, column: int, skip: int) -> str | None:
+    """Where the numbers of a samples file stop being numbers: ``line N: ...`` (1-based file
+    lines, comments and blank lines counted), or None."""
+    with path.open(encoding="utf-8") as f:
+        for n, line in enumerate(f):
+            text = line.split("#", 1)[0].strip()
+            if n < skip or not text:
+                continue
+            fields = text.split(",")
+            if column >= len(fields):
+                return f"line {n + 1} has no column {column}"
+            try:
+                float(fields[column])
+            except ValueError:
+                return f"line {n + 1}: {fields[column].strip()[:40]!r} is not a number"
+    return None
+
+
 def _samples_file(spec: dict[str, Any], info: ValidationInfo) -> tuple[int, ...]:
     """The durations of a text file, one number per line (``#`` comments, a header line
     skipped), in ``unit``, rounded to the nanosecond."""
@@ -104,13 +122,21 @@ def _samples_file(spec: dict[str, Any], info: ValidationInfo) -> tuple[int, ...]
     base = (info.context or {}).get("base_dir")
     if not path.is_absolute() and base is not None:
         path = Path(base) / path
-    if not path.is_file():
+    if not path.exists():
         raise ValueError(f"file: no such file: {path}")
+    if not path.is_file():
+        raise ValueError(f"file: {path} is not a regular file")
+    skip = 0
     try:
         skip = _header_lines(path, column)
         values = np.loadtxt(path, dtype=np.float64, comments="#", delimiter=",", usecols=column, ndmin=1, skiprows=skip)
     except (ValueError, IndexError) as exc:
-        problem = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        try:
+            problem = _first_bad_line(path, column, skip)
+        except (OSError, UnicodeDecodeError):
+            problem = None
+        if problem is None:
+            problem = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ValueError(f"file: {path}: {problem}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"file: cannot read {path}: {exc}") from None

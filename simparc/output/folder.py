@@ -168,8 +168,9 @@ def check_target(target: Path, force: bool = False, inputs: Iterable[Path] = (),
         return
     marker = read_marker(target)
     if marker is None:
+        why = f"its {MARKER} is empty or unreadable" if (target / MARKER).exists() else f"no {MARKER} in it"
         raise OutputFolderError(
-            f"output folder {target}: exists and was not made by simparc (no {MARKER} in it); choose another -o, or pass --force to {verb}"
+            f"output folder {target}: exists and was not made by simparc ({why}); choose another -o, or pass --force to {verb}"
         )
     if marker.get("kind", "run") != kind:
         raise OutputFolderError(
