@@ -25,7 +25,8 @@ def plant_quantity(value: Any, dimension: str) -> float:
     """The quantity reader handed to plant models: units as everywhere else, SI floats out
     (``dimension`` ``number``: a plain number)."""
     if dimension not in DIMENSIONS and dimension != "number":
-        raise ValueError(f"unknown quantity kind {dimension!r} (the model asks for it; one of: number, {', '.join(DIMENSIONS)})")
+        kinds = ", ".join(dict.fromkeys(["number", *DIMENSIONS]))
+        raise ValueError(f"unknown quantity kind {dimension!r} (the model asks for it; one of: {kinds})")
     if dimension == "number":
         if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
             v = parse_quantity(value, "number")
@@ -86,7 +87,7 @@ def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any,
             return plant_quantity(value, dimension)
         except ValueError as exc:
             keys = [k for k, v in spec.params.items() if v is value]
-            if len(keys) == 1:
+            if len(keys) == 1 and (dimension in DIMENSIONS or dimension == "number"):  # the value's fault, not the model's
                 raise ValueError((keys[0],), str(exc)) from None
             raise
 
