@@ -64,9 +64,13 @@ def _config_file(zenoh: Any, path: str) -> Any:
         return zenoh.Config.from_file(path)
     except Exception as exc:  # zenoh's ZError, with a multi-line parser report
         text = str(exc)
-        m = re.search(r"-->\s*(\d+):(\d+)", text)
+        m = re.search(r"-->\s*(\d+):(\d+)", text) or re.search(r"Location \{ line: (\d+), column: (\d+) \}", text)
         notes = [ln.strip()[1:].strip() for ln in text.splitlines() if ln.strip().startswith("=")]
         why = notes[0] if notes else (text.splitlines() or [""])[0]
+        # a value of the wrong kind is reported by serde as Message { msg: "...", location: ... }
+        serde = re.search(r'msg: "((?:[^"\\]|\\.)*)"', why)
+        if serde:
+            why = serde.group(1)
         why = re.sub(r"\s+at\s+\S+\.rs:\d+\.?$", "", why).strip() or type(exc).__name__
         raise ConfigError(
             [Issue(path, int(m.group(1)) if m else None, "", f"not a valid zenoh configuration: {shorten(why, 200)}")]
