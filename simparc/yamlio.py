@@ -58,9 +58,23 @@ class _Loader(_BaseLoader):  # type: ignore[misc, valid-type]
         key = (kind, value, implicit)
         tag = self._resolved.get(key)
         if tag is None:
-            tag = self._resolved[key] = super().resolve(kind, value, implicit)
+            if kind is yaml.ScalarNode and implicit[0] and value and value[0] in _LETTERS:
+                # a plain scalar led by a letter: only YAML 1.1's bool and null words are not
+                # strings (the safe resolver's other patterns start with a digit, sign, dot,
+                # '<', '=' or '~'): no regular expression to try
+                tag = _WORD_TAGS.get(value, _STR_TAG)
+            else:
+                tag = super().resolve(kind, value, implicit)
+            self._resolved[key] = tag
         return tag
 
+
+_LETTERS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
+#: the plain words the safe resolver reads as something other than a string
+_WORD_TAGS = {
+    **dict.fromkeys("yes Yes YES no No NO true True TRUE false False FALSE on On ON off Off OFF".split(), "tag:yaml.org,2002:bool"),
+    **dict.fromkeys("null Null NULL".split(), "tag:yaml.org,2002:null"),
+}
 
 #: a scalar list longer than this keeps its items' lines in one list, not one entry each
 _LONG = 64

@@ -171,3 +171,22 @@ def test_too_many_values_are_refused_where_the_ordinary_parse_refuses_them(monke
     # values: the mapping, a, its list and 3,000 items, b, its list (value 3,005), then item j
     # of b (value 3,006 + j) on line 2 + j
     assert got[1][0][1] == 2 + (5001 - 3006)  # the line of the 5,001st value
+
+
+def test_plain_words_resolve_as_the_safe_resolver_resolves_them():
+    import random
+
+    import yaml
+
+    from simparc.yamlio import _Loader
+
+    words = "yes Yes YES y n no NO on ON off true True TRUE false False null Null NULL nUll tRue oFF task_1 edf Infinity e10 ms".split()
+    rnd = random.Random(1)
+    for _ in range(5000):
+        words.append(
+            rnd.choice("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
+            + "".join(rnd.choices("aelnorstuyEFLNORSTUY0123456789_-. :", k=rnd.randint(0, 6)))
+        )
+    ours, safe = _Loader(""), yaml.SafeLoader("")
+    for implicit in ((True, False), (False, True)):
+        assert [ours.resolve(yaml.ScalarNode, w, implicit) for w in words] == [safe.resolve(yaml.ScalarNode, w, implicit) for w in words]
