@@ -106,26 +106,21 @@ def test_two_nodes_answering_one_run_id_are_named_and_a_timeout_beside_an_answer
     assert one.request({"op": "step"})["n"] == 7
 
 
-def test_a_bad_zenoh_config_file_is_a_located_user_error(tmp_path):
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("{\n  mode: ,,\n}\n", "not a valid zenoh configuration"),  # not JSON5
+        ('{\n  mode: "banana"\n}\n', "unknown variant `banana`"),  # a value of the wrong kind: serde's message, not its debug text
+    ],
+)
+def test_a_bad_zenoh_config_file_is_a_located_user_error(tmp_path, text, says):
     pytest.importorskip("zenoh")
     bad = tmp_path / "z.json5"
-    bad.write_text("{\n  mode: ,,\n}\n")
-    res = CliRunner().invoke(
-        main, ["run", "architecture/auv_vortex.yaml", "--cosim", "zenoh", "--zenoh-config", str(bad), "-o", str(tmp_path / "o")]
-    )
-    assert res.exit_code == 2, res.output
-    lines = [ln for ln in res.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith(f"{bad}:") and "not a valid zenoh configuration" in lines[0], res.output
-    assert not (tmp_path / "o").exists()
-
-
-def test_a_zenoh_config_value_of_the_wrong_kind_names_its_line_and_the_choices(tmp_path):
-    pytest.importorskip("zenoh")
-    bad = tmp_path / "z.json5"
-    bad.write_text('{\n  mode: "banana"\n}\n')
+    bad.write_text(text)
     res = CliRunner().invoke(
         main, ["run", "architecture/auv_vortex.yaml", "--cosim", "zenoh", "--zenoh-config", str(bad), "-o", str(tmp_path / "o")]
     )
     assert res.exit_code == 2, res.output
     (line,) = [ln for ln in res.output.splitlines() if ln.strip()]
-    assert line.startswith(f"{bad}:") and "unknown variant `banana`" in line and "Message {" not in line, line
+    assert line.startswith(f"{bad}:") and "not a valid zenoh configuration" in line and says in line and "Message {" not in line, line
+    assert not (tmp_path / "o").exists()
