@@ -211,7 +211,8 @@ def run(
     """
     win = parse_window(window)
     limit = _memory_limit(max_memory)
-    m = load_model(file, overrides, seed)
+    read: list[Path] = []  # the data files the model reads (samples files)
+    m = load_model(file, overrides, seed, read)
     if win is not None and win[0] >= m.duration:
         from .units import human_ns
 
@@ -223,10 +224,10 @@ def run(
 
     folder = Path(out) if out else Path("out") / m.name
     try:
-        from .digest import code_files, code_folders, code_refs, data_files
+        from .digest import code_files, code_folders, code_refs
 
         # never replaced, even with --force: the file, its code, the data files it reads
-        inputs = [Path(file), *code_files(code_refs(m), code_folders(m)).values(), *data_files(file)]
+        inputs = [Path(file), *code_files(code_refs(m), code_folders(m)).values(), *read]
         check_target(folder, force, inputs)  # refused before the run, not after it
     except SimparcError as exc:
         fail(exc)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any, NoReturn
 
 import click
@@ -30,14 +31,14 @@ def stopped(exc: KeyboardInterrupt, what: str = "nothing written") -> NoReturn:
     sys.exit(status)
 
 
-def load_model(file: str, overrides: tuple[str, ...], seed: int | None = None) -> Any:
+def load_model(file: str, overrides: tuple[str, ...], seed: int | None = None, data_files: list[Path] | None = None) -> Any:
     from .config import load
 
     sets = list(overrides)
     if seed is not None:
         sets.append(f"seed={seed}")
     try:
-        return load(file, sets)
+        return load(file, sets, data_files)
     except Exception as exc:
         from .errors import SimparcError
 

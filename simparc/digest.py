@@ -148,32 +148,6 @@ def _imported_names(source: bytes, module: str, package: bool) -> set[str]:
     return names
 
 
-def data_files(model_file: str | Path) -> list[Path]:
-    """The data files an architecture file reads by name (``samples: {file: ...}`` of empirical
-    execution times), resolved as the loader resolves them (from the file's folder); the file
-    is assumed valid (it has been loaded)."""
-    from .yamlio import read_yaml
-
-    base = Path(model_file).resolve().parent
-    data, _ = read_yaml(model_file)
-    found: list[Path] = []
-
-    def walk(node: Any) -> None:
-        if isinstance(node, dict):
-            spec = node.get("samples")
-            if isinstance(spec, dict) and isinstance(spec.get("file"), str):
-                p = Path(spec["file"]).expanduser()
-                found.append(p if p.is_absolute() else base / p)
-            for v in node.values():
-                walk(v)
-        elif isinstance(node, list):
-            for v in node:
-                walk(v)
-
-    walk(data)
-    return found
-
-
 def code_files(modules: Iterable[str], folders: Sequence[str] = ()) -> dict[str, Path]:
     """The source file of each named module and of every module it imports, transitively, that
     belongs to the same top-level package or is not installed (not under the interpreter's

@@ -20,10 +20,11 @@ from .types import safe_file_name
 __all__ = ["load", "load_data", "loads"]
 
 
-def load(path: str | Path, overrides: Sequence[str] = ()) -> Architecture:
-    """Read, override, validate: the one way an architecture file becomes a model."""
+def load(path: str | Path, overrides: Sequence[str] = (), data_files: list[Path] | None = None) -> Architecture:
+    """Read, override, validate: the one way an architecture file becomes a model. The data
+    files the model reads by name (samples files) are appended to ``data_files`` when given."""
     data, lines = read_yaml(path)
-    return load_data(data, lines, overrides)
+    return load_data(data, lines, overrides, data_files)
 
 
 def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> Architecture:
@@ -32,8 +33,8 @@ def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> A
     return load_data(data, lines, overrides)
 
 
-def load_data(data: Any, lines: Lines, overrides: Sequence[str] = ()) -> Architecture:
-    """Validate already-parsed data (``lines`` locates errors)."""
+def load_data(data: Any, lines: Lines, overrides: Sequence[str] = (), data_files: list[Path] | None = None) -> Architecture:
+    """Validate already-parsed data (``lines`` locates errors); see ``load`` for ``data_files``."""
     if not isinstance(data, dict):
         raise ConfigError([Issue(lines.file, lines.line(()), "", "expected a mapping of sections (duration, cpus, tasks, ...)")])
     apply_overrides(data, lines, overrides)
@@ -43,7 +44,10 @@ def load_data(data: Any, lines: Lines, overrides: Sequence[str] = ()) -> Archite
     source = Path(lines.file)
     base_dir = source.resolve().parent if source.is_file() else Path.cwd()
     try:
-        model = Architecture.model_validate(data, context={"base_dir": base_dir})
+        context: dict[str, Any] = {"base_dir": base_dir}
+        if data_files is not None:
+            context["data_files"] = data_files
+        model = Architecture.model_validate(data, context=context)
     except ValidationError as exc:
         raise ConfigError(pydantic_issues(exc, data, lines)) from None
     issues = check_references(model, data, lines)

@@ -54,21 +54,23 @@ def _string_numbers(params: Any) -> str:
     return f" (YAML read {', '.join(keys)} as text, not a number: write it with a dot, such as 1.0e-3, or read it with the quantity reader)"
 
 
-def _trial(model: Any, ref: str, hint: str = "") -> None:
+def _trial(model: Any, ref: str, params: Any) -> None:
     """The model's state and derivatives have one value per ``STATE`` name, at the initial state
-    with zero inputs (``ValueError(("model",), ...)`` otherwise)."""
+    with zero inputs (``ValueError(("model",), ...)`` otherwise; a failure names the ``params``
+    YAML read as text)."""
     n = len(model.STATE)
     try:
         x0 = list(model.initial_state())
     except Exception as exc:  # the model's code
-        raise ValueError(("model",), f"{ref}: initial_state() raised {type(exc).__name__}: {exc}{hint}") from None
+        raise ValueError(("model",), f"{ref}: initial_state() raised {type(exc).__name__}: {exc}{_string_numbers(params)}") from None
     if len(x0) != n:
         raise ValueError(("model",), f"{ref}: initial_state() gives {len(x0)} values for the {n} states {', '.join(model.STATE)}")
     try:
         dx = list(model.derivatives(0.0, x0, [0.0] * len(model.INPUTS)))
     except Exception as exc:  # the model's code
         raise ValueError(
-            ("model",), f"{ref}: derivatives(t, s, u) raised {type(exc).__name__}: {exc} at the initial state, inputs 0{hint}"
+            ("model",),
+            f"{ref}: derivatives(t, s, u) raised {type(exc).__name__}: {exc} at the initial state, inputs 0{_string_numbers(params)}",
         ) from None
     if len(dx) != n:
         raise ValueError(("model",), f"{ref}: derivatives(t, s, u) gives {len(dx)} values for the {n} states {', '.join(model.STATE)}")
@@ -102,7 +104,7 @@ def build_plant(spec: PlantSpec, loader: CodeLoader | None = None) -> tuple[Any,
         raise ValueError(
             ("params",), f"{spec.model} rejects its parameters: {type(exc).__name__}: {exc}{_string_numbers(spec.params)}"
         ) from None
-    _trial(model, spec.model, _string_numbers(spec.params))
+    _trial(model, spec.model, spec.params)
     sensors = {}
     for name, sspec in spec.sensors.items():
         if not hasattr(model, "sensor"):

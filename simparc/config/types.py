@@ -126,6 +126,9 @@ def _samples_file(spec: dict[str, Any], info: ValidationInfo) -> tuple[int, ...]
         raise ValueError(f"file: no such file: {path}")
     if not path.is_file():
         raise ValueError(f"file: {path} is not a regular file")
+    read = (info.context or {}).get("data_files")
+    if read is not None:
+        read.append(path)
     skip = 0
     try:
         skip = _header_lines(path, column)
@@ -218,8 +221,9 @@ PositiveDuration = Annotated[Duration, AfterValidator(_positive)]
 NonNegativeDuration = Annotated[Duration, AfterValidator(_non_negative)]
 """A duration of zero or more."""
 SizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_non_negative), _schema("size", "'64 B'")]
-PositiveSizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_positive), _schema("size", "'64 B'")]
 """A size, stored as integer bits (``64 B`` -> 512)."""
+PositiveSizeBits = Annotated[int, BeforeValidator(_size_bits), AfterValidator(_positive), _schema("size", "'64 B'")]
+"""A size greater than zero."""
 Rate = Annotated[Fraction, BeforeValidator(_rate), _schema("rate", "'1 Mbit/s'")]
 """A data rate in bit/s, stored exactly."""
 Priority = Annotated[int, Field(ge=-(2**62), le=2**62)]

@@ -6,9 +6,6 @@ Every value is scaled by the CPU's speed with ``scale`` so that the kernel and t
 
 from __future__ import annotations
 
-import math
-from fractions import Fraction
-
 import numpy as np
 
 from ..config import ExecCode, ExecEmpirical, ExecNormal, ExecUniform, ExecutionTime
@@ -24,10 +21,17 @@ _FIRST_BATCH = 8
 
 
 def scale(ns: int, speed: float) -> int:
-    """``ns`` of work on a CPU of relative ``speed``: ceil(ns / speed), at least 1 ns."""
+    """``ns`` of work on a CPU of relative ``speed``: ceil(ns / speed), at least 1 ns (exact:
+    the speed as the integer ratio of its float)."""
     if speed == 1.0:
         return ns
-    return max(1, math.ceil(Fraction(ns) / Fraction(speed)))
+    num, den = float(speed).as_integer_ratio()
+    return _scaled(ns, num, den)
+
+
+def _scaled(ns: int, num: int, den: int) -> int:
+    """max(1, ceil(ns * den / num)): ``ns`` on a CPU of speed num / den, in integers."""
+    return max(1, -(-ns * den // num))
 
 
 def truncated_normal(rng: np.random.Generator, mean: float, std: float, lo: int, hi: int, size: int) -> np.ndarray:
@@ -70,8 +74,8 @@ class ExecSampler:
         self._buf: list[int] = []
         self._i = 0
         self._next = _FIRST_BATCH  # the size of the next batch
-        #: the speed as an exact fraction num / den (``scale`` in integers: ceil(ns * den / num))
-        self._num, self._den = Fraction(speed).as_integer_ratio() if speed != 1.0 else (1, 1)
+        #: the speed as the exact ratio num / den of its float (for ``_scaled``)
+        self._num, self._den = float(speed).as_integer_ratio()
 
     @property
     def bounds(self) -> tuple[int, int]:
@@ -123,8 +127,7 @@ class ExecSampler:
             raise AssertionError(m)
         values = raw.tolist()
         if self.speed != 1.0:
-            # ``scale`` for each value, in integers: max(1, ceil(v / speed)), speed = num / den
             num, den = self._num, self._den
-            values = [max(1, -(-v * den // num)) for v in values]
+            values = [_scaled(v, num, den) for v in values]
         self._buf = values
         self._i = 0
