@@ -1,13 +1,30 @@
-"""The column-wise CSV formatters against the per-value functions they replace."""
+"""The column-wise CSV formatters against the per-value functions they replace, by both row
+encoders (the compiled one and the numpy one), and the two against each other."""
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
+import pytest
 
-from simparc.output.columns import csv_rows, flag_field, float_field, int_field, name_field, ns_field, records, us_field
+from simparc.output import columns
+from simparc.output.columns import (
+    compiled_records,
+    csv_rows,
+    flag_field,
+    float_field,
+    int_field,
+    name_field,
+    ns_field,
+    numpy_records,
+    records,
+    us_field,
+)
 from simparc.units import format_ns
+
+needs_compiled = pytest.mark.skipif(not columns.COMPILED, reason="the compiled row encoder is not built (no C compiler at install)")
 
 EDGES = [
     0,
@@ -27,6 +44,16 @@ EDGES = [
     -(10**9),
     -(2**62),
 ]
+
+
+@pytest.fixture(params=["compiled", "numpy"], autouse=True)
+def encoder(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test of this file by each encoder (``records`` and ``csv_rows`` use the one chosen)."""
+    if request.param == "numpy":
+        monkeypatch.setattr(columns, "_compiled", None)
+    elif not columns.COMPILED:
+        pytest.skip("the compiled row encoder is not built (no C compiler at install)")
+    return request.param
 
 
 def _lines(*fields: np.ndarray) -> list[str]:
@@ -103,3 +130,57 @@ def test_one_value_columns_and_constant_parts() -> None:
 def test_empty_columns_give_no_rows_anywhere() -> None:
     e = np.array([], dtype=np.int64)
     assert records([b"x", ns_field(e), int_field(e), us_field(e), name_field(["a"], e), flag_field(e, 1), b"\n"]) == b""
+
+
+def test_int64_extremes(encoder: str) -> None:
+    vals = [2**63 - 1, -(2**63) + 1, 0] + ([-(2**63)] if encoder == "compiled" else [])  # numpy's abs() of -2**63 wraps
+    a = np.array(vals, dtype=np.int64)
+    assert _lines(ns_field(a), int_field(a), us_field(a)) == [f"{format_ns(v)},{v},{v / 1000.0!r}" for v in vals]
+
+
+def test_long_names_and_constants() -> None:
+    """Texts longer than the compiled encoder's short copies, and many names, UTF-8 ones."""
+    names = ["x" * 40, "é" * 20, "", "y", *[f"task_{i}" for i in range(500)]]
+    idx = np.arange(2000) % len(names)
+    head, sep = b'{"a long constant before every row":', b"; and a long constant between two fields; "
+    got = records([head, name_field(names, idx), sep, int_field(idx), b"\n"]).decode("utf-8").splitlines()
+    assert got == [f"{head.decode()}{names[i]}{sep.decode()}{i}" for i in idx.tolist()]
+
+
+@needs_compiled
+def test_the_two_encoders_write_the_same_bytes(encoder: str) -> None:
+    """Random tables of every kind of part, side by side in random orders, by both encoders."""
+    if encoder == "numpy":
+        pytest.skip("the comparison runs once")
+    rng = np.random.default_rng(7)
+    names = ["a", "ünï,", "x" * 33, "", "t,"]
+    consts = [b",", b"\n", b"", b"--", b"=" * 40, b'{"ph":"X","pid":1,"tid":']
+    for trial in range(60):
+        n = int(rng.choice([1, 2, 7, 100, 3000]))
+        big = rng.integers(-(2**62), 2**62, n)
+        small = rng.integers(0, 10 ** int(rng.integers(1, 16)), n)
+        mask = rng.random(n) < 0.3
+        floats = rng.standard_normal(n) * 10.0 ** rng.integers(-30, 30, n)
+        index = rng.integers(-1, len(names) + 1, n)  # out of range: clipped
+        kinds = [
+            ns_field(small),
+            ns_field(big, mask),
+            int_field(big),
+            int_field(small, mask),
+            us_field(small),
+            us_field(big),
+            float_field(floats),
+            name_field(names, index),
+            flag_field(small, 1),
+        ]
+        parts: list = []
+        for _ in range(int(rng.integers(1, 8))):
+            if rng.random() < 0.5:
+                parts.append(consts[int(rng.integers(len(consts)))])
+            parts.append(kinds[int(rng.integers(len(kinds)))])
+        assert bytes(compiled_records(parts)) == bytes(numpy_records(parts)), trial
+
+
+@pytest.mark.skipif(not os.environ.get("SIMPARC_EXPECT_COMPILED"), reason="only where the compiled encoder must be built (CI)")
+def test_the_compiled_encoder_is_built(encoder: str) -> None:
+    assert columns.COMPILED or encoder == "numpy"

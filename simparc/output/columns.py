@@ -1,4 +1,6 @@
-"""Text tables built a whole column at a time, for the writers: no Python work per row.
+"""Text tables for the writers, with no Python work per row: the compiled row encoder
+(``_records.c``, one pass over the rows in C) when it is built, else the numpy encoder described
+here, which writes the same bytes (the tests compare the two).
 
 A *field* is a ``(rows, width)`` ``uint8`` matrix of ASCII/UTF-8 bytes (a ``Field`` writes
 itself into one) in which a zero byte is no byte: the padding of values narrower than the column (the text written never contains a NUL
@@ -20,26 +22,38 @@ dense (its cost grows with the bytes).
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Iterator, Sequence
 from typing import BinaryIO
 
 import numpy as np
 
+try:  # the compiled row encoder (``_records.c``); without it, the numpy encoder below
+    from . import _records as _compiled
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _compiled = None
+
 __all__ = [
     "CHUNK_ROWS",
+    "COMPILED",
     "Field",
     "chunks",
+    "compiled_records",
     "csv_rows",
     "flag_field",
     "float_field",
     "int_field",
     "name_field",
     "ns_field",
+    "numpy_records",
     "records",
     "slices",
     "us_field",
 ]
+
+#: whether the writers encode rows with the compiled encoder (else with numpy; the same bytes)
+COMPILED = _compiled is not None
 
 _NS_PER_S = 1_000_000_000
 _ZERO = ord("0")
@@ -180,11 +194,24 @@ def _digits(x: np.ndarray, out: np.ndarray, pad: bool = True, shortest: int | No
 
 class Field:
     """A field of ``len(field)`` rows and ``width`` bytes, written on demand into the columns of a
-    row matrix (``fill``) or into a matrix of its own (``array``); a zero byte is no byte."""
-
-    width: int
+    row matrix (``fill``) or into a matrix of its own (``array``); a zero byte is no byte. Its
+    ``spec`` is the same field as the compiled encoder takes it; its layout in the matrix
+    (``width``) is worked out only when the numpy encoder asks for it."""
 
     def __len__(self) -> int:
+        raise NotImplementedError
+
+    @functools.cached_property
+    def width(self) -> int:
+        """The bytes of the field's widest value (its columns in the row matrix)."""
+        return self._lay_out()
+
+    def _lay_out(self) -> int:
+        """Work out the numpy layout; the width."""
+        raise NotImplementedError
+
+    def spec(self) -> tuple:
+        """The field as a part of ``_records.encode``: ``(kind, column, ...)``."""
         raise NotImplementedError
 
     def fill(self, out: np.ndarray) -> None:
@@ -208,13 +235,20 @@ class _Number(Field):
     """Integers in decimal, or integer nanoseconds as seconds with nine decimals."""
 
     def __init__(self, a: np.ndarray, empty: np.ndarray | None, fraction: bool):
-        a = np.asarray(a, dtype=np.int64)
-        self.n = n = len(a)
+        self.a = np.ascontiguousarray(a, dtype=np.int64)
+        self.n = len(self.a)
         self.fraction = fraction
+        self.given_empty = empty
+
+    def spec(self) -> tuple:
+        e = self.given_empty
+        return (2 if self.fraction else 1, self.a, None if e is None else np.ascontiguousarray(e, dtype=bool).view(np.uint8))
+
+    def _lay_out(self) -> int:
+        a, n, empty, fraction = self.a, self.n, self.given_empty, self.fraction
         self.empty = None
         if n == 0:
-            self.width = 1
-            return
+            return 1
         if empty is not None:
             empty = np.asarray(empty, dtype=bool)
             if empty.any():
@@ -227,13 +261,13 @@ class _Number(Field):
         unit = _NS_PER_S if fraction else 1
         self.w, self.shortest = _ndigits(top // unit), _ndigits(bottom // unit)
         self.a = a
-        self.width = int(self.signed) + self.w + (10 if fraction else 0)
+        return int(self.signed) + self.w + (10 if fraction else 0)
 
     def __len__(self) -> int:
         return self.n
 
     def fill(self, out: np.ndarray) -> None:
-        if self.n == 0:
+        if self.n == 0 or not self.width:
             return
         a, w = self.a, self.w
         sign = int(self.signed)
@@ -280,16 +314,21 @@ class _Micros(Field):
     """Integer nanoseconds as ``repr(ns / 1000.0)`` writes microseconds."""
 
     def __init__(self, ns: np.ndarray):
-        a = np.asarray(ns, dtype=np.int64)
-        self.n = n = len(a)
+        self.ns = np.ascontiguousarray(ns, dtype=np.int64)
+        self.n = len(self.ns)
+
+    def spec(self) -> tuple:
+        return (3, self.ns)
+
+    def _lay_out(self) -> int:
+        a, n = self.ns, self.n
         self.odd: np.ndarray | None = None
         if n == 0:
-            self.width = 1
-            return
+            return 1
         lo, hi = int(a.min()), int(a.max())
         if lo < 0 or hi >= _US_EXACT:
             odd = (a < 0) | (a >= _US_EXACT)
-            self.ns, self.odd = a, np.flatnonzero(odd)
+            self.odd = np.flatnonzero(odd)
             a = np.where(odd, 0, a)
             lo, hi = int(a.min()), int(a.max())
         self.a = a
@@ -298,16 +337,17 @@ class _Micros(Field):
         # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1
         self.fw = int(np.take(_US_NEED, frac).max())
         self.w, self.shortest = _ndigits(hi // 1000), _ndigits(lo // 1000)
-        self.width = self.w + 1 + self.fw
+        width = self.w + 1 + self.fw
         if self.odd is not None:
             self.texts = _bytes_matrix(np.array([repr(v / 1000.0) for v in self.ns[self.odd].tolist()], dtype="S"))
-            self.width = max(self.width, self.texts.shape[1])
+            width = max(width, self.texts.shape[1])
+        return width
 
     def __len__(self) -> int:
         return self.n
 
     def fill(self, out: np.ndarray) -> None:
-        if self.n == 0:
+        if self.n == 0 or not self.width:
             return
         w, fw = self.w, self.fw
         _digits(self.whole, out[:, :w], pad=True, shortest=self.shortest)
@@ -348,16 +388,23 @@ class _Names(Field):
     """``names[i]`` (UTF-8) for every index ``i`` in the column."""
 
     def __init__(self, names: Sequence[str], index: np.ndarray):
-        table = _bytes_matrix(np.array([n.encode("utf-8") for n in names] or [b""], dtype="S"))
-        self.width = table.shape[1]
-        self.table = table.view(f"V{self.width}")[:, 0]
-        self.index = np.asarray(index, dtype=np.intp)
+        self.texts = tuple(n.encode("utf-8") for n in names) or (b"",)
+        self.index = np.ascontiguousarray(index, dtype=np.intp)
+
+    def spec(self) -> tuple:
+        return (5, self.index, self.texts)
+
+    def _lay_out(self) -> int:
+        table = _bytes_matrix(np.array(self.texts, dtype="S"))
+        self.table = table.view(f"V{table.shape[1]}")[:, 0]
+        return table.shape[1]
 
     def __len__(self) -> int:
         return len(self.index)
 
     def fill(self, out: np.ndarray) -> None:
-        out.view(f"V{self.width}")[:, 0] = np.take(self.table, self.index, mode="clip")
+        w = self.width  # lays the table out
+        out.view(f"V{w}")[:, 0] = np.take(self.table, self.index, mode="clip")
 
 
 def name_field(names: Sequence[str], index: np.ndarray) -> Field:
@@ -365,25 +412,43 @@ def name_field(names: Sequence[str], index: np.ndarray) -> Field:
     return _Names(names, index)
 
 
-def float_field(values: np.ndarray) -> np.ndarray:
-    """Floats as Python's ``repr(float)`` writes them; NaN becomes an empty field.
+class _Floats(Field):
+    """Floats as ``repr(float)`` writes them; NaN: no text."""
 
-    The digits come from ``repr`` itself (numpy's float printing differs from it in places), one
-    bulk ``map`` over the column joined into one string, cut into the matrix by the lengths."""
-    a = np.asarray(values, dtype=np.float64)
-    n = len(a)
-    if n == 0:
-        return np.zeros((0, 1), dtype=np.uint8)
-    texts = list(map(repr, a.tolist()))
-    lengths = np.fromiter(map(len, texts), dtype=np.intp, count=n)
-    flat = np.frombuffer("".join(texts).encode("ascii"), dtype=np.uint8)
-    w = int(lengths.max())
-    m = np.zeros((n, w), dtype=np.uint8)
-    # right-aligned: every value ends at the last column
-    keep = np.arange(w) >= (w - lengths)[:, None]
-    m[keep] = flat
-    m[np.isnan(a)] = 0
-    return m
+    def __init__(self, values: np.ndarray):
+        self.a = np.ascontiguousarray(values, dtype=np.float64)
+
+    def __len__(self) -> int:
+        return len(self.a)
+
+    def spec(self) -> tuple:
+        return (4, self.a)
+
+    def _lay_out(self) -> int:
+        # the digits come from ``repr`` itself (numpy's float printing differs from it in
+        # places), one bulk ``map`` over the column joined into one string, cut into the matrix
+        # by the lengths, right-aligned: every value ends at the last column
+        a, n = self.a, len(self.a)
+        if n == 0:
+            self.m = np.zeros((0, 1), dtype=np.uint8)
+            return 1
+        texts = list(map(repr, a.tolist()))
+        lengths = np.fromiter(map(len, texts), dtype=np.intp, count=n)
+        flat = np.frombuffer("".join(texts).encode("ascii"), dtype=np.uint8)
+        w = int(lengths.max())
+        self.m = m = np.zeros((n, w), dtype=np.uint8)
+        m[np.arange(w) >= (w - lengths)[:, None]] = flat
+        m[np.isnan(a)] = 0
+        return w
+
+    def fill(self, out: np.ndarray) -> None:
+        if len(self.a) and self.width:
+            out.view(f"V{self.width}")[:, 0] = self.m.view(f"V{self.width}")[:, 0]
+
+
+def float_field(values: np.ndarray) -> Field:
+    """Floats as Python's ``repr(float)`` writes them; NaN becomes an empty field."""
+    return _Floats(values)
 
 
 def _strip_zeros(matrix: np.ndarray) -> bytes | np.ndarray:
@@ -427,25 +492,60 @@ def _assemble(parts: Sequence[Part], out: np.ndarray | None) -> bytes | np.ndarr
     return _strip_zeros(rows)
 
 
-def records(parts: Sequence[Part]) -> bytes | np.ndarray:
-    """The bytes of every row: the parts of a row side by side (constants as given, fields
-    without their zero bytes), row after row (a ``uint8`` array or ``bytes``: both are buffers
-    that ``file.write`` and ``bytes.join`` take). At least one part must be a field."""
-    return _assemble(parts, None)
+def _spec(p: Part) -> tuple:
+    if isinstance(p, bytes):
+        return (0, p)
+    if isinstance(p, Field):
+        return p.spec()
+    return (6, np.ascontiguousarray(p, dtype=np.uint8))
 
 
 _scratch = threading.local()
 
 
-def write_records(f: BinaryIO, parts: Sequence[Part]) -> None:
-    """Write ``records(parts)`` to the binary file ``f``, laid out in a buffer kept for the next
-    call (in the same thread): the pages of a chunk's matrix are touched once per writer."""
-    n = next(len(p) for p in parts if not isinstance(p, bytes))
-    size = n * sum(map(_width, parts))
+def _buffer(size: int) -> np.ndarray:
+    """A byte buffer of at least ``size`` bytes, kept for the next call in the same thread (the
+    pages of a chunk's bytes are touched once per writer, not mapped afresh)."""
     buf = getattr(_scratch, "buf", None)
     if buf is None or buf.size < size:
         buf = _scratch.buf = np.empty(size, dtype=np.uint8)
-    f.write(_assemble(parts, buf))
+    return buf
+
+
+def compiled_records(parts: Sequence[Part]) -> memoryview:
+    """``records`` by the compiled encoder: a view of a per-thread buffer, valid until the next
+    call in the thread (``ImportError`` when it is not built)."""
+    if _compiled is None:
+        raise ImportError("simparc.output._records is not built (no C compiler at install): the numpy encoder is used")
+    n = next(len(p) for p in parts if not isinstance(p, bytes))
+    specs = [_spec(p) for p in parts]
+    buf = _buffer(0)
+    k = _compiled.encode(buf, n, specs)
+    if k < 0:
+        buf = _buffer(-k)
+        k = _compiled.encode(buf, n, specs)
+    return memoryview(buf)[:k]
+
+
+def numpy_records(parts: Sequence[Part]) -> bytes | np.ndarray:
+    """``records`` by the numpy encoder (a column at a time)."""
+    return _assemble(parts, None)
+
+
+def records(parts: Sequence[Part]) -> bytes:
+    """The bytes of every row: the parts of a row side by side (constants as given, fields
+    without their zero bytes), row after row. At least one part must be a field."""
+    return bytes(compiled_records(parts)) if _compiled is not None else bytes(numpy_records(parts))
+
+
+def write_records(f: BinaryIO, parts: Sequence[Part]) -> None:
+    """Write ``records(parts)`` to the binary file ``f``, laid out in a buffer kept for the next
+    call (in the same thread)."""
+    if _compiled is not None:
+        f.write(compiled_records(parts))
+        return
+    n = next(len(p) for p in parts if not isinstance(p, bytes))
+    f.write(_assemble(parts, _buffer(n * sum(map(_width, parts)))))
 
 
 def csv_rows(fields: Sequence[np.ndarray | Field]) -> bytes:
@@ -456,4 +556,4 @@ def csv_rows(fields: Sequence[np.ndarray | Field]) -> bytes:
     for col in fields:
         parts += [col, b","]
     parts[-1] = b"\n"
-    return bytes(records(parts))
+    return records(parts)

@@ -195,7 +195,7 @@ def trace_chunks(r: Result, max_events: int | None = None, window: Window = None
     misses, at most ``max_events`` of them (``otherData.truncated`` tells); with ``window``
     (ns) only the events overlapping it."""
     for piece in _pieces(r, max_events, window):
-        yield piece if isinstance(piece, bytes) else bytes(records(piece))
+        yield piece if isinstance(piece, bytes) else records(piece)
 
 
 def write_chrome_trace(r: Result, path: Path, max_events: int | None = None, window: Window = None) -> None:
