@@ -184,3 +184,45 @@ def test_the_two_encoders_write_the_same_bytes(encoder: str) -> None:
 @pytest.mark.skipif(not os.environ.get("SIMPARC_EXPECT_COMPILED"), reason="only where the compiled encoder must be built (CI)")
 def test_the_compiled_encoder_is_built(encoder: str) -> None:
     assert columns.COMPILED or encoder == "numpy"
+
+
+def _float_families(n: int, seed: int) -> dict[str, np.ndarray]:
+    """Doubles of every kind the compiled encoder treats apart: all bit patterns (subnormals,
+    huge and tiny exponents, inf, NaN), the range it computes exactly, short decimals, integers,
+    powers of ten and of two and their neighbours, halves and eighths, 15-digit values."""
+    rng = np.random.default_rng(seed)
+    p10, p2 = 10.0 ** np.arange(-20, 40), 2.0 ** np.arange(-1074, 1024)
+    return {
+        "bits": np.frombuffer(rng.bytes(8 * n), dtype=np.float64),
+        "log-uniform": rng.standard_normal(n) * 10.0 ** rng.integers(-16, 38, n),
+        "uniform": rng.random(n),
+        "decimals": rng.integers(0, 10**7, n) / 10.0 ** rng.integers(0, 8, n),
+        "integers": rng.integers(-(10**17), 10**17, n).astype(np.float64),
+        "ratios": rng.integers(1, 10**17, n) / 10.0 ** rng.integers(0, 30, n),
+        "15 digits": rng.integers(1, 10**15, n) * 10.0 ** rng.integers(-10, 10, n),
+        "eighths": rng.integers(-1000, 1000, n) / 8.0,
+        "edges": np.concatenate(
+            [p10, np.nextafter(p10, 0), np.nextafter(p10, np.inf), p10 * 9.999999999999999, p10 * 1.5, p2, np.nextafter(p2, 0)]
+            + [np.nextafter(p2, np.inf), -p2, [0.0, -0.0, np.inf, -np.inf, np.nan, 5e-324, 2.2250738585072014e-308]]
+        ),
+    }
+
+
+def _float_texts(a: np.ndarray) -> list[str]:
+    return bytes(records([float_field(a), b"\n"])).decode("ascii").split("\n")[:-1]
+
+
+def test_float_field_is_repr_for_every_kind_of_double() -> None:
+    for family, a in _float_families(20_000, 11).items():
+        want = ["" if v != v else repr(v) for v in a.tolist()]
+        assert _float_texts(a) == want, family
+
+
+@pytest.mark.slow
+def test_float_field_is_repr_for_millions_of_doubles(encoder: str) -> None:
+    if encoder == "numpy":
+        pytest.skip("the numpy encoder calls repr itself")
+    for seed in (1, 2):
+        for family, a in _float_families(1_000_000, seed).items():
+            want = ["" if v != v else repr(v) for v in a.tolist()]
+            assert _float_texts(a) == want, (family, seed)

@@ -101,8 +101,8 @@ static inline Py_ssize_t put_ns(char *p, int64_t v) {
     return k + 9;
 }
 
-/* repr(x) as Python writes a float; -1 when it fails (an exception set) */
-static Py_ssize_t put_repr(char *p, double x) {
+/* repr(x) by Python itself; -1 when it fails (an exception set) */
+static Py_ssize_t put_repr_python(char *p, double x) {
     char *s = PyOS_double_to_string(x, 'r', 0, Py_DTSF_ADD_DOT_0, NULL);
     if (s == NULL) return -1;
     size_t k = strlen(s);
@@ -110,6 +110,194 @@ static Py_ssize_t put_repr(char *p, double x) {
     memcpy(p, s, k);
     PyMem_Free(s);
     return (Py_ssize_t)k;
+}
+
+/* Python's repr of a float is the shortest decimal that reads back as the same double, the
+ * nearest to it among the shortest, laid out positionally for decimal exponents -4..15 and in
+ * exponent form otherwise. ``shortest`` finds those digits exactly in 128-bit integers for the
+ * normal doubles in 1e-15 <= |x| < 1e37, where the numbers involved fit: the 15-digit rounding
+ * of x if it reads back (any shorter decimal that does is it without its trailing zeros:
+ * distinct decimals of up to 15 digits are distinct doubles), else the 16-digit one (when it
+ * does not read back, no other 16-digit decimal does: it is the nearest, and the interval that
+ * reads back is symmetric), else the 17-digit one (which always does). A power of two, whose
+ * interval is not symmetric, is taken only when a rounding is x exactly (1.0, 0.5, 1024.0). Any
+ * other double, and a rounding that falls exactly half way, is left to Python's own repr. */
+typedef unsigned __int128 u128;
+
+static const uint64_t POW10[20] = {
+    1ULL, 10ULL, 100ULL, 1000ULL, 10000ULL, 100000ULL, 1000000ULL, 10000000ULL, 100000000ULL, 1000000000ULL,
+    10000000000ULL, 100000000000ULL, 1000000000000ULL, 10000000000000ULL, 100000000000000ULL, 1000000000000000ULL,
+    10000000000000000ULL, 100000000000000000ULL, 1000000000000000000ULL, 10000000000000000000ULL,
+};
+
+static const uint64_t POW5[28] = {
+    1ULL, 5ULL, 25ULL, 125ULL,
+    625ULL, 3125ULL, 15625ULL, 78125ULL,
+    390625ULL, 1953125ULL, 9765625ULL, 48828125ULL,
+    244140625ULL, 1220703125ULL, 6103515625ULL, 30517578125ULL,
+    152587890625ULL, 762939453125ULL, 3814697265625ULL, 19073486328125ULL,
+    95367431640625ULL, 476837158203125ULL, 2384185791015625ULL, 11920928955078125ULL,
+    59604644775390625ULL, 298023223876953125ULL, 1490116119384765625ULL, 7450580596923828125ULL,
+};
+
+static inline u128 pow5(int k) { return k < 28 ? (u128)POW5[k] : (u128)POW5[27] * POW5[k - 27]; }
+
+static inline int trailing_zeros(u128 v) {
+    uint64_t lo = (uint64_t)v;
+    return lo ? __builtin_ctzll(lo) : 64 + __builtin_ctzll((uint64_t)(v >> 64));
+}
+
+/* the shortest digits of x > 0 (into ``digits``, no trailing zeros) and the decimal exponent
+ * of the first; their count, or 0 when it is left to Python */
+static int shortest(double x, char *digits, int *exponent) {
+    uint64_t bits;
+    memcpy(&bits, &x, 8);
+    uint64_t frac = bits & ((1ULL << 52) - 1);
+    int biased = (int)((bits >> 52) & 0x7ff);
+    if (biased <= 1 || biased == 0x7ff) return 0; /* subnormal (or next to them), inf, nan */
+    int pow2 = frac == 0; /* its lower neighbour is nearer than its upper: only an exact decimal is taken */
+    uint64_t m = frac | (1ULL << 52);
+    int e = biased - 1075; /* x = m * 2**e */
+    if (!(x >= 1e-15 && x < 1e37)) return 0;
+    /* the first digit's exponent, from log2(x) ~ (biased - 1023) + frac / 2**52 (within one:
+     * corrected below) */
+    double l10 = ((double)(biased - 1023) + (double)frac / 4503599627370496.0) * 0.30102999566398120;
+    int E = (int)l10;
+    if (l10 < (double)E) E--;
+    for (int attempt = 0; attempt < 3; attempt++) {
+        /* x * 10**s = Xn / Dd with 17 digits before the point; a half ulp * 10**s = Hn / Dd */
+        int sc = 16 - E;
+        u128 Xn, Dd, Hn;
+        if (sc >= 0) {
+            if (sc > 31) return 0;
+            int g = e + sc; /* x * 10**s = m * 5**s * 2**g */
+            u128 f = pow5(sc);
+            if (g >= 0) {
+                if (g > 60) return 0;
+                Xn = ((u128)m * f) << (g + 1);
+                Hn = f << g;
+                Dd = 2;
+            } else {
+                if (-g > 120) return 0;
+                Xn = ((u128)m * f) << 1;
+                Hn = f;
+                Dd = (u128)1 << (1 - g);
+            }
+        } else {
+            int t = -sc; /* x / 10**t = m * 2**(e - t) / 5**t */
+            if (t > 21) return 0;
+            int g = e - t;
+            u128 f = pow5(t);
+            if (g >= 0) {
+                if (g > 70) return 0;
+                Xn = (u128)m << (g + 1);
+                Hn = (u128)1 << g;
+                Dd = f << 1;
+            } else {
+                Xn = (u128)m << 1;
+                Hn = 1;
+                if (-g > 50) return 0;
+                Dd = f << (1 - g);
+            }
+        }
+        /* Dd = O * 2**a, O odd (1 or 5**t): the quotient by a shift, then a division by O */
+        int sh = trailing_zeros(Dd);
+        u128 O = Dd >> sh;
+        u128 hi = Xn >> sh;
+        uint64_t whole = (uint64_t)(O == 1 ? hi : hi / O); /* 17 digits if E is right */
+        if (whole >= POW10[17]) {
+            E++;
+            continue;
+        }
+        if (whole < POW10[16]) {
+            E--;
+            continue;
+        }
+        u128 rest = Xn - (u128)whole * Dd; /* Xn = whole * Dd + rest */
+        for (int j = 2; j >= 0; j--) { /* 15, 16, then 17 digits */
+            int p = 17 - j;
+            uint64_t c = whole / POW10[j];
+            u128 T = Dd * POW10[j];
+            u128 r = (u128)(whole - c * POW10[j]) * Dd + rest; /* Xn = c * T + r */
+            if (2 * r == T) return 0; /* exactly half way: Python decides */
+            u128 dist;
+            if (2 * r > T) {
+                c++;
+                dist = T - r;
+            } else {
+                dist = r;
+            }
+            if (pow2 && dist) return 0;
+            if (dist < Hn || (dist == Hn && (m & 1) == 0)) {
+                int exp10 = E;
+                if (c == POW10[p]) { /* rounded up to the next power of ten */
+                    c = 1;
+                    exp10++;
+                }
+                while (c % 10 == 0) c /= 10;
+                int n = (int)put_u64(digits, c);
+                *exponent = exp10;
+                return n;
+            }
+        }
+        return 0; /* not reached: 17 digits always read back */
+    }
+    return 0;
+}
+
+/* repr(x) as Python writes a float; -1 when it fails (an exception set) */
+static Py_ssize_t put_repr(char *p, double x) {
+    char d[24];
+    if (x == 0) { /* 0.0 or -0.0 */
+        uint64_t bits;
+        memcpy(&bits, &x, 8);
+        if (bits >> 63) {
+            memcpy(p, "-0.0", 4);
+            return 4;
+        }
+        memcpy(p, "0.0", 3);
+        return 3;
+    }
+    int E, n = x > 0 ? shortest(x, d, &E) : shortest(-x, d, &E);
+    if (n == 0) return put_repr_python(p, x);
+    Py_ssize_t k = 0;
+    if (x < 0) p[k++] = '-';
+    if (E < -4 || E >= 16) { /* d.ddde+XX */
+        p[k++] = d[0];
+        if (n > 1) {
+            p[k++] = '.';
+            memcpy(p + k, d + 1, (size_t)(n - 1));
+            k += n - 1;
+        }
+        p[k++] = 'e';
+        p[k++] = E < 0 ? '-' : '+';
+        int a = E < 0 ? -E : E;
+        if (a < 10) p[k++] = '0';
+        k += put_u64(p + k, (uint64_t)a);
+    } else if (E >= 0) { /* ddd.ddd */
+        if (n <= E + 1) {
+            memcpy(p + k, d, (size_t)n);
+            k += n;
+            memset(p + k, '0', (size_t)(E + 1 - n));
+            k += E + 1 - n;
+            p[k++] = '.';
+            p[k++] = '0';
+        } else {
+            memcpy(p + k, d, (size_t)(E + 1));
+            k += E + 1;
+            p[k++] = '.';
+            memcpy(p + k, d + E + 1, (size_t)(n - E - 1));
+            k += n - E - 1;
+        }
+    } else { /* 0.000ddd */
+        p[k++] = '0';
+        p[k++] = '.';
+        memset(p + k, '0', (size_t)(-E - 1));
+        k += -E - 1;
+        memcpy(p + k, d, (size_t)n);
+        k += n;
+    }
+    return k;
 }
 
 static inline Py_ssize_t put_us(char *p, int64_t v) {
@@ -295,6 +483,10 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
     }
     for (Py_ssize_t i = 0, a = 0; i < count; i++)
         if (!parts[i].merged) run[a++] = &parts[i];
+    /* only a float's repr needs the interpreter (its allocator): without one, other threads run */
+    int floats = 0;
+    for (Py_ssize_t i = 0; i < active; i++) floats |= run[i]->kind == K_FLOAT;
+    PyThreadState *save = floats ? NULL : PyEval_SaveThread();
     char *p = out.buf;
     for (Py_ssize_t r = 0; r < rows; r++) {
         for (Py_ssize_t i = 0; i < active; i++) {
@@ -339,7 +531,7 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
                 break;
             }
             }
-            if (k < 0) {
+            if (k < 0) { /* only a float's repr fails (no memory), and it holds the interpreter */
                 PyMem_Free(run);
                 goto fail;
             }
@@ -350,6 +542,7 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
             p += k;
         }
     }
+    if (save) PyEval_RestoreThread(save);
     PyMem_Free(run);
     Py_ssize_t written = p - (char *)out.buf;
     release(parts, count);
