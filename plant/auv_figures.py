@@ -40,6 +40,7 @@ def mission_figure(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
 
     y_d = control.get("y_d", 0.0)
     tube = control.get("tube", 0.0)
@@ -62,12 +63,13 @@ def mission_figure(
     if ideal is not None:
         ax.plot(ideal["x"], ideal["z"], "--", color="0.4", lw=1.0, zorder=4, label="ideal")
     ax.plot(ts["x"], ts["z"], color="#d62728", lw=1.4, zorder=5, label="vehicle")
-    # rays and the hull every few seconds
+    # rays and the hull every few seconds, each kind as one collection of segments
     every = max(1, len(t) // 25)
+    hulls, beams = [], []
     for i in range(0, len(t), every):
         x, z, th = ts["x"][i], ts["z"][i], ts["theta"][i]
         c, s = math.cos(th), math.sin(th)
-        ax.plot([x - 3.5 * c, x + 3.5 * c], [z + 3.5 * s, z - 3.5 * s], color="k", lw=2.5, zorder=6)
+        hulls.append([(x - 3.5 * c, z + 3.5 * s), (x + 3.5 * c, z - 3.5 * s)])
         for name, geo in (rays or {}).items():
             d = ts.get(name)
             if d is None or not np.isfinite(d[i]):
@@ -76,7 +78,10 @@ def mission_figure(
             b = geo["beam"]
             px, pz = x + mx * c + mz * s, z - mx * s + mz * c
             dx, dz = math.sin(b) * c + math.cos(b) * s, -math.sin(b) * s + math.cos(b) * c
-            ax.plot([px, px + d[i] * dx], [pz, pz + d[i] * dz], color="#2ca02c", lw=0.5, alpha=0.7, zorder=5)
+            beams.append([(px, pz), (px + d[i] * dx, pz + d[i] * dz)])
+    ax.add_collection(LineCollection(hulls, colors="k", linewidths=2.5, zorder=6))
+    if beams:
+        ax.add_collection(LineCollection(beams, colors="#2ca02c", linewidths=0.5, alpha=0.7, zorder=5))
     ax.set_xlim(x0, x1)
     zs = np.concatenate([ts["z"], pts[:, 1]])
     ax.set_ylim(float(np.nanmax(zs)) + 10, float(np.nanmin(zs)) - 10)

@@ -26,20 +26,15 @@ DECIMATE_BUCKETS = 2000
 #: somewhat larger
 _PNG = {"compress_level": 1}
 
-_plt: Any = None
-
 
 def _pyplot() -> Any:
-    """``matplotlib.pyplot`` with the Agg backend, imported once."""
-    global _plt
-    if _plt is None:
-        import matplotlib
+    """``matplotlib.pyplot`` with the Agg backend (the interpreter imports it once)."""
+    import matplotlib
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-        _plt = plt
-    return _plt
+    return plt
 
 
 def decimate(ts: dict[str, np.ndarray], buckets: int = DECIMATE_BUCKETS) -> dict[str, np.ndarray]:
