@@ -14,13 +14,16 @@ done). Its start-up is subtracted: the same command on the same file with ``--se
 (no plots), which loads the model, checks and replaces the output folder and prints the tables,
 but simulates and writes next to nothing. Every figure is the best of ``--repeat`` rounds, the
 measurements of a round taken one after the other; in wall time, and in CPU time of this process
-(``time.process_time``: less disturbed by other processes on a shared machine).
+(``time.process_time``: less disturbed by other processes on a shared machine). The ratio is also
+computed within each round (its three measurements taken back to back, so that a slow spell of
+the machine weighs on both sides of it): their median, lowest and highest are printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -74,22 +77,31 @@ def measure(file: Path, duration: str, plots: bool, repeat: int, out: Path) -> d
     model = simparc.load(file, [f"duration={duration}"])
     _cli(runner, startup)  # warm-up: imports, caches
     best = {k: float("inf") for k in ("simulate", "cli", "startup", "cpu_simulate", "cpu_cli", "cpu_startup")}
+    ratios = []
     for _ in range(repeat):
+        walls = {}
         for key, (wall, cpu) in (("simulate", _simulate(model)), ("cli", _cli(runner, run)), ("startup", _cli(runner, startup))):
             best[key] = min(best[key], wall)
             best["cpu_" + key] = min(best["cpu_" + key], cpu)
+            walls[key] = wall
+        ratios.append(walls["simulate"] / (walls["cli"] - walls["startup"]))
     best["jobs"] = len(simparc.simulate(model).jobs["task"])
+    best["ratios"] = ratios  # type: ignore[assignment]
     return best
+
+
+def _rounds(ratios: list[float]) -> str:
+    return f"per round: median {statistics.median(ratios):.2f} (lowest {min(ratios):.2f}, highest {max(ratios):.2f}, {len(ratios)} rounds)"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", default="600s", help="simulated time of both cases (default 600s)")
-    ap.add_argument("--repeat", type=int, default=3, help="rounds; the best of each figure is kept (default 3)")
-    ap.add_argument("--quick", action="store_true", help="60 s runs, 2 rounds (for CI)")
+    ap.add_argument("--repeat", type=int, default=5, help="rounds; the best of each figure is kept (default 5)")
+    ap.add_argument("--quick", action="store_true", help="60 s runs, 3 rounds (for CI)")
     ap.add_argument("--case", choices=["both", "three", "vortex"], default="both", help="which case to run (default both)")
     args = ap.parse_args()
-    duration, repeat = ("60s", 2) if args.quick else (args.duration, args.repeat)
+    duration, repeat = ("60s", 3) if args.quick else (args.duration, args.repeat)
     print(f"python {platform.python_version()} ({sys.executable}), numpy {np.__version__}, simparc {simparc.__file__}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -110,6 +122,7 @@ def three_tasks(three: Path, duration: str, repeat: int, tmp: Path) -> None:
     print(f"  simulate()                 {a['simulate']:7.3f} s  {sim_rate:>11,.0f} jobs/s")
     print(f"  simparc run --no-plots     {cli_s:7.3f} s  {cli_rate:>11,.0f} jobs/s  (start-up {a['startup']:.3f} s subtracted)")
     print(f"  ratio                      {cli_rate / sim_rate:7.2f}   (target >= 0.85); outputs and tables {cli_s - a['simulate']:.3f} s")
+    print(f"  ratio {_rounds(a['ratios'])}")
     cpu = a["cpu_cli"] - a["cpu_startup"]
     print(f"  in CPU time                {a['cpu_simulate']:7.3f} s against {cpu:.3f} s: ratio {a['cpu_simulate'] / cpu:.2f}")
 
@@ -127,6 +140,7 @@ def vortex(duration: str, repeat: int, tmp: Path) -> None:
     print(
         f"  ratio                      {v['simulate'] / cli_s:7.2f}   (target >= 0.85); outputs, plots and tables {cli_s - v['simulate']:.3f} s"
     )
+    print(f"  ratio {_rounds(v['ratios'])}")
     cpu = v["cpu_cli"] - v["cpu_startup"]
     print(f"  in CPU time                {v['cpu_simulate']:7.3f} s against {cpu:.3f} s: ratio {v['cpu_simulate'] / cpu:.2f}")
 
