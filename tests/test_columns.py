@@ -226,3 +226,17 @@ def test_float_field_is_repr_for_millions_of_doubles(encoder: str) -> None:
         for family, a in _float_families(1_000_000, seed).items():
             want = ["" if v != v else repr(v) for v in a.tolist()]
             assert _float_texts(a) == want, (family, seed)
+
+
+def test_write_records_writes_what_records_gives() -> None:
+    import io
+
+    a = np.arange(-5, 20_000, 7, dtype=np.int64)
+
+    def parts(x: np.ndarray) -> list:
+        return [name_field(["a,", "bb,"], x % 2), ns_field(x, x < 0), b",", us_field(np.abs(x)), b",", float_field(x / 3), b"\n"]
+
+    f = io.BytesIO()
+    for s in columns.slices(len(a), 1000):
+        columns.write_records(f, parts(a[s]))
+    assert f.getvalue() == records(parts(a))
