@@ -31,7 +31,8 @@ typedef struct {
     int has_data, has_empty;
     Py_ssize_t width;       /* kind 6: the matrix's row width */
     Py_ssize_t n_names;     /* kind 5 */
-    const char **names;     /* kind 5: the texts */
+    const char **names;     /* kind 5: the texts (of ``names_ref``'s items) */
+    PyObject *names_ref;    /* kind 5: the tuple of names, held while the part is in use */
     Py_ssize_t *name_len;   /* kind 5 */
     Py_ssize_t bound;       /* the most bytes a row of this part takes */
     char text[SHORT];       /* kind 0: a short constant, padded */
@@ -320,6 +321,7 @@ static void release(Part *parts, Py_ssize_t n) {
         PyMem_Free(parts[i].names);
         PyMem_Free(parts[i].name_len);
         PyMem_Free(parts[i].table);
+        Py_XDECREF(parts[i].names_ref);
     }
     PyMem_Free(parts);
 }
@@ -400,6 +402,8 @@ static Part *parse(PyObject *seq, Py_ssize_t rows, Py_ssize_t *count) {
                 goto fail;
             }
             Py_ssize_t m = PyTuple_GET_SIZE(extra);
+            Py_INCREF(extra);
+            q->names_ref = extra;
             q->n_names = m;
             q->names = PyMem_Calloc((size_t)m, sizeof(char *));
             q->name_len = PyMem_Calloc((size_t)m, sizeof(Py_ssize_t));
@@ -413,7 +417,7 @@ static Part *parse(PyObject *seq, Py_ssize_t rows, Py_ssize_t *count) {
                     PyErr_SetString(PyExc_TypeError, "names: a non-empty tuple of bytes expected");
                     goto fail;
                 }
-                q->names[k] = PyBytes_AS_STRING(b); /* the tuple is kept alive by the caller's parts */
+                q->names[k] = PyBytes_AS_STRING(b);
                 q->name_len[k] = PyBytes_GET_SIZE(b);
                 if (q->name_len[k] > q->bound) q->bound = q->name_len[k];
             }
