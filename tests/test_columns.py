@@ -132,8 +132,8 @@ def test_empty_columns_give_no_rows_anywhere() -> None:
     assert records([b"x", ns_field(e), int_field(e), us_field(e), name_field(["a"], e), flag_field(e, 1), b"\n"]) == b""
 
 
-def test_int64_extremes(encoder: str) -> None:
-    vals = [2**63 - 1, -(2**63) + 1, 0] + ([-(2**63)] if encoder == "compiled" else [])  # numpy's abs() of -2**63 wraps
+def test_int64_extremes() -> None:
+    vals = [2**63 - 1, -(2**63) + 1, 0, -(2**63), 7]
     a = np.array(vals, dtype=np.int64)
     assert _lines(ns_field(a), int_field(a), us_field(a)) == [f"{format_ns(v)},{v},{v / 1000.0!r}" for v in vals]
 
@@ -178,7 +178,9 @@ def test_the_two_encoders_write_the_same_bytes(encoder: str) -> None:
             if rng.random() < 0.5:
                 parts.append(consts[int(rng.integers(len(consts)))])
             parts.append(kinds[int(rng.integers(len(kinds)))])
-        assert bytes(compiled_records(parts)) == bytes(numpy_records(parts)), trial
+        # each way round: a field laid out by one encoder is the same field to the other
+        first = bytes(compiled_records(parts)) if trial % 2 else bytes(numpy_records(parts))
+        assert bytes(compiled_records(parts)) == bytes(numpy_records(parts)) == first, trial
 
 
 @pytest.mark.skipif(not os.environ.get("SIMPARC_EXPECT_COMPILED"), reason="only where the compiled encoder must be built (CI)")
@@ -240,3 +242,44 @@ def test_write_records_writes_what_records_gives() -> None:
     for s in columns.slices(len(a), 1000):
         columns.write_records(f, parts(a[s]))
     assert f.getvalue() == records(parts(a))
+
+
+def test_parts_of_different_lengths_are_refused() -> None:
+    with pytest.raises(ValueError):
+        records([int_field(np.arange(3)), b",", int_field(np.arange(5)), b"\n"])
+
+
+def test_a_name_with_a_nul_character_is_refused() -> None:
+    with pytest.raises(ValueError, match="NUL"):
+        name_field(["a", "b\0c"], np.zeros(2, dtype=np.intp))
+
+
+def test_parts_that_write_nothing() -> None:
+    """Rows of empty names and constants only (the compiled encoder's short copies still need
+    their room)."""
+    idx = np.zeros(3, dtype=np.intp)
+    assert records([name_field([""], idx)]) == b""
+    assert records([b"", name_field([""], idx), b""]) == b""
+    assert records([name_field(["", "x"], np.arange(4) % 2), b""]) == b"xx"
+
+
+@needs_compiled
+def test_microseconds_that_need_repr_hold_the_interpreter(encoder: str) -> None:
+    """Microsecond values outside 0..10**15 ns go through Python's repr, which needs the
+    interpreter the compiled encoder lets go of otherwise: Python's development mode aborts
+    the process if its allocator is called without it."""
+    import subprocess
+    import sys
+
+    if encoder == "numpy":
+        pytest.skip("the compiled encoder's case, in a process of its own")
+    code = (
+        "import numpy as np\n"
+        "from simparc.output.columns import records, us_field\n"
+        "v = [123456789012345500, 10**18 + 500, 2**50 * 1000, -(2**50) * 1000, -1500, 1500]\n"
+        "print(records([us_field(np.array(v, dtype=np.int64)), b' ']).decode())\n"
+    )
+    out = subprocess.run([sys.executable, "-X", "dev", "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    vals = [123456789012345500, 10**18 + 500, 2**50 * 1000, -(2**50) * 1000, -1500, 1500]
+    assert out.stdout.split() == [repr(v / 1000.0) for v in vals]

@@ -301,8 +301,8 @@ static Py_ssize_t put_repr(char *p, double x) {
     return k;
 }
 
+/* repr(v / 1000.0) for 0 <= v < US_EXACT: the exact decimal quotient, trailing zeros dropped */
 static inline Py_ssize_t put_us(char *p, int64_t v) {
-    if (v < 0 || v >= US_EXACT) return put_repr(p, (double)v / 1000.0);
     Py_ssize_t k = put_u64(p, (uint64_t)v / 1000);
     unsigned f = (unsigned)((uint64_t)v % 1000);
     p[k++] = '.';
@@ -328,9 +328,10 @@ static void release(Part *parts, Py_ssize_t n) {
 
 static int column(PyObject *obj, Py_buffer *view, Py_ssize_t itemsize, Py_ssize_t rows, const char *what) {
     if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS) < 0) return -1;
-    if (view->itemsize != itemsize || view->len < rows * itemsize) {
+    if (view->itemsize != itemsize || rows > PY_SSIZE_T_MAX / itemsize || view->len != rows * itemsize) {
         PyBuffer_Release(view);
-        PyErr_Format(PyExc_ValueError, "%s: a contiguous column of %zd items of %zd bytes expected", what, rows, itemsize);
+        PyErr_Format(PyExc_ValueError, "%s: a contiguous column of %zd items of %zd bytes expected (every part has the same rows)", what,
+                     rows, itemsize);
         return -1;
     }
     return 0;
@@ -434,8 +435,8 @@ static Part *parse(PyObject *seq, Py_ssize_t rows, Py_ssize_t *count) {
         case K_MATRIX:
             if (PyObject_GetBuffer(data, &q->data, PyBUF_C_CONTIGUOUS | PyBUF_ND) < 0) goto fail;
             q->has_data = 1;
-            if (q->data.ndim != 2 || q->data.itemsize != 1 || q->data.shape[0] < rows) {
-                PyErr_SetString(PyExc_ValueError, "matrix: a contiguous (rows, width) uint8 matrix expected");
+            if (q->data.ndim != 2 || q->data.itemsize != 1 || q->data.shape[0] != rows) {
+                PyErr_SetString(PyExc_ValueError, "matrix: a contiguous (rows, width) uint8 matrix expected (every part has the same rows)");
                 goto fail;
             }
             q->width = q->data.shape[1];
@@ -460,6 +461,11 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
     Py_ssize_t rows, count;
     PyObject *seq;
     if (!PyArg_ParseTuple(args, "w*nO", &out, &rows, &seq)) return NULL;
+    if (rows < 0) {
+        PyBuffer_Release(&out);
+        PyErr_SetString(PyExc_ValueError, "rows must not be negative");
+        return NULL;
+    }
     Part *parts = parse(seq, rows, &count);
     if (parts == NULL) {
         PyBuffer_Release(&out);
@@ -467,15 +473,13 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
     }
     Py_ssize_t bound = 0;
     for (Py_ssize_t i = 0; i < count; i++) bound += parts[i].bound;
-    if (rows < 0) {
-        PyErr_SetString(PyExc_ValueError, "rows must not be negative");
-        goto fail;
-    }
-    /* the fixed-size copies of short texts may write up to SHORT bytes past the end */
-    if (bound && rows > (out.len - SHORT) / bound) { /* too small: the size it needs, negated, nothing written */
+    /* rows * bound bytes, and SHORT more: the fixed-size copies of short texts may write up to
+     * SHORT bytes past the end of what they write (a bound of 0 included) */
+    if (rows > 0 && (out.len < SHORT || (bound && rows > (out.len - SHORT) / bound))) {
+        /* too small: the size it needs, negated, nothing written */
         release(parts, count);
         PyBuffer_Release(&out);
-        return PyLong_FromSsize_t(rows > (PY_SSIZE_T_MAX - SHORT) / bound ? -PY_SSIZE_T_MAX : -(rows * bound + SHORT));
+        return PyLong_FromSsize_t(bound && rows > (PY_SSIZE_T_MAX - SHORT) / bound ? -PY_SSIZE_T_MAX : -(rows * bound + SHORT));
     }
     Py_ssize_t active = 0; /* the parts written, in order (merged constants left out) */
     for (Py_ssize_t i = 0; i < count; i++)
@@ -487,7 +491,9 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
     }
     for (Py_ssize_t i = 0, a = 0; i < count; i++)
         if (!parts[i].merged) run[a++] = &parts[i];
-    /* only a float's repr needs the interpreter (its allocator): without one, other threads run */
+    /* only Python's repr of a float needs the interpreter (its allocator): without floats, other
+     * threads run meanwhile, and the interpreter is taken back for a microsecond value that
+     * needs repr (outside 0 .. 10**15 ns) */
     int floats = 0;
     for (Py_ssize_t i = 0; i < active; i++) floats |= run[i]->kind == K_FLOAT;
     PyThreadState *save = floats ? NULL : PyEval_SaveThread();
@@ -510,9 +516,17 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
             case K_NS:
                 if (!(q->has_empty && ((const uint8_t *)q->empty.buf)[r])) k = put_ns(p, ((const int64_t *)q->data.buf)[r]);
                 break;
-            case K_US:
-                k = put_us(p, ((const int64_t *)q->data.buf)[r]);
+            case K_US: {
+                int64_t v = ((const int64_t *)q->data.buf)[r];
+                if (v >= 0 && v < US_EXACT) {
+                    k = put_us(p, v);
+                } else {
+                    if (save) PyEval_RestoreThread(save);
+                    k = put_repr(p, (double)v / 1000.0);
+                    save = save && k >= 0 ? PyEval_SaveThread() : NULL; /* a failure keeps the interpreter */
+                }
                 break;
+            }
             case K_FLOAT: {
                 double x = ((const double *)q->data.buf)[r];
                 if (x == x) k = put_repr(p, x);
@@ -535,7 +549,8 @@ static PyObject *encode(PyObject *Py_UNUSED(self), PyObject *args) {
                 break;
             }
             }
-            if (k < 0) { /* only a float's repr fails (no memory), and it holds the interpreter */
+            if (k < 0) { /* only Python's repr fails (no memory), and it holds the interpreter */
+                if (save) PyEval_RestoreThread(save);
                 PyMem_Free(run);
                 goto fail;
             }

@@ -29,6 +29,8 @@ from typing import BinaryIO
 
 import numpy as np
 
+from ..units import format_ns
+
 try:  # the compiled row encoder (``_records.c``); without it, the numpy encoder below
     from . import _records as _compiled
 except ImportError:  # pragma: no cover - a build without a C compiler
@@ -56,6 +58,7 @@ __all__ = [
 COMPILED = _compiled is not None
 
 _NS_PER_S = 1_000_000_000
+_INT64_MIN = -(2**63)
 _ZERO = ord("0")
 #: below this share of zero bytes ``bytes.replace`` removes them faster than a boolean mask
 _SPARSE = 1 / 24
@@ -255,12 +258,16 @@ class _Number(Field):
                 a = np.where(empty, 0, a)  # their text is dropped; keep them from widening the column
                 self.empty = empty
         lo, hi = int(a.min()), int(a.max())
+        self.extreme = None
+        if lo == _INT64_MIN:  # its magnitude is no int64: its rows are written apart, at full width
+            self.extreme = np.flatnonzero(a == _INT64_MIN)
+            a = np.where(a == _INT64_MIN, -1, a)
         self.signed = lo < 0
         top = max(hi, -lo)
         bottom = 0 if self.signed else lo  # the smallest magnitude, as far as padding goes
         unit = _NS_PER_S if fraction else 1
         self.w, self.shortest = _ndigits(top // unit), _ndigits(bottom // unit)
-        self.a = a
+        self.laid = a  # the values laid out (``a``, the column given, is the compiled encoder's)
         return int(self.signed) + self.w + (10 if fraction else 0)
 
     def __len__(self) -> int:
@@ -269,7 +276,7 @@ class _Number(Field):
     def fill(self, out: np.ndarray) -> None:
         if self.n == 0 or not self.width:
             return
-        a, w = self.a, self.w
+        a, w = self.laid, self.w
         sign = int(self.signed)
         if self.signed:
             np.multiply(a < 0, ord("-"), out=out[:, 0], casting="unsafe")
@@ -289,6 +296,9 @@ class _Number(Field):
             _digits(frac - d * 10**8, out[:, sign + w + 2 :], pad=False)
         else:
             _digits(mag, out[:, sign : sign + w], pad=True, shortest=self.shortest)
+        if self.extreme is not None:
+            text = (format_ns(_INT64_MIN) if self.fraction else str(_INT64_MIN)).encode("ascii")
+            out[self.extreme] = np.frombuffer(text, dtype=np.uint8)
         if self.empty is not None:
             out[self.empty] = 0
 
@@ -389,6 +399,8 @@ class _Names(Field):
 
     def __init__(self, names: Sequence[str], index: np.ndarray):
         self.texts = tuple(n.encode("utf-8") for n in names) or (b"",)
+        if b"\0" in b"".join(self.texts):  # a zero byte is padding to the numpy encoder
+            raise ValueError("a name to write holds a NUL character")
         self.index = np.ascontiguousarray(index, dtype=np.intp)
 
     def spec(self) -> tuple:
