@@ -40,6 +40,7 @@ __all__ = [
     "CHUNK_ROWS",
     "COMPILED",
     "Field",
+    "Names",
     "chunks",
     "compiled_records",
     "csv_rows",
@@ -394,34 +395,47 @@ def _bytes_matrix(text: np.ndarray) -> np.ndarray:
     return text.view(np.uint8).reshape(len(text), text.dtype.itemsize)
 
 
-class _Names(Field):
-    """``names[i]`` (UTF-8) for every index ``i`` in the column."""
+class Names:
+    """A table of names (UTF-8) for ``name_field``, encoded once however many chunks of rows
+    it serves (a writer of 20,000 tasks' rows builds it once, not once a chunk)."""
 
-    def __init__(self, names: Sequence[str], index: np.ndarray):
+    def __init__(self, names: Sequence[str]):
         self.texts = tuple(n.encode("utf-8") for n in names) or (b"",)
         if b"\0" in b"".join(self.texts):  # a zero byte is padding to the numpy encoder
             raise ValueError("a name to write holds a NUL character")
+
+    @functools.cached_property
+    def table(self) -> np.ndarray:
+        """The names as one fixed-width item each, NUL-padded (the numpy encoder's layout)."""
+        m = _bytes_matrix(np.array(self.texts, dtype="S"))
+        return m.view(f"V{m.shape[1]}")[:, 0]
+
+
+class _Names(Field):
+    """``names[i]`` (UTF-8) for every index ``i`` in the column."""
+
+    def __init__(self, names: Names, index: np.ndarray):
+        self.names = names
         self.index = np.ascontiguousarray(index, dtype=np.intp)
 
     def spec(self) -> tuple:
-        return (5, self.index, self.texts)
+        return (5, self.index, self.names.texts)
 
     def _lay_out(self) -> int:
-        table = _bytes_matrix(np.array(self.texts, dtype="S"))
-        self.table = table.view(f"V{table.shape[1]}")[:, 0]
-        return table.shape[1]
+        return self.names.table.dtype.itemsize
 
     def __len__(self) -> int:
         return len(self.index)
 
     def fill(self, out: np.ndarray) -> None:
-        w = self.width  # lays the table out
-        out.view(f"V{w}")[:, 0] = np.take(self.table, self.index, mode="clip")
+        w = self.width
+        out.view(f"V{w}")[:, 0] = np.take(self.names.table, self.index, mode="clip")
 
 
-def name_field(names: Sequence[str], index: np.ndarray) -> Field:
-    """``names[i]`` (UTF-8) for every index ``i`` in the column."""
-    return _Names(names, index)
+def name_field(names: Sequence[str] | Names, index: np.ndarray) -> Field:
+    """``names[i]`` (UTF-8) for every index ``i`` in the column (``names``: a ``Names`` table
+    when the same names serve several chunks)."""
+    return _Names(names if isinstance(names, Names) else Names(names), index)
 
 
 class _Floats(Field):

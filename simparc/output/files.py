@@ -15,7 +15,7 @@ import numpy as np
 
 from ..kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_LOST, MSG_OVERFLOW, NO_DEADLINE, finished
 from ..result import Result
-from .columns import chunks, float_field, int_field, name_field, ns_field, slices, write_records
+from .columns import Names, chunks, float_field, int_field, name_field, ns_field, slices, write_records
 from .folder import atomic_folder
 from .trace import write_chrome_trace
 
@@ -37,9 +37,9 @@ def write_jobs_csv(r: Result, path: Path) -> None:
     j = r.jobs
     # the separators ride with the names, so the padding of a name and of the number after it
     # is one run of zero bytes
-    tasks = [t + "," for t in r.task_names]
-    cpus = ["," + c + "," for c in r.cpu_names]
-    flags = _flag_table((JOB_MISSED, JOB_UNFINISHED, JOB_ABORTED), ",", ",")
+    tasks = Names([t + "," for t in r.task_names])
+    cpus = Names(["," + c + "," for c in r.cpu_names])
+    flags = Names(_flag_table((JOB_MISSED, JOB_UNFINISHED, JOB_ABORTED), ",", ","))
     mask = JOB_MISSED | JOB_UNFINISHED | JOB_ABORTED
     with open(path, "wb") as f:
         f.write((",".join(JOB_COLUMNS) + "\n").encode("utf-8"))
@@ -71,8 +71,8 @@ def write_jobs_csv(r: Result, path: Path) -> None:
 def write_messages_csv(r: Result, path: Path) -> None:
     """One row per message instance sent, ordered by send time, message, sequence number."""
     m = r.messages
-    names = [x.name + "," for x in r.model.messages]
-    flags = _flag_table((MSG_LOST, MSG_OVERFLOW), ",", "\n")
+    names = Names([x.name + "," for x in r.model.messages])
+    flags = Names(_flag_table((MSG_LOST, MSG_OVERFLOW), ",", "\n"))
     order = np.lexsort((m["seq"], m["message"], m["sent"]))
     with open(path, "wb") as f:
         f.write(b"message,seq,sent,tx_start,delivered,latency,lost,overflow\n")

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..kernel.record import JOB_MISSED
 from ..result import Result
-from .columns import Part, int_field, name_field, records, slices, us_field, write_records
+from .columns import Field, Names, Part, int_field, name_field, records, slices, us_field, write_records
 
 __all__ = ["TRACE_WARN_BYTES", "chrome_trace", "trace_chunks", "trace_size", "trace_size_bound", "write_chrome_trace"]
 
@@ -119,7 +119,8 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
 
     tasks = _json_names(r.task_names)
     irqs = _json_names([q.name for q in r.model.interrupts])
-    owners = tasks + irqs
+    task_names, owners = Names(tasks), Names(tasks + irqs)  # encoded once for all chunks
+    keys = Names([',"args":{"job":', ',"args":{"n":'])
     s = r.segments
     for part in slices(counts[0]):
         kind, owner, cpu, core, start, end, index = _take(s, seg, part, "kind", "owner", "cpu", "core", "start", "end", "index")
@@ -127,9 +128,9 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
         if isr.any():
             tid = np.where(isr, tracks.isr[cpu], tracks.task_tid(cpu, np.where(isr, 0, core)))
             name = name_field(owners, owner + isr * len(tasks))
-            key: bytes | np.ndarray = name_field([',"args":{"job":', ',"args":{"n":'], isr)
+            key: bytes | Field = name_field(keys, isr)
         else:
-            tid, name, key = tracks.task_tid(cpu, core), name_field(tasks, owner), b',"args":{"job":'
+            tid, name, key = tracks.task_tid(cpu, core), name_field(task_names, owner), b',"args":{"job":'
         yield (
             [
                 b',{"ph":"X","pid":1,"tid":',
@@ -146,7 +147,7 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
             ]
         )
     f = r.bus_frames
-    msgs = _json_names([x.name for x in r.model.messages])
+    msgs = Names(_json_names([x.name for x in r.model.messages]))
     for part in slices(counts[1]):
         bus, port, msg, seq, frame, start, end = _take(f, frames, part, "bus", "port", "message", "seq", "frame", "start", "end")
         yield (
@@ -167,7 +168,7 @@ def _pieces(r: Result, max_events: int | None, window: Window) -> Iterator[bytes
             ]
         )
     j = r.jobs
-    bare = [t[1:-1] for t in tasks]  # inside the miss event's name
+    bare = Names([t[1:-1] for t in tasks])  # inside the miss event's name
     for part in slices(counts[2]):
         rows = missed[part]
         yield (
