@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,25 @@ def _console() -> Console:
     return con if con.is_terminal else Console(width=160)
 
 
+#: rows a terminal table shows at most: a larger model's table shows its worst rows (the
+#: criterion named in the caption); every row is in summary.json
+TABLE_ROWS = 30
+
+
+def _rows(items: dict[str, Any], what: str, worst: Callable[[Any], tuple], criterion: str) -> tuple[list[tuple[str, Any]], str | None]:
+    """The rows of a table (all, in the model's order, up to ``TABLE_ROWS``; else the worst
+    first by ``worst``, the model's order among equals) and its caption (``None``: all shown)."""
+    rows = list(items.items())
+    if len(rows) <= TABLE_ROWS:
+        return rows, None
+    rows = sorted(rows, key=lambda kv: worst(kv[1]), reverse=True)[:TABLE_ROWS]
+    return rows, f"{TABLE_ROWS} of {len(items):,} {what} shown, {criterion} first; all of them in summary.json"
+
+
+def _num(x: float | None) -> float:
+    return -1.0 if x is None else x
+
+
 def _t(seconds: float | None) -> str:
     return "-" if seconds is None else human_ns(seconds * 1e9)
 
@@ -32,10 +52,16 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         f"[bold]{s['name']}[/]: {s['duration']:g} s simulated in {wall:.2f} s wall ({jobs / max(wall, 1e-9):,.0f} jobs/s), seed {s['seed']}"
     )
     if s["tasks"]:
-        t = Table(title="tasks", title_justify="left")
+        rows, caption = _rows(
+            s["tasks"],
+            "tasks",
+            lambda v: (v["deadline_misses"] + v["unfinished"] + v["aborted"] + v["skipped"], _num(v["response_time"]["max"])),
+            "the most misses, unfinished, aborted or skipped jobs, then the longest response",
+        )
+        t = Table(title="tasks", title_justify="left", caption=caption, caption_justify="left")
         for col in ("task", "cpu", "jobs", "R min", "R mean", "R max", "R p99", "misses", "unfinished"):
             t.add_column(col, justify="left" if col in ("task", "cpu") else "right")
-        for name, v in s["tasks"].items():
+        for name, v in rows:
             rt = v["response_time"]
             miss = v["deadline_misses"]
             extra = [f"{v['skipped']} skipped"] if v["skipped"] else []
@@ -52,10 +78,11 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
                 str(v["unfinished"]),
             )
         con.print(t)
-    t = Table(title="cpus", title_justify="left")
+    rows, caption = _rows(s["cpus"], "cpus", lambda v: (v["utilization"],), "the most utilized")
+    t = Table(title="cpus", title_justify="left", caption=caption, caption_justify="left")
     for col in ("cpu", "utilization", "tasks", "ISRs", "switches", "preemptions"):
         t.add_column(col, justify="left" if col == "cpu" else "right")
-    for name, v in s["cpus"].items():
+    for name, v in rows:
         t.add_row(
             name,
             f"{v['utilization']:.1%}",
@@ -66,24 +93,32 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         )
     con.print(t)
     if s["interrupts"]:
-        t = Table(title="interrupts", title_justify="left")
+        rows, caption = _rows(s["interrupts"], "interrupts", lambda v: (_num(v["response_time"]["max"]),), "the longest response")
+        t = Table(title="interrupts", title_justify="left", caption=caption, caption_justify="left")
         for col in ("interrupt", "raised", "latency max", "response max"):
             t.add_column(col, justify="left" if col == "interrupt" else "right")
-        for name, v in s["interrupts"].items():
+        for name, v in rows:
             t.add_row(name, str(v["raised"]), _t(v["latency"]["max"]), _t(v["response_time"]["max"]))
         con.print(t)
     if s["buses"]:
-        t = Table(title="buses", title_justify="left")
+        rows, caption = _rows(s["buses"], "buses", lambda v: (v["utilization"],), "the most utilized")
+        t = Table(title="buses", title_justify="left", caption=caption, caption_justify="left")
         for col in ("bus", "kind", "utilization", "frames"):
             t.add_column(col, justify="left" if col in ("bus", "kind") else "right")
-        for name, v in s["buses"].items():
+        for name, v in rows:
             t.add_row(name, v["kind"], f"{v['utilization']:.1%}", str(v["frames"]))
         con.print(t)
     if s["messages"]:
-        t = Table(title="messages", title_justify="left")
+        rows, caption = _rows(
+            s["messages"],
+            "messages",
+            lambda v: (v["lost"] + v["overflows"] + v.get("in_flight", 0), _num(v["latency"]["max"])),
+            "the most lost, overflowed or in flight, then the longest latency",
+        )
+        t = Table(title="messages", title_justify="left", caption=caption, caption_justify="left")
         for col in ("message", "sent", "delivered", "lost", "overflows", "in flight", "latency min", "mean", "max"):
             t.add_column(col, justify="left" if col == "message" else "right")
-        for name, v in s["messages"].items():
+        for name, v in rows:
             la = v["latency"]
             t.add_row(
                 name,
@@ -98,10 +133,11 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             )
         con.print(t)
     if s["chains"]:
-        t = Table(title="chains (data age: first read to last write)", title_justify="left")
+        rows, caption = _rows(s["chains"], "chains", lambda v: (_num(v["latency"]["max"]),), "the oldest data")
+        t = Table(title="chains (data age: first read to last write)", title_justify="left", caption=caption, caption_justify="left")
         for col in ("chain", "samples", "min", "mean", "max", "p99"):
             t.add_column(col, justify="left" if col == "chain" else "right")
-        for name, v in s["chains"].items():
+        for name, v in rows:
             la = v["latency"]
             t.add_row(name, str(v["samples"]), _t(la["min"]), _t(la["mean"]), _t(la["max"]), _t(la["p99"]))
         con.print(t)
