@@ -772,3 +772,51 @@ def test_round_robin_counts_pending_jobs_and_tightens_the_busy_period_bound():
     rep = compare(analyze(model(text)), simulate(text))
     assert rep.get("task", "t2").simulated == 3969343
     assert not rep.violations
+
+
+def test_level_utilisation_is_decided_and_shown_as_the_exact_sum() -> None:
+    """The busy-window overload test and its message use a float sum of C/T, and the exact sum
+    wherever the float could decide otherwise (near 1) or show other decimals (near a rounding
+    boundary of the third): random loads built to sum exactly to such values."""
+    import math
+    import random
+    from fractions import Fraction
+
+    from simparc.policy.schedulers._analysis import above_one, shown
+
+    rnd = random.Random(3)
+    for trial in range(3000):
+        load = [(rnd.randint(1, 10**6), rnd.randint(10**6, 10**9)) for _ in range(rnd.randint(1, 40))]
+        exact = sum((Fraction(c, t) for c, t in load), Fraction(0))
+        # a last item that brings the sum exactly to 1, to x.xxx5, or just past either
+        target = rnd.choice([Fraction(1), Fraction(rnd.randint(1000, 60000) * 2 + 1, 2000)])
+        target += rnd.choice([0, Fraction(1, 10**15), -Fraction(1, 10**15)])
+        if target > exact:
+            rest = target - exact
+            load.append((rest.numerator, rest.denominator))
+            exact = target
+        u = math.fsum(c / t for c, t in load)
+        assert above_one(u, lambda load=load: load) == (exact > 1), trial
+        assert f"{shown(u, lambda load=load: load):.3f}" == f"{float(exact):.3f}", trial
+
+
+def test_an_overloaded_can_bus_is_said_overloaded_from_the_level_where_it_is() -> None:
+    """Three messages on a 125 kbit/s CAN bus, by priority. An 8-byte standard frame is at most
+    34 + 64 + 13 + floor(97 / 4) = 135 bits with stuffing (Davis et al. 2007): 1080 us. Sent
+    every 10, 10 and 1.2 ms, the first two levels fit (0.108, 0.216); the third's does not
+    (0.108 + 0.108 + 0.9 = 1.116 > 1): its note says so, the first two keep their bounds."""
+    from simparc.config.loading import loads
+
+    periods = ["10 ms", "10 ms", "10 ms", "10 ms", "1200 us", "1200 us"]
+    tasks = "".join(f"  - {{name: t{i}, cpu: c, period: {p}, wcet: 1 us, priority: {i}}}\n" for i, p in enumerate(periods))
+    msgs = "".join(
+        f"  - {{name: {n}, from: t{2 * i}, to: t{2 * i + 1}, bus: can0, size: 8 B, priority: {i + 1}}}\n" for i, n in enumerate("abz")
+    )
+    m = loads(
+        "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority}]\nbuses: [{name: can0, kind: can, bandwidth: 125 kbit/s}]\n"
+        f"tasks:\n{tasks}messages:\n{msgs}"
+    )
+    rep = analyze(m)
+    a, b, z = (rep.get("message", n) for n in "abz")
+    assert a.bound is not None and b.bound is not None
+    assert z.bound is None and z.note == "overload: utilisation 1.116 > 1 at this priority level"

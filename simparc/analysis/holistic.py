@@ -320,8 +320,11 @@ class _Holistic:
         live_msgs = [x for x in m.messages if ("message", x.name) not in self.never]
         for cpu in m.cpus:
             out.update(_isrs(self, cpu.name))
+        by_cpu: dict[str, list[Any]] = {}  # each CPU's tasks in the model's order, grouped once
+        for t in live_tasks:
+            by_cpu.setdefault(t.cpu, []).append(t)
         for cpu in m.cpus:
-            on = [t for t in live_tasks if t.cpu == cpu.name]
+            on = by_cpu.get(cpu.name, [])
             isr_int: list[Interferer] | str = []
             for q in m.interrupts:
                 if q.cpu == cpu.name and ("interrupt", q.name) not in self.never:
@@ -423,8 +426,11 @@ def _resources(h: _Holistic, rep: Report) -> None:
         unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int) and k not in h.never]
         return {"utilization": float(_util(known)), "unknown_rate": unknown}
 
+    tasks_on: dict[str, list[Any]] = {}  # grouped once, in the model's order
+    for t in m.tasks:
+        tasks_on.setdefault(t.cpu, []).append(t)
     for cpu in m.cpus:
-        items = [(("task", t.name), h.cost[t.name][1]) for t in m.tasks if t.cpu == cpu.name]
+        items = [(("task", t.name), h.cost[t.name][1]) for t in tasks_on.get(cpu.name, [])]
         items += [(("interrupt", q.name), h.isr_c[q.name]) for q in m.interrupts if q.cpu == cpu.name]
         rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, **part(items)}
     for bus in m.buses:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
 from collections.abc import Callable
 from fractions import Fraction
+from itertools import accumulate
 from typing import Any
 
-from ..schedulers._analysis import overload
+from ..schedulers._analysis import above_one, overload, overload_text, shown
 
 __all__ = ["add_delay", "fifo_analysis", "priority_analysis", "streams", "utilisation"]
 
@@ -45,21 +48,37 @@ def priority_analysis(h: Any, bus: Any, on: list[Any]) -> dict[tuple[str, str], 
 
     out: dict[tuple[str, str], Any] = {}
     st = streams(h, on)
+    if isinstance(st, str):
+        return {("message", x.name): h.act[("message", x.name)] if isinstance(h.act[("message", x.name)], str) else st for x in on}
+    # the messages by priority (ties in the model's order): a message's higher-or-equal ones are
+    # a prefix, its lower ones the rest; their utilisations summed once, as prefixes
+    prio = {y.name: h.msg_prio[y.name] for y in on}
+    order = sorted(on, key=lambda y: prio[y.name])
+    keys = [prio[y.name] for y in order]
+    u_prefix = list(accumulate((st[y.name].c / st[y.name].t for y in order), initial=0.0))
+    longest = [max(h.frames[y.name]) for y in order]
+    lp_max = list(accumulate(reversed(longest), max))[::-1] + [0]  # lp_max[k]: the longest frame from k on
     for x in on:
         key = ("message", x.name)
         a = h.act[key]
         if isinstance(a, str):
             out[key] = a
             continue
-        if isinstance(st, str):
-            out[key] = st
-            continue
-        hp = [st[y.name] for y in on if y is not x and h.msg_prio[y.name] <= h.msg_prio[x.name]]
-        lp = [max(h.frames[y.name]) for y in on if y is not x and h.msg_prio[y.name] > h.msg_prio[x.name]]
+        k = bisect_right(keys, prio[x.name])  # order[:k]: x and the messages at its priority or above
         fr = h.frames[x.name]
         item = Item(sum(fr), a.t, a.j)
-        r = fp_np_response(item, hp, [], max(lp) - 1 if lp else 0, h.horizon, last=fr[-1])
-        out[key] = add_delay(r, bus.propagation) or overload(h.horizon, [(i.c, i.t) for i in hp] + [(item.c, item.t)])
+        level_load = order[:k]  # x and those at its priority or above
+
+        def load(level_load: list[Any] = level_load) -> list[tuple[int, int]]:
+            return [(st[y.name].c, st[y.name].t) for y in level_load]  # x's stream is the item
+
+        if above_one(u_prefix[k], load):  # the busy window cannot close: no iteration needed
+            out[key] = overload_text(shown(u_prefix[k], load), True, h.horizon)
+            continue
+        hp = [st[y.name] for y in level_load if y is not x]
+        blocking = lp_max[k] - 1 if k < len(order) else 0
+        r = fp_np_response(item, hp, [], blocking, h.horizon, last=fr[-1])
+        out[key] = add_delay(r, bus.propagation) or overload(h.horizon, load())
     return out
 
 
@@ -69,14 +88,19 @@ def fifo_analysis(h: Any, bus: Any, on: list[Any]) -> dict[tuple[str, str], Any]
 
     out: dict[tuple[str, str], Any] = {}
     st = streams(h, on)
+    everyone = [] if isinstance(st, str) else [(i.c, i.t) for i in st.values()]
+    u_all = math.fsum(c / t for c, t in everyone)
     for x in on:
         key = ("message", x.name)
         a = h.act[key]
         if isinstance(a, str) or isinstance(st, str):
             out[key] = a if isinstance(a, str) else st
             continue
-        others = [st[y.name] for y in on if y is not x]
         item = Item(sum(h.frames[x.name]), a.t, a.j)
+        if above_one(u_all, lambda: everyone):  # one FIFO for all: the busy window cannot close
+            out[key] = overload_text(shown(u_all, lambda: everyone), True, h.horizon)
+            continue
+        others = [st[y.name] for y in on if y is not x]
         r = fifo_response(item, others, h.horizon)
         out[key] = add_delay(r, bus.propagation) or overload(h.horizon, [(i.c, i.t) for i in others] + [(item.c, item.t)])
     return out
