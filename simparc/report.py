@@ -211,10 +211,24 @@ def print_analysis(rep: Any, m: Any) -> None:
     release, how the holistic iteration ended; violations in red, reasons for every item that
     could not be analysed."""
     con = _console()
-    t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left")
+    rank = {"EXCEEDED": 3, "unschedulable": 2, "ok": 0}
+
+    def worst(b: Any) -> tuple:  # violations, misses, what could not be bounded, then the tightest
+        slack = b.bound / b.deadline if b.bound is not None and b.deadline else -1.0
+        return (rank.get(b.status, 1), slack)
+
+    rows, caption = _rows(
+        {str(i): b for i, b in enumerate(rep.bounds)},
+        "items",
+        worst,
+        "bounds above the simulation, then deadline misses, items not bounded, the bounds nearest their deadline",
+    )
+    if caption:
+        caption = caption.replace("summary.json", "--json")
+    t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left", caption=caption, caption_justify="left")
     for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "from nominal", "note"):
         t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline", "from nominal") else "left")
-    for b in rep.bounds:
+    for _, b in rows:
         st = b.status
         style = {"EXCEEDED": "bold red", "unschedulable": "yellow", "ok": "green"}.get(st, "dim")
         t.add_row(
@@ -231,10 +245,13 @@ def print_analysis(rep: Any, m: Any) -> None:
         )
     con.print(t)
     con.print("bound: from the actual release (a message: from its queuing); from nominal: from the nominal release")
-    for name, v in rep.resources.items():
+    resources, caption = _rows(rep.resources, "resources", lambda v: (v["utilization"],), "the most utilized")
+    for name, v in resources:
         unknown = v.get("unknown_rate") or []
         tail = f" (without {', '.join(unknown)}: rate unknown)" if unknown else ""
         con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}{tail}")
+    if caption:
+        con.print(caption.replace("summary.json", "--json"))
     bounded = sum(b.bound is not None for b in rep.bounds)
     if rep.converged and rep.bounds and not bounded:
         con.print(

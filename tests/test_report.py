@@ -42,3 +42,15 @@ def test_a_small_model_shows_every_task_in_order(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     assert _shown(res.output) == [f"task{i:02d}" for i in range(12)]
     assert "shown" not in res.output
+
+
+def test_a_large_analysis_shows_its_worst_items_first(tmp_path: Path) -> None:
+    res = CliRunner().invoke(main, ["analyze", str(_model(tmp_path, 40)), "--no-sim"])
+    assert res.exit_code == 0, res.output
+    shown = _shown(res.output)
+    assert len(shown) == TABLE_ROWS
+    # task33..39 cannot be bounded (their level's utilisation is above 1: 34 x 0.03 = 1.02 from
+    # task33 on); they come first, then the bounds nearest their deadlines (lower priorities)
+    assert set(shown[:7]) == {f"task{i}" for i in range(33, 40)}
+    assert shown[7:] == [f"task{i}" for i in range(32, 9, -1)]
+    assert "30 of 40 items shown" in " ".join(res.output.split())
