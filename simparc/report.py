@@ -25,14 +25,21 @@ def _console() -> Console:
 TABLE_ROWS = 30
 
 
-def _rows(items: dict[str, Any], what: str, worst: Callable[[Any], tuple], criterion: str) -> tuple[list[tuple[str, Any]], str | None]:
+def _rows(
+    items: dict[str, Any], what: str, worst: Callable[[Any], tuple], criterion: str, where: str = "summary.json"
+) -> tuple[list[tuple[str, Any]], str | None]:
     """The rows of a table (all, in the model's order, up to ``TABLE_ROWS``; else the worst
-    first by ``worst``, the model's order among equals) and its caption (``None``: all shown)."""
+    first by ``worst``, the model's order among equals) and its caption (``None``: all shown;
+    ``where``: where every row is)."""
     rows = list(items.items())
     if len(rows) <= TABLE_ROWS:
         return rows, None
     rows = sorted(rows, key=lambda kv: worst(kv[1]), reverse=True)[:TABLE_ROWS]
-    return rows, f"{TABLE_ROWS} of {len(items):,} {what} shown, {criterion} first; all of them in summary.json"
+    return rows, f"{TABLE_ROWS} of {len(items):,} {what} shown, {criterion} first; all of them in {where}"
+
+
+def _table(title: str, caption: str | None = None) -> Table:
+    return Table(title=title, title_justify="left", caption=caption, caption_justify="left")
 
 
 def _num(x: float | None) -> float:
@@ -58,7 +65,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             lambda v: (v["deadline_misses"] + v["unfinished"] + v["aborted"] + v["skipped"], _num(v["response_time"]["max"])),
             "the most misses, unfinished, aborted or skipped jobs, then the longest response",
         )
-        t = Table(title="tasks", title_justify="left", caption=caption, caption_justify="left")
+        t = _table("tasks", caption)
         for col in ("task", "cpu", "jobs", "R min", "R mean", "R max", "R p99", "misses", "unfinished"):
             t.add_column(col, justify="left" if col in ("task", "cpu") else "right")
         for name, v in rows:
@@ -79,7 +86,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             )
         con.print(t)
     rows, caption = _rows(s["cpus"], "cpus", lambda v: (v["utilization"],), "the most utilized")
-    t = Table(title="cpus", title_justify="left", caption=caption, caption_justify="left")
+    t = _table("cpus", caption)
     for col in ("cpu", "utilization", "tasks", "ISRs", "switches", "preemptions"):
         t.add_column(col, justify="left" if col == "cpu" else "right")
     for name, v in rows:
@@ -94,7 +101,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
     con.print(t)
     if s["interrupts"]:
         rows, caption = _rows(s["interrupts"], "interrupts", lambda v: (_num(v["response_time"]["max"]),), "the longest response")
-        t = Table(title="interrupts", title_justify="left", caption=caption, caption_justify="left")
+        t = _table("interrupts", caption)
         for col in ("interrupt", "raised", "latency max", "response max"):
             t.add_column(col, justify="left" if col == "interrupt" else "right")
         for name, v in rows:
@@ -102,7 +109,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         con.print(t)
     if s["buses"]:
         rows, caption = _rows(s["buses"], "buses", lambda v: (v["utilization"],), "the most utilized")
-        t = Table(title="buses", title_justify="left", caption=caption, caption_justify="left")
+        t = _table("buses", caption)
         for col in ("bus", "kind", "utilization", "frames"):
             t.add_column(col, justify="left" if col in ("bus", "kind") else "right")
         for name, v in rows:
@@ -115,7 +122,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
             lambda v: (v["lost"] + v["overflows"] + v.get("in_flight", 0), _num(v["latency"]["max"])),
             "the most lost, overflowed or in flight, then the longest latency",
         )
-        t = Table(title="messages", title_justify="left", caption=caption, caption_justify="left")
+        t = _table("messages", caption)
         for col in ("message", "sent", "delivered", "lost", "overflows", "in flight", "latency min", "mean", "max"):
             t.add_column(col, justify="left" if col == "message" else "right")
         for name, v in rows:
@@ -134,7 +141,7 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         con.print(t)
     if s["chains"]:
         rows, caption = _rows(s["chains"], "chains", lambda v: (_num(v["latency"]["max"]),), "the oldest data")
-        t = Table(title="chains (data age: first read to last write)", title_justify="left", caption=caption, caption_justify="left")
+        t = _table("chains (data age: first read to last write)", caption)
         for col in ("chain", "samples", "min", "mean", "max", "p99"):
             t.add_column(col, justify="left" if col == "chain" else "right")
         for name, v in rows:
@@ -222,10 +229,9 @@ def print_analysis(rep: Any, m: Any) -> None:
         "items",
         worst,
         "bounds above the simulation, then deadline misses, items not bounded, the bounds nearest their deadline",
+        "--json",
     )
-    if caption:
-        caption = caption.replace("summary.json", "--json")
-    t = Table(title=f"{m.name}: analytic worst case vs simulation", title_justify="left", caption=caption, caption_justify="left")
+    t = _table(f"{m.name}: analytic worst case vs simulation", caption)
     for col in ("kind", "name", "on", "method", "bound", "simulated", "deadline", "status", "from nominal", "note"):
         t.add_column(col, justify="right" if col in ("bound", "simulated", "deadline", "from nominal") else "left")
     for _, b in rows:
@@ -245,13 +251,13 @@ def print_analysis(rep: Any, m: Any) -> None:
         )
     con.print(t)
     con.print("bound: from the actual release (a message: from its queuing); from nominal: from the nominal release")
-    resources, caption = _rows(rep.resources, "resources", lambda v: (v["utilization"],), "the most utilized")
+    resources, caption = _rows(rep.resources, "resources", lambda v: (v["utilization"],), "the most utilized", "--json")
     for name, v in resources:
         unknown = v.get("unknown_rate") or []
         tail = f" (without {', '.join(unknown)}: rate unknown)" if unknown else ""
         con.print(f"{name}: {v['scheduler']}, utilisation {v['utilization']:.3f}{tail}")
     if caption:
-        con.print(caption.replace("summary.json", "--json"))
+        con.print(caption)
     bounded = sum(b.bound is not None for b in rep.bounds)
     if rep.converged and rep.bounds and not bounded:
         con.print(

@@ -19,13 +19,13 @@ items, or why there is none.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Any
 
 from ..config import Architecture, Message
 from ..config.framing import frame_bits, frame_time
 from ..kernel.exectime import ExecSampler, scale
 from ..policy import BUS_KINDS, SCHEDULERS
+from ..policy.schedulers._analysis import overload, utilisation
 from ..wiring import wiring
 from .rta import (
     Interferer,
@@ -135,8 +135,13 @@ class _Act:
     j: int
 
 
-def _util(items: list[tuple[int, int]]) -> Fraction:
-    return sum((Fraction(c, t) for c, t in items), Fraction(0))
+def _by_cpu(tasks: list[Any]) -> dict[str, list[Any]]:
+    """The tasks of each CPU, in the model's order (grouped once: not a scan of every task per
+    CPU)."""
+    out: dict[str, list[Any]] = {}
+    for t in tasks:
+        out.setdefault(t.cpu, []).append(t)
+    return out
 
 
 class _Holistic:
@@ -320,9 +325,7 @@ class _Holistic:
         live_msgs = [x for x in m.messages if ("message", x.name) not in self.never]
         for cpu in m.cpus:
             out.update(_isrs(self, cpu.name))
-        by_cpu: dict[str, list[Any]] = {}  # each CPU's tasks in the model's order, grouped once
-        for t in live_tasks:
-            by_cpu.setdefault(t.cpu, []).append(t)
+        by_cpu = _by_cpu(live_tasks)
         for cpu in m.cpus:
             on = by_cpu.get(cpu.name, [])
             isr_int: list[Interferer] | str = []
@@ -398,15 +401,8 @@ def _isrs(h: _Holistic, cpu: str) -> dict[Key, Outcome]:
         else:
             lp = [h.isr_c[x.name] for x in others if x.priority > q.priority]
             r = fp_np_response(item, hp_int, [], max(lp) - 1 if lp else 0, h.horizon)
-        out[key] = r if r is not None else _overload(h, [(i.c, i.t) for i in hp_int] + [(item.c, item.t)])
+        out[key] = r if r is not None else overload(h.horizon, [(i.c, i.t) for i in hp_int] + [(item.c, item.t)])
     return out
-
-
-def _overload(h: _Holistic, load: list[tuple[int, int]]) -> str:
-    u = _util(load)
-    if u > 1:
-        return f"overload: utilisation {float(u):.3f} > 1 at this priority level"
-    return f"busy window does not close within {h.horizon} ns (utilisation {float(u):.3f} at this level, jitter included)"
 
 
 # ---------------------------------------------------------------------- entry points
@@ -424,11 +420,9 @@ def _resources(h: _Holistic, rep: Report) -> None:
     def part(items: list[tuple[Key, int]]) -> dict[str, Any]:
         known = [(c, p) for k, c in items if isinstance(p := h.period[k], int)]
         unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int) and k not in h.never]
-        return {"utilization": float(_util(known)), "unknown_rate": unknown}
+        return {"utilization": float(utilisation(known)), "unknown_rate": unknown}
 
-    tasks_on: dict[str, list[Any]] = {}  # grouped once, in the model's order
-    for t in m.tasks:
-        tasks_on.setdefault(t.cpu, []).append(t)
+    tasks_on = _by_cpu(m.tasks)
     for cpu in m.cpus:
         items = [(("task", t.name), h.cost[t.name][1]) for t in tasks_on.get(cpu.name, [])]
         items += [(("interrupt", q.name), h.isr_c[q.name]) for q in m.interrupts if q.cpu == cpu.name]

@@ -342,7 +342,6 @@ class _Micros(Field):
             self.odd = np.flatnonzero(odd)
             a = np.where(odd, 0, a)
             lo, hi = int(a.min()), int(a.max())
-        self.a = a
         self.whole = whole = a // 1000
         self.frac = frac = a - whole * 1000
         # decimals needed by the rows: 3 if any has a third, else 2 if any has a second, else 1

@@ -5,18 +5,12 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Callable
-from fractions import Fraction
 from itertools import accumulate
 from typing import Any
 
-from ..schedulers._analysis import above_one, overload, overload_text, shown
+from ..schedulers._analysis import above_one, overload, overload_text, shown, utilisation
 
 __all__ = ["add_delay", "fifo_analysis", "priority_analysis", "streams", "utilisation"]
-
-
-def utilisation(load: list[tuple[int, int]]) -> Fraction:
-    """Σ cost / period of (cost, period) pairs."""
-    return sum((Fraction(c, t) for c, t in load), Fraction(0))
 
 
 def streams(h: Any, msgs: list[Any], jitter: Callable[[Any, Any], int] | None = None) -> dict[str, Any] | str:
@@ -90,6 +84,8 @@ def fifo_analysis(h: Any, bus: Any, on: list[Any]) -> dict[tuple[str, str], Any]
     st = streams(h, on)
     everyone = [] if isinstance(st, str) else [(i.c, i.t) for i in st.values()]
     u_all = math.fsum(c / t for c, t in everyone)
+    # one FIFO for all: above 1, no message's busy window can close
+    overloaded = overload_text(shown(u_all, lambda: everyone), True, h.horizon) if everyone and above_one(u_all, lambda: everyone) else None
     for x in on:
         key = ("message", x.name)
         a = h.act[key]
@@ -97,8 +93,8 @@ def fifo_analysis(h: Any, bus: Any, on: list[Any]) -> dict[tuple[str, str], Any]
             out[key] = a if isinstance(a, str) else st
             continue
         item = Item(sum(h.frames[x.name]), a.t, a.j)
-        if above_one(u_all, lambda: everyone):  # one FIFO for all: the busy window cannot close
-            out[key] = overload_text(shown(u_all, lambda: everyone), True, h.horizon)
+        if overloaded is not None:
+            out[key] = overloaded
             continue
         others = [st[y.name] for y in on if y is not x]
         r = fifo_response(item, others, h.horizon)

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable
 from fractions import Fraction
 from typing import Any
 
-__all__ = ["above_one", "overload", "overload_text", "shown", "task_setup"]
+__all__ = ["above_one", "overload", "overload_text", "shown", "task_setup", "utilisation"]
 
 #: a float sum of utilisations this close to 1, or to a rounding boundary of the 3 decimals a
 #: message shows, is computed exactly (a float sum's error is below 1e-12 here)
@@ -16,7 +16,8 @@ _NEAR = 1e-9
 Load = Callable[[], list[tuple[int, int]]]
 
 
-def _exact(load: Iterable[tuple[int, int]]) -> Fraction:
+def utilisation(load: Iterable[tuple[int, int]]) -> Fraction:
+    """Σ cost / period of (cost, period) pairs, exactly."""
     return sum((Fraction(c, t) for c, t in load), Fraction(0))
 
 
@@ -26,14 +27,14 @@ def above_one(u: float, load: Load) -> bool:
     of thousands of them with unrelated periods is slow, its denominators grow)."""
     if abs(u - 1.0) > _NEAR:
         return u > 1.0
-    return _exact(load()) > 1
+    return utilisation(load()) > 1
 
 
 def shown(u: float, load: Load) -> float:
     """The utilisation a message shows with 3 decimals: ``u`` (a float sum), or the float
     nearest the exact sum when ``u`` is near a rounding boundary of the third decimal."""
     if abs((u * 1000) % 1 - 0.5) < _NEAR * 1000 * max(1.0, u):
-        return float(_exact(load()))
+        return float(utilisation(load()))
     return u
 
 
