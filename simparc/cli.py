@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, parse_window, set_option, stopped
+from .clikit import EXIT_PEER, EXIT_USER, cosim_options, fail, load_model, no_huge_page_hint, parse_window, set_option, stopped
 from .cosim.cli import cosim as cosim_group
 
 
@@ -38,6 +38,7 @@ def main() -> None:
     import signal
     import threading
 
+    no_huge_page_hint()
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C and SIGTERM unwind as a UserInterrupt, so temporary output folders are removed
         # on the way out, and a KeyboardInterrupt raised by task code is told apart (a fault)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
@@ -10,6 +11,31 @@ import click
 
 EXIT_USER = 2
 EXIT_PEER = 3
+
+#: numpy's switch for its huge-page hint on large arrays (numpy's "global state" page)
+HUGE_PAGES = "NUMPY_MADVISE_HUGEPAGE"
+
+
+def no_huge_page_hint() -> None:
+    """Turn off numpy's huge-page hint for this process and the workers it starts, unless the
+    user set ``NUMPY_MADVISE_HUGEPAGE``.
+
+    On Linux numpy marks every array of 4 MB or more ``MADV_HUGEPAGE``. Where the kernel's
+    ``transparent_hugepage/defrag`` is ``madvise`` (a common default), a page fault in such an
+    array may wait for the kernel to compact memory into a huge page: sorting the execution
+    slices of a 166,000-job run took 110-120 ms instead of 11-13 ms in some processes (numpy
+    issue 31590). Without the hint an array is faulted in ordinary pages, a few ms slower per
+    100 MB at best and never stalled. The results do not depend on it."""
+    if HUGE_PAGES in os.environ:
+        return
+    os.environ[HUGE_PAGES] = "0"  # numpy, imported later here or in a worker, reads it
+    if "numpy" not in sys.modules:
+        return
+    try:  # numpy already imported (simparc's commands run in another program's process)
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # pragma: no cover - numpy 1.x
+        from numpy.core.multiarray import _set_madvise_hugepage
+    _set_madvise_hugepage(False)
 
 
 def fail(exc: Exception) -> NoReturn:
