@@ -291,43 +291,42 @@ class Simulator:
         after each."""
         from ..result import Result
 
-        # the model's objects leave the collections before the first releases are made, not
-        # only for the run's loop (a full collection of them in between costs up to seconds)
-        gc.freeze()
-        for t in self.tasks:
-            t.start()
-        for q in self.irqs:
-            q.start()
-        for d in self.devices:
-            if isinstance(d, SensorRT):
-                d.start()
-        for c in self.cpus:
-            c.arm()
-        if self.plant is not None:
-            self.plant.start_recording()
-        env = self.env
-        stop = self.end + 1  # completions at exactly `end` are processed
-        # in chunks, the tables compacted after each one (their buffers stay small); the
-        # boundaries change nothing: nothing happens between two events, chunked or not
-        step = max(1, stop // chunks)
-        at = 0
-        try:
-            with _quiet_collector():
+        # the model's objects are kept out of the collections from the first releases to the
+        # assembled result (a collection of them in between costs up to seconds)
+        with _quiet_collector():
+            for t in self.tasks:
+                t.start()
+            for q in self.irqs:
+                q.start()
+            for d in self.devices:
+                if isinstance(d, SensorRT):
+                    d.start()
+            for c in self.cpus:
+                c.arm()
+            if self.plant is not None:
+                self.plant.start_recording()
+            env = self.env
+            stop = self.end + 1  # completions at exactly `end` are processed
+            # in chunks, the tables compacted after each one (their buffers stay small); the
+            # boundaries change nothing: nothing happens between two events, chunked or not
+            step = max(1, stop // chunks)
+            at = 0
+            try:
                 while at < stop:
                     at = min(stop, at + step)
                     env.run(until=at)
                     if progress is not None:
                         progress(at / stop)
                     self.kernel.compact()
-        except (PeerError, RunError) as exc:
-            # what was simulated up to the failure is kept, and marked incomplete
-            self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
-            self.end = env.now
-        unfinished: list[Job] = []
-        for c in self.cpus:
-            unfinished.extend(c.close(self.end))
-        self.kernel.compact()  # the slices cut by the end, into their table or tally
-        return Result.from_simulator(self, unfinished)
+            except (PeerError, RunError) as exc:
+                # what was simulated up to the failure is kept, and marked incomplete
+                self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
+                self.end = env.now
+            unfinished: list[Job] = []
+            for c in self.cpus:
+                unfinished.extend(c.close(self.end))
+            self.kernel.compact()  # the slices cut by the end, into their table or tally
+            return Result.from_simulator(self, unfinished)
 
 
 #: the cyclic collector's first threshold during a run (Python's default is 700)
@@ -339,7 +338,9 @@ def _quiet_collector() -> Iterator[None]:
     """The cyclic garbage collector kept off the model's objects during a run: what exists when
     the run starts (the validated model, the components: millions of objects for 20,000 tasks)
     is frozen out of the collections, and the young generation is collected less often. Jobs and
-    events are freed by reference counting; the interpreter's settings are restored after."""
+    events are freed by reference counting; the interpreter's settings are restored after. It
+    covers the result's assembly too: once unfrozen, the model's objects made the per-task and
+    per-message rows of 20,000 tasks trigger some 60 collections (70-150 ms)."""
     old = gc.get_threshold()
     gc.freeze()
     gc.set_threshold(max(old[0], _GC_THRESHOLD0), old[1], old[2])
