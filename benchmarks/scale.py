@@ -2,13 +2,17 @@
 20,000 tasks on 1,000 CPUs with 5,000 CAN messages (validate <= 3 s, build <= 3 s, the run's
 cost per job within 20 % of a 10-task model's) and of an empirical distribution of 10^6 samples
 (validate <= 1 s). Times are CPU seconds of this process (``time.process_time``), so another
-load on the machine counts less; each figure is the best of ``--repeat`` runs.
+load on the machine counts less; each figure is the best of ``--repeat`` runs. The runs of the
+three models are taken in rounds (one run of each, back to back), and the cost ratio is also
+computed within each round, so that a slow spell of the machine weighs on both sides of it:
+the median, lowest and highest are printed beside the ratio of the best runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import random
+import statistics
 import sys
 import tempfile
 import time
@@ -40,33 +44,28 @@ def best(fn, repeat: int) -> tuple[float, object]:
     return min(times), value
 
 
-def best_run(model: object, repeat: int) -> tuple[float, object]:
-    """The best CPU time of ``repeat`` runs of ``model``, each on a fresh ``Simulator`` (its
-    build not timed), and the last result."""
-    times, result = [], None
-    for _ in range(repeat):
-        sim = Simulator(model)  # type: ignore[arg-type]
-        t0 = time.process_time()
-        result = sim.run()
-        times.append(time.process_time() - t0)
-    return min(times), result
+def run_time(model: object) -> tuple[float, int]:
+    """The CPU time of one run of ``model`` on a fresh ``Simulator`` (its build not timed) and
+    the number of jobs it ran."""
+    sim = Simulator(model)  # type: ignore[arg-type]
+    t0 = time.process_time()
+    result = sim.run()
+    return time.process_time() - t0, len(result.jobs["task"])  # type: ignore[attr-defined]
 
 
-def scale_row(
-    folder: Path, name: str, cpus: int, tasks: int, messages: int, duration_ms: int, repeat: int
-) -> tuple[float, float, float, int]:
+def build_row(folder: Path, name: str, cpus: int, tasks: int, messages: int, duration_ms: int, repeat: int) -> tuple[float, float, object]:
+    """The best validate and build CPU times of a generated model, and the model."""
     f = folder / f"{name}.yaml"
     f.write_text(generate(cpus, tasks, messages, duration_ms))
     t_load, m = best(lambda: simparc.load(f), repeat)
     t_build, _ = best(lambda: Simulator(m), repeat)
-    t_run, r = best_run(m, repeat)
-    return t_load, t_build, t_run, len(r.jobs["task"])  # type: ignore[attr-defined]
+    return t_load, t_build, m
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a tenth of the size (for CI)")
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each model; rounds of the three runs (default 3)")
     a = ap.parse_args()
     k = 10 if a.quick else 1
     print(f"python {sys.version.split()[0]} ({sys.executable}); CPU seconds, best of {a.repeat}")
@@ -74,20 +73,31 @@ def main() -> None:
         folder = Path(d)
         # the same kinds of task (periodic, some sending a message, so on the general path) at
         # two sizes, each running about as many jobs
-        small = scale_row(folder, "small", 1, 10, 3, 200_000 // k, a.repeat)
-        # a tenth of the large model, its structure the same (many CPUs waking at one instant,
-        # an overloaded bus): what the large one costs more per job is its size, not its kind
-        mid = scale_row(folder, "mid", 100 // k, 2000 // k, 500 // k, 1000, a.repeat)
-        big = scale_row(folder, "big", 1000 // k, 20_000 // k, 5000 // k, 100, a.repeat)
+        sizes = {
+            "small": ("10 tasks, 1 cpu, 3 msgs", 1, 10, 3, 200_000 // k),
+            # a tenth of the large model, its structure the same (many CPUs waking at one
+            # instant, an overloaded bus): what the large one costs more per job is its size
+            "mid": (f"{2000 // k:,} tasks, {100 // k:,} cpus, {500 // k:,} msgs", 100 // k, 2000 // k, 500 // k, 1000),
+            "big": (f"{20_000 // k:,} tasks, {1000 // k:,} cpus, {5000 // k:,} msgs", 1000 // k, 20_000 // k, 5000 // k, 100),
+        }
+        built = {key: build_row(folder, key, *spec[1:], a.repeat) for key, spec in sizes.items()}
+        runs: dict[str, list[float]] = {key: [] for key in sizes}  # us per job, by round
+        jobs: dict[str, int] = {}
+        for _ in range(a.repeat):
+            for key in sizes:
+                t, jobs[key] = run_time(built[key][2])
+                runs[key].append(1e6 * t / max(jobs[key], 1))
         print(f"{'model':<34} {'validate s':>10} {'build s':>8} {'run s':>7} {'jobs':>9} {'us/job':>7}")
-        for label, (tl, tb, tr, jobs) in (
-            ("10 tasks, 1 cpu, 3 msgs", small),
-            (f"{2000 // k:,} tasks, {100 // k:,} cpus, {500 // k:,} msgs", mid),
-            (f"{20_000 // k:,} tasks, {1000 // k:,} cpus, {5000 // k:,} msgs", big),
-        ):
-            print(f"{label:<34} {tl:>10.2f} {tb:>8.2f} {tr:>7.2f} {jobs:>9,} {1e6 * tr / max(jobs, 1):>7.2f}")
-        ratio = (big[2] / big[3]) / (small[2] / small[3])
+        for key, spec in sizes.items():
+            tl, tb, _ = built[key]
+            us = min(runs[key])
+            print(f"{spec[0]:<34} {tl:>10.2f} {tb:>8.2f} {us * jobs[key] / 1e6:>7.2f} {jobs[key]:>9,} {us:>7.2f}")
+        ratio = min(runs["big"]) / min(runs["small"])
+        rounds = [b / s for b, s in zip(runs["big"], runs["small"])]
         print(f"cost per job, large / small: {ratio:.2f} (target <= 1.20)")
+        print(
+            f"  per round: median {statistics.median(rounds):.2f} (lowest {min(rounds):.2f}, highest {max(rounds):.2f}, {len(rounds)} rounds)"
+        )
         print("targets at full size: validate <= 3 s, build <= 3 s")
         n = 1_000_000 // k
         rnd = random.Random(1)
