@@ -31,11 +31,18 @@ def no_huge_page_hint() -> None:
     os.environ[HUGE_PAGES] = "0"  # numpy, imported later here or in a worker, reads it
     if "numpy" not in sys.modules:
         return
-    try:  # numpy already imported (simparc's commands run in another program's process)
-        from numpy._core.multiarray import _set_madvise_hugepage
-    except ImportError:  # pragma: no cover - numpy 1.x
-        from numpy.core.multiarray import _set_madvise_hugepage
-    _set_madvise_hugepage(False)
+    # numpy already imported (simparc's commands run in another program's process): its
+    # switch is private (numpy 2: numpy._core, 1.x: numpy.core); a numpy without it is left as is
+    import importlib
+
+    for name in ("numpy._core.multiarray", "numpy.core.multiarray"):
+        try:
+            switch = getattr(importlib.import_module(name), "_set_madvise_hugepage", None)
+        except ImportError:
+            continue
+        if switch is not None:
+            switch(False)
+            return
 
 
 def fail(exc: Exception) -> NoReturn:
