@@ -143,8 +143,10 @@ def _memory_limit(text: str | None) -> int | None:
     return int(n)
 
 
-def _check_budget(m: Any, record: str, limit: int | None, given: str | None) -> None:
-    """Refuse, before it starts, a run estimated to record more than ``limit`` bytes."""
+def _check_budget(m: Any, record: str, limit: int | None, given: str | None, what: str = "the run", advice: str | None = None) -> None:
+    """Refuse, before it starts, a run estimated to record more than ``limit`` bytes (``what``
+    names it in the message, ``advice`` says what to change; by default the budget's advice for
+    the largest table)."""
     from .budget import ADVICE, estimate, human_bytes
 
     if limit is None:
@@ -152,7 +154,16 @@ def _check_budget(m: Any, record: str, limit: int | None, given: str | None) -> 
     b = estimate(m, record)
     if b.total > limit:
         source = f"--max-memory {given}" if given else f"--max-memory (default: half this machine's memory, {human_bytes(limit)})"
-        fail(ValueError(f"the run would record {b.describe()}: more than {source}; use {ADVICE[b.largest]}, or --max-memory none"))
+        fail(ValueError(f"{what} would record {b.describe()}: more than {source}; use {advice or ADVICE[b.largest]}, or --max-memory none"))
+
+
+#: the --max-memory option of the commands that simulate
+max_memory_option = click.option(
+    "--max-memory",
+    default=None,
+    metavar="SIZE",
+    help="Refuse a run estimated to record more than SIZE (e.g. '4 GB'; 'none': no limit; default: half the machine's memory).",
+)
 
 
 @main.command()
@@ -175,12 +186,7 @@ def _check_budget(m: Any, record: str, limit: int | None, given: str | None) -> 
     show_default=True,
     help="What the run keeps: all; jobs (no execution slices: no trace.json, gantt.png); none (no job rows either: no jobs.csv, no p99).",
 )
-@click.option(
-    "--max-memory",
-    default=None,
-    metavar="SIZE",
-    help="Refuse a run estimated to record more than SIZE (e.g. '4 GB'; 'none': no limit; default: half the machine's memory).",
-)
+@max_memory_option
 @cosim_options
 @set_option
 def run(
@@ -317,8 +323,9 @@ def run(
 @click.option("--json", "as_json", is_flag=True, help="Print the comparison as JSON.")
 @click.option("--seed", type=int, default=None, help="Seed of the simulation beside the bounds.")
 @click.option("--no-sim", is_flag=True, help="Bounds only, without simulating.")
+@max_memory_option
 @set_option
-def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides: tuple[str, ...]) -> None:
+def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, max_memory: str | None, overrides: tuple[str, ...]) -> None:
     """Analytic worst-case response times beside the simulated ones.
 
     Bounds count from the actual release (a message: its queuing), as the simulator does; the
@@ -326,7 +333,11 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, overrides:
     analysis cannot handle are marked not analysable, with the reason. Exit status 1 when a
     simulated value exceeds its bound (a bug in one of the two).
     """
+    limit = _memory_limit(max_memory)
     m = load_model(file, overrides, seed)
+    if not no_sim:  # the simulation beside the bounds keeps what a run keeps
+        advice = "--no-sim (the bounds only), a shorter duration (--set duration=...)"
+        _check_budget(m, "all", limit, max_memory, "the simulation beside the bounds", advice)
     import simparc
 
     from .analysis import analyze as do_analyze

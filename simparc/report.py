@@ -228,7 +228,7 @@ def print_analysis(rep: Any, m: Any) -> None:
         {str(i): b for i, b in enumerate(rep.bounds)},
         "items",
         worst,
-        "bounds above the simulation, then deadline misses, items not bounded, the bounds nearest their deadline",
+        "simulated values above their bound, then deadline misses, items not bounded, the bounds nearest their deadline",
         "--json",
     )
     t = _table(f"{m.name}: analytic worst case vs simulation", caption)

@@ -59,6 +59,22 @@ def test_a_run_that_would_not_fit_is_refused_before_it_starts(tmp_path):
     assert res.exit_code == 0, res.output
 
 
+def test_analyze_refuses_a_simulation_that_would_not_fit_but_gives_the_bounds_without_it(tmp_path):
+    f = tmp_path / "chain.yaml"
+    f.write_text(CHAIN.replace("frame_payload: 8 B", "frame_payload: 1 bit").replace("duration: 10 s", "duration: 10000 s"))
+    res = CliRunner().invoke(main, ["analyze", str(f)])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: the simulation beside the bounds would record about")
+    assert "bus frames" in lines[0] and "--no-sim" in lines[0] and "--max-memory none" in lines[0]
+    res = CliRunner().invoke(main, ["analyze", str(f), "--no-sim", "--json"])
+    assert res.exit_code == 0, res.output
+    small = tmp_path / "small.yaml"
+    small.write_text(CHAIN)
+    assert CliRunner().invoke(main, ["analyze", str(small), "--max-memory", "10 kB"]).exit_code == 2
+    assert CliRunner().invoke(main, ["analyze", str(small), "--max-memory", "none", "--json"]).exit_code == 0
+
+
 def test_record_jobs_keeps_no_bus_frames_but_the_same_bus_figures():
     m = simparc.loads(CHAIN, "chain.yaml")
     full, lean = simparc.simulate(m), simparc.simulate(m, record="jobs")

@@ -53,4 +53,5 @@ def test_a_large_analysis_shows_its_worst_items_first(tmp_path: Path) -> None:
     # task33 on); they come first, then the bounds nearest their deadlines (lower priorities)
     assert set(shown[:7]) == {f"task{i}" for i in range(33, 40)}
     assert shown[7:] == [f"task{i}" for i in range(32, 9, -1)]
-    assert "30 of 40 items shown" in " ".join(res.output.split())
+    caption = " ".join(res.output.split())
+    assert "30 of 40 items shown, simulated values above their bound, then deadline misses, items not bounded" in caption
