@@ -135,12 +135,12 @@ class _Act:
     j: int
 
 
-def _by_cpu(tasks: list[Any]) -> dict[str, list[Any]]:
-    """The tasks of each CPU, in the model's order (grouped once: not a scan of every task per
-    CPU)."""
-    out: dict[str, list[Any]] = {}
-    for t in tasks:
-        out.setdefault(t.cpu, []).append(t)
+def _grouped(items: list[Any], attr: str = "cpu") -> dict[Any, list[Any]]:
+    """The items (tasks, interrupts, messages) of each resource named by their ``attr``, in the
+    model's order (grouped once: not a scan of every item per resource)."""
+    out: dict[Any, list[Any]] = {}
+    for t in items:
+        out.setdefault(getattr(t, attr), []).append(t)
     return out
 
 
@@ -323,14 +323,15 @@ class _Holistic:
         out: dict[Key, Outcome] = {k: str(self.act[k]) for k in self.never}
         live_tasks = [t for t in m.tasks if ("task", t.name) not in self.never]
         live_msgs = [x for x in m.messages if ("message", x.name) not in self.never]
+        irqs_on = _grouped(m.interrupts)
         for cpu in m.cpus:
-            out.update(_isrs(self, cpu.name))
-        by_cpu = _by_cpu(live_tasks)
+            out.update(_isrs(self, cpu.name, irqs_on.get(cpu.name, [])))
+        by_cpu = _grouped(live_tasks)
         for cpu in m.cpus:
             on = by_cpu.get(cpu.name, [])
             isr_int: list[Interferer] | str = []
-            for q in m.interrupts:
-                if q.cpu == cpu.name and ("interrupt", q.name) not in self.never:
+            for q in irqs_on.get(cpu.name, []):
+                if ("interrupt", q.name) not in self.never:
                     a = self.act[("interrupt", q.name)]
                     if isinstance(a, str):
                         isr_int = f"interrupt {q.name!r} on this cpu is not analysable ({a})"
@@ -342,9 +343,9 @@ class _Holistic:
                 a = self.act[("message", x.name)]
                 lat = self.l_min[x.name]  # the memory's latency: a constant delay, no jitter added
                 out[("message", x.name)] = a if isinstance(a, str) else Response(lat, lat + a.j)
+        msgs_on = _grouped(live_msgs, "bus")
         for bus in m.buses:
-            on = [x for x in live_msgs if x.bus == bus.name]
-            out.update(BUS_KINDS[bus.kind].analyse(self, bus, on))
+            out.update(BUS_KINDS[bus.kind].analyse(self, bus, msgs_on.get(bus.name, [])))
         for k, o in self.out.items():
             if isinstance(o, str):
                 out[k] = o  # jitters only grow: the first reason (the root cause) stands
@@ -366,11 +367,11 @@ class _Holistic:
 # ---------------------------------------------------------------------- CPUs
 
 
-def _isrs(h: _Holistic, cpu: str) -> dict[Key, Outcome]:
-    """ISRs of a CPU: preemptive fixed priority with nesting, else non-preemptive (the most
-    urgent pending ISR runs next; a lower one running blocks for its handler minus 1 ns)."""
-    m = h.m
-    irqs = [q for q in m.interrupts if q.cpu == cpu and ("interrupt", q.name) not in h.never]
+def _isrs(h: _Holistic, cpu: str, on: list[Any]) -> dict[Key, Outcome]:
+    """ISRs of a CPU (``on``: the model's interrupts of it): preemptive fixed priority with
+    nesting, else non-preemptive (the most urgent pending ISR runs next; a lower one running
+    blocks for its handler minus 1 ns)."""
+    irqs = [q for q in on if ("interrupt", q.name) not in h.never]
     out: dict[Key, Outcome] = {}
     nesting = h.cpu_by[cpu].interrupt_nesting
     for q in irqs:
@@ -422,13 +423,13 @@ def _resources(h: _Holistic, rep: Report) -> None:
         unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int) and k not in h.never]
         return {"utilization": float(utilisation(known)), "unknown_rate": unknown}
 
-    tasks_on = _by_cpu(m.tasks)
+    tasks_on, irqs_on, msgs_on = _grouped(m.tasks), _grouped(m.interrupts), _grouped(m.messages, "bus")
     for cpu in m.cpus:
         items = [(("task", t.name), h.cost[t.name][1]) for t in tasks_on.get(cpu.name, [])]
-        items += [(("interrupt", q.name), h.isr_c[q.name]) for q in m.interrupts if q.cpu == cpu.name]
+        items += [(("interrupt", q.name), h.isr_c[q.name]) for q in irqs_on.get(cpu.name, [])]
         rep.resources[cpu.name] = {"kind": "cpu", "scheduler": cpu.scheduler, **part(items)}
     for bus in m.buses:
-        items = [(("message", x.name), sum(h.frames[x.name])) for x in m.messages if x.bus == bus.name]
+        items = [(("message", x.name), sum(h.frames[x.name])) for x in msgs_on.get(bus.name, [])]
         sched = bus.kind + (f" ({bus.arbitration})" if bus.kind == "shared" else "")
         rep.resources[bus.name] = {"kind": "bus", "scheduler": sched, **part(items)}
 
