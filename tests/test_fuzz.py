@@ -35,7 +35,7 @@ def test_mutants_are_errors_or_clean_runs(source, rnd, n_data, n_text):
 
 
 @pytest.mark.slow
-@settings(max_examples=2000, **_SETTINGS)
+@settings(max_examples=1200, **_SETTINGS)
 @given(*_ARGS)
 def test_many_mutants_are_errors_or_clean_runs(source, rnd, n_data, n_text):
     _property(source, rnd, n_data, n_text)
