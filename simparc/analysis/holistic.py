@@ -153,6 +153,7 @@ class _Holistic:
         self.cpu_by = {c.name: c for c in m.cpus}
         self.task_by = {t.name: t for t in m.tasks}
         self.irq_by = {q.name: q for q in m.interrupts}
+        self.irqs_on = _grouped(m.interrupts)  # each CPU's interrupts, in the model's order
         self.msg_by = {x.name: x for x in m.messages}
         self.bus_by = {b.name: b for b in m.buses}
         #: who activates whom, message priorities, task ranks (shared with the kernel)
@@ -323,7 +324,7 @@ class _Holistic:
         out: dict[Key, Outcome] = {k: str(self.act[k]) for k in self.never}
         live_tasks = [t for t in m.tasks if ("task", t.name) not in self.never]
         live_msgs = [x for x in m.messages if ("message", x.name) not in self.never]
-        irqs_on = _grouped(m.interrupts)
+        irqs_on = self.irqs_on
         for cpu in m.cpus:
             out.update(_isrs(self, cpu.name, irqs_on.get(cpu.name, [])))
         by_cpu = _grouped(live_tasks)
@@ -423,7 +424,7 @@ def _resources(h: _Holistic, rep: Report) -> None:
         unknown = [k[1] for k, _ in items if not isinstance(h.period[k], int) and k not in h.never]
         return {"utilization": float(utilisation(known)), "unknown_rate": unknown}
 
-    tasks_on, irqs_on, msgs_on = _grouped(m.tasks), _grouped(m.interrupts), _grouped(m.messages, "bus")
+    tasks_on, irqs_on, msgs_on = _grouped(m.tasks), h.irqs_on, _grouped(m.messages, "bus")
     for cpu in m.cpus:
         items = [(("task", t.name), h.cost[t.name][1]) for t in tasks_on.get(cpu.name, [])]
         items += [(("interrupt", q.name), h.isr_c[q.name]) for q in irqs_on.get(cpu.name, [])]
