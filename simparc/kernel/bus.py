@@ -24,18 +24,23 @@ from simpy.events import Timeout
 from ..config import Bus
 from ..config.framing import frame_bits, frame_time
 from ..policy import BUS_KINDS
+from .clock import make_push, new_wake
 
 if TYPE_CHECKING:
     from .services import InFlight as Transmission
     from .services import Kernel
 
-__all__ = ["BusRT", "frame_bits", "frame_time"]
+__all__ = ["BusRT", "Route", "frame_bits", "frame_time"]
+
+#: a message's way over its bus (``BusRT.route``): its frames' durations, and the ports it
+#: crosses with the delay before each
+Route = tuple[tuple[int, ...], tuple[tuple["_Port", int], ...]]
 
 
 class _Port:
     """One non-preemptive frame server with its queue."""
 
-    __slots__ = ("bus", "busy", "busy_ns", "dirty", "fifo", "frames", "index", "name", "next_hop", "queue")
+    __slots__ = ("_end", "_push", "bus", "busy", "busy_ns", "dirty", "fifo", "frames", "index", "name", "queue", "sending")
 
     def __init__(self, bus: BusRT, index: int, name: str, fifo: bool):
         self.bus = bus
@@ -47,6 +52,11 @@ class _Port:
         self.frames = 0
         self.dirty = False
         self.fifo = fifo
+        #: the message whose frame is on the medium, and the event of that frame's end: one
+        #: frame at a time, so one event, queued again for each frame (``clock.make_push``)
+        self.sending: Transmission | None = None
+        self._end = new_wake()
+        self._push = make_push(bus.env)
 
     def put(self, tx: Transmission, frame: int, dur: int) -> None:
         bus = self.bus
@@ -64,19 +74,23 @@ class _Port:
         _, tx, frame, dur = heappop(self.queue)
         bus = self.bus
         now = bus.env.now
-        start = bus.start_time(self, now, dur)
+        start = bus.start_time(self, now, dur) if bus.timed else now
         if tx.first_start < 0:
             tx.first_start = start
         self.busy = True
         self.busy_ns += dur
         self.frames += 1
-        bus.kernel.rec_bus(bus.index, self.index, tx.msg.index, tx.seq, frame, start, start + dur)
-        ev = Timeout(bus.env, start + dur - now, (tx, frame))
-        ev.callbacks.append(self._on_end)
+        bus.rec(bus.index, self.index, tx.msg.index, tx.seq, frame, start, start + dur)
+        self.sending = tx
+        ev = self._end
+        ev.callbacks = [self._on_end]
+        self._push(start + dur, ev)
 
-    def _on_end(self, ev: Timeout) -> None:
+    def _on_end(self, _ev: object) -> None:
         self.busy = False
-        tx, _frame = ev.value
+        tx = self.sending
+        assert tx is not None
+        self.sending = None
         tx.frames_left -= 1
         if tx.frames_left == 0:
             self.bus.frame_done(self, tx)
@@ -96,11 +110,13 @@ class BusRT:
         self.model = model
         self.name = model.name
         self.order = 0
+        self.rec = kernel.rec_bus
         #: the kind's plug-in: its ports, where a message enters and goes next, slot timing
         self.kind = kind = BUS_KINDS[model.kind]
         self.layout = kind.layout(model, cpu_names)
         self.ports = [_Port(self, i, name, fifo) for i, (name, fifo) in enumerate(kind.ports(model, cpu_names, self.layout))]
-        self._timed = kind.timed
+        #: whether the kind decides when a picked frame starts (TDMA's slots)
+        self.timed = kind.timed
         self._durations: dict[int, tuple[int, ...]] = {}
         self._cpu_index = {c: i for i, c in enumerate(cpu_names)}
 
@@ -111,36 +127,39 @@ class BusRT:
             d = self._durations[size_bits] = tuple(frame_time(self.model, b) for b in frame_bits(self.model, size_bits))
         return d
 
+    def route(self, src_cpu: str, dst_cpu: str, size_bits: int) -> Route:
+        """The way of a message of ``size_bits`` from ``src_cpu`` to ``dst_cpu``: the duration of
+        each of its frames, and the ports it crosses in order, each with the delay before it (0
+        for the first). Computed once per message: the kind's ``first_port`` and ``next_hop``
+        depend on their arguments only."""
+        m, layout, kind = self.model, self.layout, self.kind
+        src, dst = self._cpu_index[src_cpu], self._cpu_index[dst_cpu]
+        hops = [(self.ports[kind.first_port(m, layout, src, dst)], 0)]
+        while (nxt := kind.next_hop(m, layout, len(hops) - 1, src, dst)) is not None:
+            hops.append((self.ports[nxt[0]], nxt[1]))
+        return self.durations(size_bits), tuple(hops)
+
     def submit(self, tx: Transmission) -> None:
-        """Queue the frames of a message sent now."""
-        durations = self.durations(tx.msg.size)
+        """Queue the frames of a message sent now at the first port of its route."""
+        durations, hops = tx.msg.route  # type: ignore[misc]
         tx.frames_left = len(durations)
         tx.hop = 0
-        port = self._first_port(tx)
+        port = hops[0][0]
         for i, d in enumerate(durations):
             port.put(tx, i, d)
 
-    def _first_port(self, tx: Transmission) -> _Port:
-        ci = self._cpu_index
-        return self.ports[self.kind.first_port(self.model, self.layout, ci[tx.msg.src_cpu], ci[tx.msg.dst_cpu])]
-
     def start_time(self, port: _Port, now: int, dur: int) -> int:
-        """When a frame picked now starts: now, or as the kind says (TDMA: the next slot of its
+        """When a frame picked now starts, for a ``timed`` kind (TDMA: the next slot of its
         owner it fits in)."""
-        if not self._timed:
-            return now
         return self.kind.start_time(self.model, self.layout, port.index, now, dur)
 
     def frame_done(self, port: _Port, tx: Transmission) -> None:
         """All frames of ``tx`` left ``port``: forward to the next hop or deliver."""
-        m = self.model
-        ci = self._cpu_index
-        nxt = self.kind.next_hop(m, self.layout, tx.hop, ci[tx.msg.src_cpu], ci[tx.msg.dst_cpu])
-        if nxt is not None:
-            tx.hop += 1
-            out = self.ports[nxt[0]]
-            delay = nxt[1]
-            durations = self.durations(tx.msg.size)
+        durations, hops = tx.msg.route  # type: ignore[misc]
+        hop = tx.hop + 1
+        if hop < len(hops):
+            tx.hop = hop
+            out, delay = hops[hop]
 
             def forward(_ev: object = None) -> None:
                 tx.frames_left = len(durations)
@@ -153,7 +172,7 @@ class BusRT:
             else:
                 forward()
             return
-        tx.msg.arrive(tx, m.propagation)
+        tx.msg.arrive(tx, self.model.propagation)
 
     @property
     def busy_ns(self) -> int:

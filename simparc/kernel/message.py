@@ -20,7 +20,7 @@ from simpy.events import Timeout
 from .record import MSG_IN_FLIGHT, MSG_LOST, MSG_OVERFLOW
 
 if TYPE_CHECKING:
-    from .bus import BusRT
+    from .bus import BusRT, Route
     from .interrupt import IrqRT
     from .services import Activated, Kernel
 
@@ -100,6 +100,8 @@ class MessageRT:
         self.dst_cpu = dst.cpu.name
         self.bus = bus
         self.size = size
+        #: its way over the bus, computed once (``BusRT.route``)
+        self.route: Route | None = bus.route(self.src_cpu, self.dst_cpu, size) if bus is not None else None
         self.priority = priority
         self.mailbox = mailbox
         self.irq: IrqRT | None = None

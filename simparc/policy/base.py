@@ -167,7 +167,8 @@ class BusKind:
 
     @classmethod
     def first_port(cls, bus: Any, layout: Any, src: int, dst: int) -> int:
-        """The port a message from cpu index ``src`` to ``dst`` is queued at."""
+        """The port a message from cpu index ``src`` to ``dst`` is queued at. Like ``next_hop``,
+        a function of its arguments only: the kernel asks once per message (``BusRT.route``)."""
         return 0
 
     @classmethod
