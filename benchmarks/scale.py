@@ -22,16 +22,23 @@ import simparc
 from simparc.kernel.sim import Simulator
 
 
-def generate(cpus: int, tasks: int, messages: int, duration_ms: int) -> str:
+def generate(cpus: int, tasks: int, messages: int, duration_ms: int, buses: int = 1) -> str:
     """A model: ``tasks`` periodic tasks spread over ``cpus`` CPUs (10–16 ms, 10 µs each), and
-    ``messages`` 8-byte CAN messages between pairs of them, triggering nothing."""
+    ``messages`` 8-byte CAN messages between pairs of them, triggering nothing, dealt in turn to
+    ``buses`` CAN buses of 1 Mbit/s (one frame takes 155 µs: a bus carries about 80 of these
+    messages; more queue without end)."""
     out = [f"duration: {duration_ms} ms", "cpus:"]
     out += [f"  - {{name: c{i}, scheduler: fixed_priority}}" for i in range(cpus)]
-    out += ["buses:", "  - {name: net, kind: can, bandwidth: 1 Mbit/s, id_format: extended}", "tasks:"]
+    out.append("buses:")
+    out += [f"  - {{name: net{b}, kind: can, bandwidth: 1 Mbit/s, id_format: extended}}" for b in range(buses)]
+    out.append("tasks:")
     out += [f"  - {{name: t{i}, cpu: c{i % cpus}, period: {10 + (i // cpus) % 7} ms, wcet: 10 us}}" for i in range(tasks)]
     if messages:
         out.append("messages:")
-        out += [f"  - {{name: m{k}, from: t{(2 * k) % tasks}, to: t{(2 * k + 1) % tasks}, bus: net, size: 8 B}}" for k in range(messages)]
+        out += [
+            f"  - {{name: m{k}, from: t{(2 * k) % tasks}, to: t{(2 * k + 1) % tasks}, bus: net{k % buses}, size: 8 B}}"
+            for k in range(messages)
+        ]
     return "\n".join(out) + "\n"
 
 
@@ -53,10 +60,10 @@ def run_time(model: object) -> tuple[float, int]:
     return time.process_time() - t0, len(result.jobs["task"])  # type: ignore[attr-defined]
 
 
-def build_row(folder: Path, name: str, cpus: int, tasks: int, messages: int, duration_ms: int, repeat: int) -> tuple[float, float, object]:
-    """The best validate and build CPU times of a generated model, and the model."""
+def build_row(folder: Path, name: str, repeat: int, *spec: int) -> tuple[float, float, object]:
+    """The best validate and build CPU times of a generated model (``generate(*spec)``), and the model."""
     f = folder / f"{name}.yaml"
-    f.write_text(generate(cpus, tasks, messages, duration_ms))
+    f.write_text(generate(*spec))
     t_load, m = best(lambda: simparc.load(f), repeat)
     t_build, _ = best(lambda: Simulator(m), repeat)
     return t_load, t_build, m
@@ -79,8 +86,11 @@ def main() -> None:
             # instant, an overloaded bus): what the large one costs more per job is its size
             "mid": (f"{2000 // k:,} tasks, {100 // k:,} cpus, {500 // k:,} msgs", 100 // k, 2000 // k, 500 // k, 1000),
             "big": (f"{20_000 // k:,} tasks, {1000 // k:,} cpus, {5000 // k:,} msgs", 1000 // k, 20_000 // k, 5000 // k, 100),
+            # the same, its messages dealt to 200 buses (25 each, none overloaded): every
+            # message is carried and delivered, as in the small model, instead of queuing
+            "spread": (f"  the same, msgs on {200 // k} buses", 1000 // k, 20_000 // k, 5000 // k, 100, 200 // k),
         }
-        built = {key: build_row(folder, key, *spec[1:], a.repeat) for key, spec in sizes.items()}
+        built = {key: build_row(folder, key, a.repeat, *spec[1:]) for key, spec in sizes.items()}
         runs: dict[str, list[float]] = {key: [] for key in sizes}  # us per job, by round
         jobs: dict[str, int] = {}
         for _ in range(a.repeat):
@@ -92,12 +102,13 @@ def main() -> None:
             tl, tb, _ = built[key]
             us = min(runs[key])
             print(f"{spec[0]:<34} {tl:>10.2f} {tb:>8.2f} {us * jobs[key] / 1e6:>7.2f} {jobs[key]:>9,} {us:>7.2f}")
-        ratio = min(runs["big"]) / min(runs["small"])
-        rounds = [b / s for b, s in zip(runs["big"], runs["small"])]
-        print(f"cost per job, large / small: {ratio:.2f} (target <= 1.20)")
-        print(
-            f"  per round: median {statistics.median(rounds):.2f} (lowest {min(rounds):.2f}, highest {max(rounds):.2f}, {len(rounds)} rounds)"
-        )
+        for key, what in (("big", "large / small"), ("spread", "large, messages delivered / small")):
+            ratio = min(runs[key]) / min(runs["small"])
+            rounds = [b / s for b, s in zip(runs[key], runs["small"])]
+            print(f"cost per job, {what}: {ratio:.2f} (target <= 1.20)")
+            print(
+                f"  per round: median {statistics.median(rounds):.2f} (lowest {min(rounds):.2f}, highest {max(rounds):.2f}, {len(rounds)} rounds)"
+            )
         print("targets at full size: validate <= 3 s, build <= 3 s")
         n = 1_000_000 // k
         rnd = random.Random(1)
