@@ -24,6 +24,7 @@ from typing import Any
 
 import yaml
 
+from .collector import paused
 from .errors import ConfigError, Issue
 
 __all__ = ["MAX_DEPTH", "MAX_VALUES", "Lines", "display_path", "locate", "parse_yaml", "read_yaml"]
@@ -392,7 +393,13 @@ def read_yaml(path: str | Path) -> tuple[Any, Lines]:
 
 
 def parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
-    """Parse YAML text (``name`` is used in error messages)."""
+    """Parse YAML text (``name`` is used in error messages); the cyclic collector is paused
+    meanwhile (``collector.paused``: the nodes of a long document set off full collections)."""
+    with paused():
+        return _parse_yaml(text, name)
+
+
+def _parse_yaml(text: str, name: str) -> tuple[Any, Lines]:
     fast = None
     cut_text, cuts = _cut_long_lists(text)
     if cuts:

@@ -9,6 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ..collector import paused
 from ..errors import ConfigError, Issue
 from ..yamlio import Lines, parse_yaml, read_yaml
 from .checks import check_references
@@ -34,7 +35,13 @@ def loads(text: str, name: str = "<string>", overrides: Sequence[str] = ()) -> A
 
 
 def load_data(data: Any, lines: Lines, overrides: Sequence[str] = (), data_files: list[Path] | None = None) -> Architecture:
-    """Validate already-parsed data (``lines`` locates errors); see ``load`` for ``data_files``."""
+    """Validate already-parsed data (``lines`` locates errors); see ``load`` for ``data_files``.
+    The cyclic collector is paused meanwhile (``collector.paused``)."""
+    with paused():
+        return _validate(data, lines, overrides, data_files)
+
+
+def _validate(data: Any, lines: Lines, overrides: Sequence[str], data_files: list[Path] | None) -> Architecture:
     if not isinstance(data, dict):
         raise ConfigError([Issue(lines.file, lines.line(()), "", "expected a mapping of sections (duration, cpus, tasks, ...)")])
     apply_overrides(data, lines, overrides)

@@ -16,16 +16,15 @@ exactly at ``duration`` is finished.
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import math
 import numbers
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import simpy
 
+from ..collector import paused, quiet_run
 from ..config import Architecture, CodeLoader, model_loader, resolve_code
 from ..errors import PeerError, RunError, SimparcError
 from ..policy import SCHEDULERS
@@ -117,7 +116,8 @@ class Simulator:
         self.samples = k.samples
         self.actuations = k.actuations
         self.chain_log = k.chain_log
-        self._build(sensors or {}, actuators or {})
+        with paused():  # the components: millions of objects for 20,000 tasks
+            self._build(sensors or {}, actuators or {})
         if record == "none":
             k.job_tally = JobTally([t.rel_deadline for t in self.tasks])
         self.job_tally = k.job_tally
@@ -293,7 +293,7 @@ class Simulator:
 
         # the model's objects are kept out of the collections from the first releases to the
         # assembled result (a collection of them in between costs up to seconds)
-        with _quiet_collector():
+        with quiet_run():
             for t in self.tasks:
                 t.start()
             for q in self.irqs:
@@ -327,28 +327,6 @@ class Simulator:
                 unfinished.extend(c.close(self.end))
             self.kernel.compact()  # the slices cut by the end, into their table or tally
             return Result.from_simulator(self, unfinished)
-
-
-#: the cyclic collector's first threshold during a run (Python's default is 700)
-_GC_THRESHOLD0 = 50_000
-
-
-@contextlib.contextmanager
-def _quiet_collector() -> Iterator[None]:
-    """The cyclic garbage collector kept off the model's objects during a run: what exists when
-    the run starts (the validated model, the components: millions of objects for 20,000 tasks)
-    is frozen out of the collections, and the young generation is collected less often. Jobs and
-    events are freed by reference counting; the interpreter's settings are restored after. It
-    covers the result's assembly too: once unfrozen, the model's objects made the per-task and
-    per-message rows of 20,000 tasks trigger some 60 collections (70-150 ms)."""
-    old = gc.get_threshold()
-    gc.freeze()
-    gc.set_threshold(max(old[0], _GC_THRESHOLD0), old[1], old[2])
-    try:
-        yield
-    finally:
-        gc.set_threshold(*old)
-        gc.unfreeze()
 
 
 def signal_value(v: Any) -> float | None:
