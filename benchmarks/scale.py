@@ -25,7 +25,7 @@ from simparc.kernel.sim import Simulator
 def generate(cpus: int, tasks: int, messages: int, duration_ms: int, buses: int = 1) -> str:
     """A model: ``tasks`` periodic tasks spread over ``cpus`` CPUs (10–16 ms, 10 µs each), and
     ``messages`` 8-byte CAN messages between pairs of them, triggering nothing, dealt in turn to
-    ``buses`` CAN buses of 1 Mbit/s (one frame takes 155 µs: a bus carries about 80 of these
+    ``buses`` CAN buses of 1 Mbit/s (one frame takes 160 µs: a bus carries about 80 of these
     messages; more queue without end)."""
     out = [f"duration: {duration_ms} ms", "cpus:"]
     out += [f"  - {{name: c{i}, scheduler: fixed_priority}}" for i in range(cpus)]

@@ -210,3 +210,65 @@ def test_can_latencies_stay_below_the_analysis(msgs_spec, rate, seed):
         lat = [d - s for s, _, d in msgs(r, f"m{i}")]
         if bound is not None and lat:
             assert max(lat) <= bound
+
+
+def test_bus_utilization_and_frames_count_only_the_run():
+    # TDMA: the sender's slot starts at 1100 us, after the 1 ms run: the frame never starts
+    late = """
+duration: 1 ms
+cpus:
+  - {name: a, scheduler: fixed_priority}
+  - {name: b, scheduler: fixed_priority}
+buses:
+  - {name: x, kind: tdma, bandwidth: 1 Mbit/s, slots: [{owner: b, length: 1100 us}, {owner: a, length: 800 us}]}
+tasks:
+  - {name: p, cpu: a, period: 10 ms, offset: 900 us, wcet: 10 us}
+  - {name: q, cpu: b, period: 10 ms, wcet: 10 us}
+messages:
+  - {name: m, from: p, to: q, bus: x, size: 100 B}
+"""
+    r = simulate(late)
+    assert r.summary["buses"]["x"]["utilization"] == 0.0
+    assert r.summary["buses"]["x"]["frames"] == 0
+    assert r.summary["messages"]["m"]["in_flight"] == 1
+    # 3 bit/s: a 1-bit frame takes 1/3 s, sent at 100 us of a 10 ms run: busy from then to the end
+    slow = (
+        TWO_CPUS.replace("DUR", "10 ms")
+        + """
+buses: [{name: x, kind: shared, bandwidth: 3 bit/s}]
+tasks:
+  - {name: p, cpu: a, period: 5 ms, wcet: 100 us}
+  - {name: q, cpu: b, period: 5 ms, wcet: 100 us}
+messages: [{name: m, from: p, to: q, bus: x, size: 1 bit}]
+"""
+    )
+    r = simulate(slow)
+    assert r.summary["buses"]["x"]["utilization"] == (10 * MS - 100 * US) / (10 * MS)
+    assert r.summary["buses"]["x"]["frames"] == 1
+
+
+def test_a_messages_route_is_built_at_its_first_send_only():
+    # a message of a million 1-bit frames that is never sent costs nothing to build (its route
+    # holds a duration per frame); one that is sent has its route, its frames on the bus
+    from simparc.kernel.sim import Simulator
+
+    text = (
+        TWO_CPUS.replace("DUR", "10 ms")
+        + """
+buses: [{name: x, kind: shared, bandwidth: 1 Mbit/s, frame_payload: 1 bit}]
+tasks:
+  - {name: p, cpu: a, period: 20 ms, offset: 15 ms, wcet: 10 us}
+  - {name: p2, cpu: a, period: 5 ms, wcet: 10 us}
+  - {name: q, cpu: b, period: 10 ms, wcet: 10 us}
+messages:
+  - {name: huge, from: p, to: q, bus: x, size: 1000000 bit}
+  - {name: small, from: p2, to: q, bus: x, size: 2 bit}
+"""
+    )
+    sim = Simulator(model(text))
+    assert [m.route for m in sim.msgs] == [None, None]
+    r = sim.run()
+    huge, small = sim.msgs
+    assert huge.route is None and huge.sent == 0
+    assert small.route is not None and len(small.route[0]) == 2  # two 1-bit frames
+    assert r.summary["buses"]["x"]["frames"] == 4  # sent at 10 us and 5.01 ms

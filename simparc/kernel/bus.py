@@ -78,8 +78,9 @@ class _Port:
         if tx.first_start < 0:
             tx.first_start = start
         self.busy = True
-        self.busy_ns += dur
-        self.frames += 1
+        if start < bus.end:  # the busy time and frames within the run (a slot may start later)
+            self.busy_ns += dur if start + dur <= bus.end else bus.end - start
+            self.frames += 1
         bus.rec(bus.index, self.index, tx.msg.index, tx.seq, frame, start, start + dur)
         self.sending = tx
         ev = self._end
@@ -110,6 +111,7 @@ class BusRT:
         self.model = model
         self.name = model.name
         self.order = 0
+        self.end = kernel.end
         self.rec = kernel.rec_bus
         #: the kind's plug-in: its ports, where a message enters and goes next, slot timing
         self.kind = kind = BUS_KINDS[model.kind]
@@ -130,18 +132,24 @@ class BusRT:
     def route(self, src_cpu: str, dst_cpu: str, size_bits: int) -> Route:
         """The way of a message of ``size_bits`` from ``src_cpu`` to ``dst_cpu``: the duration of
         each of its frames, and the ports it crosses in order, each with the delay before it (0
-        for the first). Computed once per message: the kind's ``first_port`` and ``next_hop``
-        depend on their arguments only."""
+        for the first). Asked once per message, at its first send (a message never sent costs
+        nothing): the kind's ``first_port`` and ``next_hop`` depend on their arguments only."""
         m, layout, kind = self.model, self.layout, self.kind
         src, dst = self._cpu_index[src_cpu], self._cpu_index[dst_cpu]
         hops = [(self.ports[kind.first_port(m, layout, src, dst)], 0)]
         while (nxt := kind.next_hop(m, layout, len(hops) - 1, src, dst)) is not None:
+            if len(hops) > len(self.ports):  # pragma: no cover - a plug-in's defect
+                raise RuntimeError(f"bus kind {m.kind!r}: next_hop gives more hops than the bus has ports")
             hops.append((self.ports[nxt[0]], nxt[1]))
         return self.durations(size_bits), tuple(hops)
 
     def submit(self, tx: Transmission) -> None:
         """Queue the frames of a message sent now at the first port of its route."""
-        durations, hops = tx.msg.route  # type: ignore[misc]
+        msg = tx.msg
+        route = msg.route
+        if route is None:
+            route = msg.route = self.route(msg.src_cpu, msg.dst_cpu, msg.size)
+        durations, hops = route
         tx.frames_left = len(durations)
         tx.hop = 0
         port = hops[0][0]

@@ -66,7 +66,9 @@ def event_queue(env: Environment) -> list[tuple[Any, ...]]:
 def make_push(env: Environment) -> Callable[[int, Event], None]:
     """``push(t, ev)``: queue the triggered event ``ev`` (a ``Wake``, or a processed event being
     reused with new ``callbacks``) at absolute time ``t``, NORMAL priority, after every event
-    queued so far for ``t``: what ``env.schedule`` does, at an absolute time."""
+    queued so far for ``t``: what ``env.schedule`` does, at an absolute time. An event may be
+    queued again from one of its own callbacks (a bus port's frame end starts the next frame):
+    ``Environment.step`` takes the callbacks off the event before it calls them."""
     queue = env._queue
     eid = env._eid
 

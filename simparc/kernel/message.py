@@ -100,8 +100,8 @@ class MessageRT:
         self.dst_cpu = dst.cpu.name
         self.bus = bus
         self.size = size
-        #: its way over the bus, computed once (``BusRT.route``)
-        self.route: Route | None = bus.route(self.src_cpu, self.dst_cpu, size) if bus is not None else None
+        #: its way over the bus (``BusRT.route``), computed at its first send
+        self.route: Route | None = None
         self.priority = priority
         self.mailbox = mailbox
         self.irq: IrqRT | None = None

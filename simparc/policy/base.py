@@ -174,7 +174,9 @@ class BusKind:
     @classmethod
     def next_hop(cls, bus: Any, layout: Any, hop: int, src: int, dst: int) -> tuple[int, int] | None:
         """After hop ``hop`` (0: the first port): (next port, delay before it), or None: the
-        message arrives after ``propagation``."""
+        message arrives after ``propagation``. A function of its arguments only, giving None
+        within as many hops as the bus has ports: the kernel asks for a message's whole route
+        once, at its first send."""
         return None
 
     @classmethod
