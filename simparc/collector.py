@@ -6,6 +6,8 @@ passes over them only cost time (the interpreter's settings are restored after e
   models). A model of 20,000 tasks makes some three million objects; the collections they
   trigger took 1.1 to 1.7 s of a 2.2 to 2.9 s validation. Building a simulator's components
   (``kernel.sim.Simulator``): 0.45 to 0.5 s for that model with it paused, 1.2 to 1.5 s without.
+  The same for the summary of a run (``metrics.summarize``: 0.5 s for that model, 0.65 to 0.8 s
+  unpaused) and for the analysis (``analysis.analyze``).
 - ``quiet_run``: a simulation run, the result's assembly included.
 """
 

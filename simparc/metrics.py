@@ -13,6 +13,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .collector import paused
 from .kernel.record import JOB_ABORTED, JOB_MISSED, JOB_UNFINISHED, MSG_IN_FLIGHT, MSG_LOST, finished
 
 __all__ = ["RunTables", "finite_document", "stats", "summarize"]
@@ -242,7 +243,13 @@ def _tally_stats(s: Any, p99: bool) -> dict[str, float | None]:
 
 
 def summarize(r: RunTables) -> dict[str, Any]:
-    """Per task, CPU, interrupt, bus, message and chain metrics, plus the run's identity."""
+    """Per task, CPU, interrupt, bus, message and chain metrics, plus the run's identity (the
+    cyclic collector paused meanwhile: ``collector.paused``)."""
+    with paused():
+        return _summarize(r)
+
+
+def _summarize(r: RunTables) -> dict[str, Any]:
     m = r.model
     end = r.end
     span = max(end, 1)  # a run stopped at t = 0 has no time to be busy in

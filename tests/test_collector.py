@@ -56,6 +56,32 @@ def test_reading_validating_and_building_collect_once_each(collections):
     assert gc.isenabled() and len(sim.tasks) == 600
 
 
+def test_the_summary_and_the_analysis_collect_at_most_once(collections, monkeypatch):
+    import contextlib
+
+    import simparc.analysis.holistic as holistic
+    import simparc.metrics as metrics
+    from simparc.analysis import analyze
+
+    m = simparc.loads(MODEL, "big.yaml")
+    r = simparc.simulate(m)
+    gc.collect()
+    collections.clear()
+    assert len(r.summary["tasks"]) == 600
+    assert collections in ([], [0])
+    collections.clear()
+    assert len(analyze(m).bounds) > 600
+    assert collections in ([], [0])
+    # unpaused, the same collect more often (the check above can fail)
+    monkeypatch.setattr(metrics, "paused", contextlib.nullcontext)
+    monkeypatch.setattr(holistic, "paused", contextlib.nullcontext)
+    r.__dict__.pop("summary")
+    collections.clear()
+    assert r.summary["tasks"]
+    analyze(m)
+    assert len(collections) > 4
+
+
 def test_the_same_without_the_pause_collects_often(collections, monkeypatch):
     # the check above can fail: with the pause made a no-op, reading the model collects often
     import contextlib

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..collector import paused
 from ..config import Architecture, Message
 from ..config.framing import frame_bits, frame_time
 from ..kernel.exectime import ExecSampler, scale
@@ -441,7 +442,13 @@ def analyze(m: Architecture, max_iterations: int = 1000) -> Report:
     Holistic iteration (Tindell & Clark 1994): every inherited jitter starts at zero; each pass
     solves every CPU and bus under the current jitters and then propagates them; the iteration
     stops when no jitter changes (``Report.converged``) or after ``max_iterations`` passes. Jitters
-    only grow, so an item whose bound or jitter diverges stays not analysable."""
+    only grow, so an item whose bound or jitter diverges stays not analysable. The cyclic
+    collector is paused meanwhile (``collector.paused``)."""
+    with paused():
+        return _analyze(m, max_iterations)
+
+
+def _analyze(m: Architecture, max_iterations: int) -> Report:
     h = _Holistic(m)
     rep = Report()
     for n in range(1, max_iterations + 1):
