@@ -542,13 +542,13 @@ def test_a_signal_while_the_file_is_validated_is_one_line_and_130(tmp_path):
     import sys
 
     big = tmp_path / "big.yaml"
-    tasks = "".join(f"  - {{name: t{i}, cpu: c{i % 100}, period: 10 ms, wcet: 1 us}}\n" for i in range(20_000))
+    tasks = "".join(f"  - {{name: t{i}, cpu: c{i % 100}, period: 10 ms, wcet: 1 us}}\n" for i in range(100_000))
     cpus = "".join(f"  - {{name: c{i}, scheduler: fixed_priority}}\n" for i in range(100))
     big.write_text(f"duration: 1 s\ncpus:\n{cpus}tasks:\n{tasks}")
     p = subprocess.Popen(
         [sys.executable, "-m", "simparc.cli", "validate", str(big)], cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )
-    time.sleep(1.2)  # imported and reading: the 20,000 tasks take seconds to validate
+    time.sleep(1.2)  # imported and reading: the 100,000 tasks take seconds to validate
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     if p.returncode == 0:
