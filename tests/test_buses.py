@@ -214,19 +214,12 @@ def test_can_latencies_stay_below_the_analysis(msgs_spec, rate, seed):
 
 def test_bus_utilization_and_frames_count_only_the_run():
     # TDMA: the sender's slot starts at 1100 us, after the 1 ms run: the frame never starts
-    late = """
-duration: 1 ms
-cpus:
-  - {name: a, scheduler: fixed_priority}
-  - {name: b, scheduler: fixed_priority}
-buses:
-  - {name: x, kind: tdma, bandwidth: 1 Mbit/s, slots: [{owner: b, length: 1100 us}, {owner: a, length: 800 us}]}
-tasks:
-  - {name: p, cpu: a, period: 10 ms, offset: 900 us, wcet: 10 us}
-  - {name: q, cpu: b, period: 10 ms, wcet: 10 us}
-messages:
-  - {name: m, from: p, to: q, bus: x, size: 100 B}
-"""
+    slots = "[{owner: b, length: 1100 us}, {owner: a, length: 800 us}]"
+    late = TWO_CPUS.replace("DUR", "1 ms") + (
+        f"buses: [{{name: x, kind: tdma, bandwidth: 1 Mbit/s, slots: {slots}}}]\n"
+        "tasks: [{name: p, cpu: a, period: 10 ms, offset: 900 us, wcet: 10 us}, {name: q, cpu: b, period: 10 ms, wcet: 10 us}]\n"
+        "messages: [{name: m, from: p, to: q, bus: x, size: 100 B}]\n"
+    )
     r = simulate(late)
     assert r.summary["buses"]["x"]["utilization"] == 0.0
     assert r.summary["buses"]["x"]["frames"] == 0
