@@ -527,7 +527,14 @@ class WorkerPool(Executor):
                 proc.kill()
             except (OSError, ValueError, AttributeError):
                 pass  # already gone
+        # the pool's manager thread sees its workers die and closes its wake-up pipe; let it
+        # finish first: the interpreter's exit would otherwise write to that pipe while it is
+        # being closed (a "Bad file descriptor" traceback after the one-line message). Taken
+        # before ``shutdown``, which forgets it
+        manager = getattr(self._pool, "_executor_manager_thread", None)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        if manager is not None:
+            manager.join(timeout=2)
         self._pool = None
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
