@@ -463,13 +463,15 @@ class TorpedoAUV3DOF(Hydrodynamics):
     # ------------------------------------------------------------------ environment queries
 
     def clearance(self, s: list[float]) -> float:
-        """Smallest distance from the hull (a capsule) to the sea bottom; negative: collision."""
+        """Smallest distance from the hull (a capsule) to the sea bottom; negative in a
+        collision: minus how deep the hull reaches into the rock (``Seabed.signed_distance``),
+        also once it is wholly under the bottom."""
         x, z, th = s[0], s[1], s[2]
         h = self.p["length"] / 2 - self.p["radius"]
         ct, st = math.cos(th), math.sin(th)
         p = (x - h * ct, z + h * st)
         q = (x + h * ct, z - h * st)
-        return self.seabed.distance_to_segment(p, q) - self.p["radius"]
+        return self.seabed.signed_distance(p, q) - self.p["radius"]
 
     def outputs(self, s: list[float]) -> dict[str, float]:
         """Signals recorded beside the state: ``altitude`` is the hull's clearance (the distance

@@ -301,6 +301,27 @@ class Seabed:
                 best = d
         return float(best)
 
+    def below(self, x: float, z: float) -> bool:
+        """Whether (x, z) lies under the profile, in the rock: a ray from it straight up crosses
+        the profile an odd number of times (each segment taken over [its xmin, its xmax) in x,
+        so a vertex or a vertical wall is crossed once or not at all)."""
+        n = 0
+        i, j = self._window(x, x)
+        for xmin, xmax, _, zmax, ax, az, _, _, abx, abz in self._segs[i:j]:
+            if xmin <= x < xmax and (zmax < z or az + (x - ax) / abx * abz < z):
+                n += 1
+        return n % 2 == 1
+
+    def signed_distance(self, p: tuple[float, float], q: tuple[float, float]) -> float:
+        """``distance_to_segment`` with a sign: positive in the water; when the segment p-q
+        crosses the profile or lies under it, minus how deep it reaches into the rock (the
+        deepest of its ends and middle; 0 for a segment that crosses with both ends out)."""
+        d = self.distance_to_segment(p, q)
+        mid = ((p[0] + q[0]) / 2, (p[1] + q[1]) / 2)
+        if d >= 0 and not self.below(*mid):
+            return d
+        return -max(self.distance_to_segment(x, x) if self.below(*x) else 0.0 for x in (p, mid, q))
+
     def _distance_arrays(self, p: tuple[float, float], q: tuple[float, float]) -> float:
         """``distance_to_segment`` on the numpy arrays, every segment at once."""
         d = _seg_seg_distance(np.array([p[0], p[1]]), np.array([q[0], q[1]]), self.a, self.b)

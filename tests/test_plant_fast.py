@@ -168,3 +168,43 @@ def test_the_closed_loop_benchmark_runs_quick():
     assert lines[0].startswith("interpreter: ") and "60 s mission" in lines[1]
     assert lines[2].startswith("simparc.simulate") and "x real time" in lines[2] and "x real time" in lines[3]
     assert lines[4].startswith("ratio simparc / plain loop:") and "target <= 1.5" in lines[4]
+
+
+@pytest.mark.parametrize("sb", PROFILES)
+def test_below_is_the_point_in_polygon_test(sb):
+    """``Seabed.below`` against matplotlib's point-in-polygon test of the rock: the profile
+    closed by a box far under it."""
+    from matplotlib.path import Path as Polygon
+
+    (x0, x1), zs = sb.x_range, sb.points[:, 1]
+    deep = float(zs.max()) + 1e4
+    rock = Polygon(np.vstack([sb.points, [[sb.points[-1, 0], deep], [sb.points[0, 0], deep]]]))
+    rnd = random.Random(5)
+    checked = 0
+    for _ in range(3000):
+        x, z = rnd.uniform(x0 - 20, x1 + 20), rnd.uniform(zs.min() - 30, zs.max() + 30)
+        if not x0 < x < x1 or sb.distance_to_segment((x, z), (x, z)) < 1e-6:
+            continue  # beyond the ends, or on the profile: the two conventions may differ
+        assert sb.below(x, z) == rock.contains_point((x, z)), (x, z)
+        checked += 1
+    assert checked > 1000
+
+
+def test_clearance_stays_negative_under_the_bottom():
+    """The hull's clearance is minus its depth in the rock, also once it is wholly under the
+    bottom (it used to become positive again, the distance to the bottom from below)."""
+    auv = TorpedoAUV3DOF.from_config({"seabed": {"start": [0, 100], "segments": [{"line": 1000}]}}, {})
+    r, h = auv.p["radius"], auv.p["length"] / 2 - auv.p["radius"]
+    state = auv.initial_state()
+
+    def at(x: float, z: float, pitch: float = 0.0) -> float:
+        s = list(state)
+        s[0], s[1], s[2] = x, z, pitch
+        return auv.clearance(s)
+
+    assert at(500, 95) == pytest.approx(5 - r)
+    assert at(500, 101) == pytest.approx(-1 - r)
+    assert at(500, 170) == pytest.approx(-70 - r)
+    # nose up through the bottom: the tail is 2 m deep
+    th = math.asin(2 / h)
+    assert at(500, 100, th) == pytest.approx(-2 - r)
