@@ -67,6 +67,23 @@ def test_bad_sample_files_are_located_errors(tmp_path, content, spec, message):
     assert issue.path == "tasks.t.execution_time.samples" and issue.line == 11 and message in issue.message, issue
 
 
+def test_a_byte_order_mark_is_not_a_header(tmp_path):
+    """Excel's "CSV UTF-8" starts the file with a BOM: the first value is still a value."""
+    (tmp_path / "t.csv").write_bytes(b"\xef\xbb\xbf100\n200\n300\n")
+    assert load("{file: t.csv, unit: us}", tmp_path).task("t").execution_time.samples == (100_000, 200_000, 300_000)
+    (tmp_path / "t.csv").write_bytes(b"\xef\xbb\xbfexec_us\n100\n")
+    assert load("{file: t.csv, unit: us}", tmp_path).task("t").execution_time.samples == (100_000,)
+
+
+def test_a_file_of_a_header_only_is_one_located_error_and_no_warning(tmp_path, recwarn):
+    (tmp_path / "t.csv").write_text("time_us\n")
+    with pytest.raises(simparc.ConfigError) as e:
+        load("{file: t.csv, unit: us}", tmp_path)
+    (issue,) = e.value.issues
+    assert issue.line == 11 and "holds no numbers" in issue.message
+    assert not [w for w in recwarn if "loadtxt" in str(w.message)]
+
+
 def test_an_inline_item_error_names_its_index_and_every_sample_above_the_wcet_is_counted():
     many = ", ".join(["100 us"] * 100 + ["7 parsec"])
     with pytest.raises(simparc.ConfigError) as e:

@@ -93,6 +93,34 @@ def test_a_first_order_lag_in_the_loop_has_its_textbook_figures():
     assert r.summary["control"]["x"]["rise_time"] == y["rise_time"]
 
 
+@pytest.mark.parametrize("name, what", [("t", "the time"), ("x", "a state of the plant"), ("u", "an applied input of the plant")])
+def test_a_sensor_named_like_a_timeseries_column_is_refused(name, what):
+    """Its readings would overwrite the column (the time, a state, an input) in timeseries.csv
+    and in every metric computed from it."""
+    text = INTEGRATOR_SENSOR.replace("SENSOR", name)
+    with pytest.raises(simparc.ConfigError) as e:
+        simparc.loads(text, "loop.yaml")
+    (issue,) = e.value.issues
+    assert issue.path == f"devices.{name}.name" and issue.line == 5 and f"column {name!r}, which is {what}" in issue.message
+    simparc.loads(INTEGRATOR_SENSOR.replace("SENSOR", "xs"), "loop.yaml")
+
+
+INTEGRATOR_SENSOR = """
+duration: 1 s
+cpus: [{name: cpu, scheduler: fixed_priority}]
+devices:
+  - {name: SENSOR, kind: sensor, sensor: x, period: 100 ms}
+  - {name: drive, kind: actuator, inputs: [u]}
+tasks:
+  - {name: c, cpu: cpu, period: 100 ms, wcet: 20 ms, reads: [SENSOR], writes: [drive],
+     code: "tasks.examples:Proportional", params: {gain: 1.0, signal: SENSOR, output: drive}}
+plant:
+  model: plant.reference:Integrator
+  initial: {x: 1.0}
+  sensors: {x: {kind: state, signal: x}}
+"""
+
+
 @pytest.mark.parametrize(
     "edit, where, message",
     [

@@ -230,8 +230,25 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             if inp not in plant_inputs:
                 bad(("devices", i, "inputs", j), f"the plant has no input {inp!r}; its inputs are {', '.join(plant_inputs)}")
     if m.plant is not None:
+        _check_columns(m, cls, outputs, bad)
         _check_signal_metrics(m, [*cls.STATE, *cls.INPUTS, *outputs], bad)
     return issues
+
+
+def _check_columns(m: Architecture, cls: Any, outputs: list[str], bad: Any) -> None:
+    """A sensor device's readings are recorded in ``timeseries.csv`` under its name, beside the
+    time, the plant's states, outputs and applied inputs: a device named like one of them would
+    overwrite that column."""
+    taken = {"t": "the time"}
+    for kind, names in (("an applied input", cls.INPUTS), ("an output", outputs), ("a state", cls.STATE)):
+        taken.update({str(n): f"{kind} of the plant" for n in names})
+    for i, dev in enumerate(m.devices):
+        if dev.kind == "sensor" and dev.name in taken:
+            bad(
+                ("devices", i, "name"),
+                f"sensor {dev.name!r}: its readings are recorded as the timeseries column {dev.name!r}, which is {taken[dev.name]}: "
+                "rename the device",
+            )
 
 
 def _output_names(model: Any) -> list[str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
@@ -71,7 +72,7 @@ _UNIT_NS = {"s": 10**9, "ms": 10**6, "us": 10**3, "µs": 10**3, "ns": 1}
 def _header_lines(path: Path, column: int) -> int:
     """The lines to skip before the numbers: comments and blank lines, and the first other line
     when its ``column`` is not a number (a header)."""
-    with path.open(encoding="utf-8") as f:
+    with path.open(encoding="utf-8-sig") as f:  # a BOM (Excel's "CSV UTF-8") is not text
         for n, line in enumerate(f):
             text = line.split("#", 1)[0].strip()
             if not text:
@@ -88,7 +89,7 @@ def _header_lines(path: Path, column: int) -> int:
 def _first_bad_line(path: Path, column: int, skip: int) -> str | None:
     """Where the numbers of a samples file stop being numbers: ``line N: ...`` (1-based file
     lines, comments and blank lines counted), or None."""
-    with path.open(encoding="utf-8") as f:
+    with path.open(encoding="utf-8-sig") as f:  # a BOM (Excel's "CSV UTF-8") is not text
         for n, line in enumerate(f):
             text = line.split("#", 1)[0].strip()
             if n < skip or not text:
@@ -132,7 +133,11 @@ def _samples_file(spec: dict[str, Any], info: ValidationInfo) -> tuple[int, ...]
     skip = 0
     try:
         skip = _header_lines(path, column)
-        values = np.loadtxt(path, dtype=np.float64, comments="#", delimiter=",", usecols=column, ndmin=1, skiprows=skip)
+        with warnings.catch_warnings():  # a file without numbers is said below, in one line
+            warnings.simplefilter("ignore", UserWarning)
+            values = np.loadtxt(
+                path, dtype=np.float64, comments="#", delimiter=",", usecols=column, ndmin=1, skiprows=skip, encoding="utf-8-sig"
+            )
     except (ValueError, IndexError) as exc:
         try:
             problem = _first_bad_line(path, column, skip)
