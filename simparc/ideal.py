@@ -19,7 +19,7 @@ from typing import Any
 
 from .config import Architecture, model_loader
 from .contracts import ContractError, actuator_value, call_code, private, route, split_timed
-from .errors import TaskCodeError
+from .errors import RunError, TaskCodeError
 from .kernel.plantrt import build_plant_rt
 from .kernel.sim import flatten, instantiate, signal_value
 from .result import Columns, control_metrics, rows_to_columns
@@ -126,7 +126,10 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         for name in w.probe_tasks:
             o = last_out.get(name)
             if isinstance(o, dict):
-                flatten(name, o, out)
+                try:
+                    flatten(name, o, out)
+                except OverflowError as exc:
+                    raise OverflowError(f"task {name!r}: {exc}") from None
         return out
 
     plant.probes.append(probe)
@@ -164,7 +167,10 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
             run_task(name, now)
             period, base = t.period, t.offset
         else:
-            plant.record_row(now)
+            try:
+                plant.record_row(now)
+            except OverflowError as exc:  # a task's signal that cannot be recorded
+                raise RunError(now, str(exc)) from None
             period, base = m.plant.record, 0
         nxt = base + (k + 1) * period
         if nxt <= end:

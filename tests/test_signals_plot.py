@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from click.testing import CliRunner
 
@@ -61,3 +63,34 @@ def test_a_plant_with_its_own_figures_gets_signals_png_only_when_asked():
     assert signal_names(simparc.simulate(m)) == []  # mission.png is its figure
     m = simparc.load("architecture/auv_vortex.yaml", ["duration=5s", "plant.plot=[z, theta]"])
     assert signal_names(simparc.simulate(m)) == ["z", "theta"]
+
+
+CLASH_CODE = """
+class Ctl:
+    def step(self, t, inputs):
+        return {"drive": [0.0], "e": [1.0, 2.0], "e[0]": 99.0}
+"""
+
+CLASH = """
+duration: 1 s
+cpus: [{name: cpu, scheduler: fixed_priority}]
+devices: [{name: drive, kind: actuator, inputs: [u]}]
+tasks: [{name: ctl, cpu: cpu, period: 100 ms, wcet: 20 ms, writes: [drive], code: "./clash.py:Ctl"}]
+plant: {model: plant.reference:Integrator, initial: {x: 1.0}}
+"""
+
+
+def test_two_signals_recorded_as_one_column_stop_the_run(tmp_path):
+    """``e[0]`` returned beside a list ``e``: one column would hold two signals (the list's
+    element was lost); the run and the ideal loop stop at the first recorded row."""
+    from simparc.errors import RunError
+    from simparc.ideal import simulate_ideal
+
+    (tmp_path / "clash.py").write_text(CLASH_CODE)
+    (tmp_path / "loop.yaml").write_text(CLASH)
+    m = simparc.load(tmp_path / "loop.yaml")
+    r = simparc.simulate(m)
+    msg = "task 'ctl': element 0 of its output 'e' and its output 'e[0]' would both be recorded as the column 'ctl.e[0]': rename one"
+    assert r.summary["incomplete"]["reason"].endswith(msg), r.summary["incomplete"]
+    with pytest.raises(RunError, match=re.escape(msg)):
+        simulate_ideal(m)

@@ -261,6 +261,11 @@ class Simulator:
                 for t in mine
             ):
                 c.use_plain()
+            elif type(c) is CpuRT and all(
+                t.period is not None and id(t) not in released and not (t.special or t.code is not None or t.in_msgs or t.in_devs)
+                for t in mine
+            ):
+                c.alone = True
 
     def _probe(self) -> dict[str, Any]:
         """Signals recorded beside the plant state: sensor readings and task outputs."""
@@ -365,14 +370,23 @@ class Signals:
     """``flatten(outputs, out)`` for one task: its numeric outputs as ``task.key`` and
     ``task.key[i]`` columns (a number, or a list, tuple or 1-D array of numbers; anything else is
     not recorded), the column names made once per key (and per length of a list), not once per
-    recorded row. An integer too large for a float is an ``OverflowError`` naming the key."""
+    recorded row. An integer too large for a float, or two entries recorded as one column (``e[0]``
+    beside a list ``e``), is an ``OverflowError`` naming the keys."""
 
-    __slots__ = ("_lists", "_names", "prefix")
+    __slots__ = ("_lists", "_names", "_owners", "prefix")
 
     def __init__(self, prefix: str):
         self.prefix = prefix
         self._names: dict[str, str] = {}
         self._lists: dict[tuple[str, int], tuple[str, ...]] = {}
+        self._owners: dict[str, str] = {}  # column -> what it records (checked once per column)
+
+    def _claim(self, names: tuple[str, ...], what: list[str]) -> None:
+        """Each column records one thing: ``e[0]`` returned beside a list ``e`` would be two."""
+        for name, w in zip(names, what):
+            other = self._owners.setdefault(name, w)
+            if other != w:
+                raise OverflowError(f"{other} and {w} would both be recorded as the column {name!r}: rename one")
 
     def flatten(self, outputs: dict[str, Any], out: dict[str, Any]) -> None:
         """Add the numeric entries of ``outputs`` to ``out``."""
@@ -385,12 +399,16 @@ class Signals:
             if x is not None:
                 name = self._names.get(k)
                 if name is None:
-                    name = self._names[k] = f"{self.prefix}.{k}"
+                    name = f"{self.prefix}.{k}"
+                    self._claim((name,), [f"its output {k!r}"])
+                    self._names[k] = name
                 out[name] = x
             elif values is not None:
                 names = self._lists.get((k, len(values)))
                 if names is None:
-                    names = self._lists[k, len(values)] = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(values)))
+                    names = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(values)))
+                    self._claim(names, [f"element {i} of its output {k!r}" for i in range(len(values))])
+                    self._lists[k, len(values)] = names
                 for name, x in zip(names, values):
                     out[name] = x
 
