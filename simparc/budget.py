@@ -1,10 +1,12 @@
 """What a run will record, estimated before it starts, and the memory that takes.
 
 ``estimate(model, record)`` derives each source's rate from the wiring (a periodic task's
-1/period, every release counted even when the CPU cannot run them; a triggered task, interrupt or
-message inherits the rate of what releases it, summed over its sources, what a task's completions
-emit capped at one per best-case execution time; on a round-robin CPU a slice per quantum of each
-job's worst case), multiplies by the duration and
+1/period from its offset on, every release counted even when the CPU cannot run them; a
+triggered task, interrupt or message inherits the rate of what releases it, summed over its
+sources, what a task's completions emit capped at one per best-case execution time; on a
+round-robin CPU a slice per quantum of each job's worst case, on a preemptive one a slice more
+per expected preemption; a chain's sample per completion of its last task; the messages a FIFO
+mailbox is left holding when its reader is slower than its sender), multiplies by the duration and
 by the bytes each recorded row costs while the run is held in memory (its table's int64 columns,
 the result's derived columns, the timeseries rows as dicts and then columns). It is an estimate
 of the order of magnitude: a run below the budget is not promised to fit, one far above it will
@@ -21,6 +23,7 @@ from typing import Any
 
 from .config import Architecture
 from .config.framing import frame_bits
+from .policy import SCHEDULERS
 from .wiring import wiring
 
 __all__ = ["Budget", "default_limit", "estimate", "human_bytes"]
@@ -34,7 +37,12 @@ ROW_BYTES = {
     "frames": 120,  # bus frames (7 columns)
     "samples": 50,
     "actuations": 50,
+    "chains": 48,  # 4 int64 columns and the latency's (48 B per sample measured with 50 chains)
 }
+#: bytes a queued message's value holds per byte of its declared size (a list of floats: a
+#: pointer and a float object per 8 bytes), and per message (its entry, origins)
+QUEUED_PER_BYTE = 4
+QUEUED_BYTES = 100
 #: bytes per value of a timeseries row (a dict entry while the run goes on, then a float column)
 ROW_VALUE_BYTES = 110
 
@@ -47,6 +55,8 @@ ADVICE = {
     "frames": "--record jobs (no bus frames kept), a larger frame_payload, or a shorter duration",
     "samples": "longer sensor periods or a shorter duration",
     "actuations": "fewer actuator commands or a shorter duration",
+    "chains": "fewer chains, chains that end at a slower task, or a shorter duration (chain samples are kept with every --record)",
+    "queued": "a smaller FIFO mailbox capacity, a reader as fast as its sender, or a shorter duration",
     "rows": "a coarser plant.record, or a shorter duration",
 }
 
@@ -58,6 +68,8 @@ LABELS = {
     "frames": "bus frames",
     "samples": "sensor samples",
     "actuations": "actuator commands",
+    "chains": "chain samples",
+    "queued": "messages left queued in FIFO mailboxes",
     "rows": "timeseries rows",
 }
 
@@ -113,19 +125,24 @@ def _best_case(t: Any) -> int:
     return getattr(x, "min", None) or 1  # uniform, normal (their min); code: as short as 1 ns
 
 
-def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[str, float], dict[str, float]]:
-    """Releases per second of each task, and events per second of each interrupt, message and
-    device. A task's jobs are released whether or not they can run (an overloaded task records
+def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[str, float], dict[str, float], dict[str, float]]:
+    """Releases per second of each task, events per second of each interrupt, message and
+    device, and completions per second of each task. A task's jobs are released whether or not they can run (an overloaded task records
     every release); what its completions emit (messages, commands, followers' releases) is
     capped at one per best-case execution time."""
     w = wiring(m)
     speed = {c.name: float(c.speed) for c in m.cpus}
     cap = {t.name: 1e9 / max(_best_case(t) / speed.get(t.cpu, 1.0), 1.0) for t in m.tasks}
     skips = {t.name: t.miss_policy == "skip_next" for t in m.tasks}
-    task = {t.name: (1e9 / t.period if t.period else 0.0) for t in m.tasks}
+
+    def every(period: int | None, offset: int) -> float:  # over the run: nothing before the offset
+        return 1e9 / period * max(0.0, 1.0 - offset / m.duration) if period else 0.0
+
+    own = {t.name: every(t.period, t.offset) for t in m.tasks}
+    task = dict(own)
     irq = {q.name: 0.0 for q in m.interrupts}
     msg = {x.name: 0.0 for x in m.messages}
-    dev = {d.name: (1e9 / d.period if d.period else 0.0) for d in m.devices}
+    dev = {d.name: every(d.period, d.offset) for d in m.devices}
 
     def done(name: str) -> float:  # completions per second
         return min(task.get(name, 0.0), cap[name]) if name in cap else 0.0
@@ -137,12 +154,11 @@ def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[st
                 dev[d.name] = sum(done(t) for t in d.writers)
             elif d.kind == "actuator":
                 dev[d.name] = sum(done(t) for t in d.writers)
-        for q in w.interrupts:
-            own = 1e9 / q.period if q.period else 0.0
-            irq[q.name] = own + sum(dev[d] for d in q.devices) + sum(msg[x] for x in q.messages)
+        for q, qm in zip(w.interrupts, m.interrupts):
+            irq[q.name] = every(q.period, qm.offset) + sum(dev[d] for d in q.devices) + sum(msg[x] for x in q.messages)
         new = {}
         for t in w.tasks:
-            rate = 1e9 / t.period if t.period else 0.0
+            rate = own[t.name]
             for kind, src in t.sources:
                 rate += irq.get(src, 0.0) if kind == "interrupt" else msg.get(src, 0.0) if kind == "message" else done(src)
             # skip_next drops a release while an older job is past its deadline: no row for it
@@ -150,12 +166,15 @@ def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[st
         if new == task:
             break
         task = new
-    return task, irq, msg, dev
+    return task, irq, msg, dev, {name: done(name) for name in task}
 
 
-def _slices(m: Architecture, task: dict[str, float], seconds: float) -> int:
-    """Execution slices: one per job, and on a round-robin CPU one per quantum of each job's
-    worst case (a job shares the CPU a quantum at a time while others wait)."""
+def _slices(m: Architecture, task: dict[str, float], irq: dict[str, float], seconds: float) -> int:
+    """Execution slices: one per job; on a round-robin CPU one per quantum of each job's worst
+    case (a job shares the CPU a quantum at a time while others wait); on a preemptive CPU one
+    more per preemption. A release of a task (or an interrupt) preempts when a job of lower
+    priority is under way, taken to be the share of time such jobs are (their utilization,
+    stretched by the work of higher priority: U_lower / (1 - U_higher_or_equal), at most 1)."""
     quantum = {c.name: getattr(c, "quantum", None) for c in m.cpus if c.scheduler == "round_robin"}
     total = 0.0
     for t in m.tasks:
@@ -164,7 +183,38 @@ def _slices(m: Architecture, task: dict[str, float], seconds: float) -> int:
         if q:
             per_job = max(1, -(-t.wcet // q))
         total += task.get(t.name, 0.0) * seconds * per_job
+    ranks = wiring(m).ranks
+    for c in m.cpus:
+        policy = SCHEDULERS[c.scheduler]
+        if not policy.preemptive or policy.runtime != "heap":
+            continue
+        speed = float(c.speed)
+        mine = [t for t in m.tasks if t.cpu == c.name]
+        # highest priority first: fixed priorities by rank, EDF by relative deadline
+        mine.sort(key=lambda t: ranks[t.name] if policy.key == "priority" else (t.relative_deadline or t.period or 2**62))
+        use = [task.get(t.name, 0.0) * t.wcet / speed / 1e9 for t in mine]
+        busy = sum(use)
+        above = 0.0
+        for t, u in zip(mine, use):
+            above += u
+            below = busy - above
+            if below > 0:
+                total += task.get(t.name, 0.0) * seconds * min(1.0, below / max(1e-9, 1.0 - above))
+        isrs = sum(irq.get(q.name, 0.0) for q in m.interrupts if q.cpu == c.name)
+        total += isrs * seconds * min(1.0, busy)
     return int(total)
+
+
+def _queued(m: Architecture, task: dict[str, float], msg: dict[str, float], seconds: float) -> tuple[int, int]:
+    """Messages left waiting in FIFO mailboxes at the end (each job of the reader takes one),
+    and the bytes their values hold (``QUEUED_PER_BYTE`` per declared byte)."""
+    count = nbytes = 0.0
+    for x in m.messages:
+        if x.mailbox.kind == "fifo":
+            left = min(float(x.mailbox.capacity), max(0.0, msg.get(x.name, 0.0) - task.get(x.to, 0.0)) * seconds)
+            count += left
+            nbytes += left * (QUEUED_PER_BYTE * x.size / 8 + QUEUED_BYTES)
+    return int(count), int(nbytes)
 
 
 #: timeseries columns assumed for a plant whose class does not list its state and inputs, and
@@ -202,8 +252,9 @@ def estimate(m: Architecture, record: str = "all") -> Budget:
     """The rows a run of ``m`` will record with ``record`` (``all``, ``jobs``, ``none``) and
     their bytes (see the module)."""
     seconds = m.duration / 1e9
-    task, irq, msg, dev = _rates(m)
-    jobs = int(sum(task.values()) * seconds)
+    task, irq, msg, dev, done = _rates(m)
+    queued, queued_bytes = _queued(m, task, msg, seconds)
+    jobs = round(sum(task.values()) * seconds)
     bus_by = {b.name: b for b in m.buses}
     frames = 0.0
     for x in m.messages:
@@ -212,18 +263,21 @@ def estimate(m: Architecture, record: str = "all") -> Budget:
     sensors = {d.name for d in m.devices if d.kind == "sensor"}
     counts = {
         "jobs": jobs,
-        "slices": _slices(m, task, seconds) if record == "all" else 0,
+        "slices": _slices(m, task, irq, seconds) if record == "all" else 0,
         "isrs": int(sum(irq.values()) * seconds),
         "messages": int(sum(msg.values()) * seconds),
         "frames": int(frames * seconds) if record == "all" else 0,
         "samples": int(sum(v for k, v in dev.items() if k in sensors) * seconds),
         "actuations": int(sum(v for k, v in dev.items() if k not in sensors) * seconds),
+        "chains": int(sum(done.get(ch.tasks[-1], 0.0) for ch in m.chains) * seconds),
+        "queued": queued,
         "rows": int(m.duration // m.plant.record) + 1 if m.plant is not None else 0,
     }
     sizes = dict(ROW_BYTES)
     if record == "none":
         sizes["jobs"] = 0
     columns = _columns(m) if m.plant is not None else 0
-    out = {k: counts[k] * sizes.get(k, 0) for k in counts if k != "rows"}
+    out = {k: counts[k] * sizes.get(k, 0) for k in counts if k not in ("rows", "queued")}
+    out["queued"] = queued_bytes
     out["rows"] = counts["rows"] * columns * ROW_VALUE_BYTES
     return Budget(counts, out)

@@ -126,3 +126,43 @@ def test_margin_and_studies_refuse_a_run_that_would_not_fit_before_it_runs(tmp_p
     with pytest.raises(SimparcError, match=r"the run with tasks.t.period = 1 ns \(seed 0\) would record about"):
         run_study(load_study(tmp_path / "s.yaml"), tmp_path / "o", None, max_bytes=10**6)  # type: ignore[arg-type]
     assert not (tmp_path / "o" / "runs").exists() or not any((tmp_path / "o" / "runs").iterdir())
+
+
+def test_offsets_preemptions_chains_and_fifo_backlogs_are_counted():
+    """What the estimate used to miss: a late first release, the slices a preempted job is cut
+    into, chain samples (kept with every --record) and the values a FIFO mailbox is left
+    holding; each against the run."""
+    from simparc.kernel.sim import Simulator
+
+    late = simparc.loads(
+        "duration: 10 ms\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "tasks: [{name: t, cpu: c, period: 1 us, offset: 9 ms, wcet: 100 ns}]\n"
+    )
+    assert estimate(late).counts["jobs"] == len(simparc.simulate(late).jobs["task"]) == 1000
+    # hi preempts lo whenever it is released while lo is under way: lo's 800 ms stretched to
+    # 800 / (1 - 0.1) ms of each second, so 8,889 of hi's 10,000 releases cut it
+    pre = simparc.loads(
+        "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority}]\ntasks:\n"
+        "  - {name: hi, cpu: c, period: 100 us, wcet: 10 us, priority: 1}\n"
+        "  - {name: lo, cpu: c, period: 1 s, wcet: 800 ms, priority: 2}\n"
+    )
+    slices = len(simparc.simulate(pre).segments["start"])
+    assert abs(estimate(pre).counts["slices"] - slices) < 0.02 * slices and slices > 18_000
+    chains = simparc.loads(
+        "duration: 10 ms\ncpus: [{name: c, scheduler: fixed_priority}]\ntasks:\n"
+        "  - {name: a, cpu: c, period: 100 us, wcet: 1 us, priority: 1}\n  - {name: b, cpu: c, trigger: a, wcet: 1 us, priority: 2}\n"
+        "chains:\n" + "".join(f"  - {{name: ch{i}, tasks: [a, b]}}\n" for i in range(5))
+    )
+    b = estimate(chains, "none")
+    assert b.counts["chains"] == 5 * 100 == len(simparc.simulate(chains).chains["chain"]) and b.bytes["chains"] > 0
+    fifo = simparc.loads(
+        "duration: 100 ms\ncpus: [{name: c, scheduler: fixed_priority}]\ntasks:\n"
+        "  - {name: s, cpu: c, period: 100 us, wcet: 10 us, priority: 1}\n  - {name: r, cpu: c, period: 10 ms, wcet: 1 ms, priority: 2}\n"
+        "messages: [{name: m, from: s, to: r, size: 800 B, mailbox: {kind: fifo, capacity: 100000}}]\n"
+    )
+    sim = Simulator(fifo)
+    sim.run()
+    left = len(sim.msgs[0].mailbox.queue)
+    b = estimate(fifo)
+    assert abs(b.counts["queued"] - left) <= 10 and left == 1000 - 10  # 1,000 sent, one read by each of the 10 jobs of r
+    assert b.bytes["queued"] == b.counts["queued"] * (4 * 800 + 100)
