@@ -428,6 +428,10 @@ def _compose(text: str, name: str) -> yaml.Node:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
         what = exc.problem or "invalid YAML"
+        ctx = exc.context_mark
+        if exc.context and ctx is not None and exc.problem_mark is not None and ctx.line != exc.problem_mark.line:
+            # the mistake is often where the construct began (a missing '}' shows on the next line)
+            what += f" ({exc.context} at line {ctx.line + 1})"
         raise ConfigError([Issue(name, line, "", f"YAML syntax error: {what}")]) from None
     except yaml.reader.ReaderError as exc:
         line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else None

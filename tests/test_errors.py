@@ -7,6 +7,8 @@ import re
 
 import pytest
 
+import simparc
+
 from .conftest import cli
 
 GOOD = """\
@@ -36,6 +38,14 @@ CASES = [
         11,
         "",
         r"YAML syntax error",
+    ),
+    (
+        "unclosed flow mapping: the line it opened on is named too",
+        "  - {name: t1, cpu: cpu0, period: 7 ms, wcet: 1 ms, priority: 1}",
+        "  - {name: t1, cpu: cpu0, period: 7 ms, wcet: 1 ms, priority: 1",
+        12,
+        "",
+        r"YAML syntax error: did not find expected ',' or '}' \(while parsing a flow mapping at line 11\)",
     ),
     ("unknown key", "period: 7 ms, wcet", "perod: 7 ms, wcet", 11, "tasks.t1.perod", r"unknown key 'perod' \(did you mean 'period'\?\)"),
     ("unknown top-level key", "duration: 1 s", "duration: 1 s\nduraton: 2 s", 2, "duraton", r"unknown key 'duraton'"),
@@ -198,3 +208,20 @@ def test_an_empty_output_folder_name_is_an_error(tmp_path):
     f.write_text(GOOD, encoding="utf-8")
     p = cli("run", str(f), "-o", "", "--no-plots")
     assert p.returncode == 2 and p.stderr.strip() == "error: -o: an empty folder name (leave -o out for the default, out/<name>)"
+
+
+def test_a_repeated_name_is_one_error_naming_the_first_by_line():
+    """References resolve to the first of two same-named tasks (the one the error names): the
+    second, on a CPU off the message's bus, used to make the message an error too."""
+    text = (
+        "duration: 100 ms\ncpus:\n  - {name: a, scheduler: fixed_priority}\n  - {name: b, scheduler: fixed_priority}\n"
+        "  - {name: c, scheduler: fixed_priority}\n"
+        "buses: [{name: can0, kind: can, bandwidth: 1 Mbit/s, cpus: [a, b]}]\ntasks:\n"
+        "  - {name: t0, cpu: a, period: 10 ms, wcet: 1 ms}\n  - {name: t1, cpu: b, period: 10 ms, wcet: 1 ms}\n"
+        "  - {name: t0, cpu: c, period: 10 ms, wcet: 1 ms}\n"
+        "messages: [{name: m0, from: t0, to: t1, bus: can0, size: 8 B}]\n"
+    )
+    with pytest.raises(simparc.ConfigError) as e:
+        simparc.loads(text, "dup.yaml")
+    (issue,) = e.value.issues
+    assert (issue.line, issue.path) == (10, "tasks.t0.name") and issue.message == "duplicate name 't0' (also tasks[0], line 8)"

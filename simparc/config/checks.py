@@ -83,8 +83,10 @@ class Context:
         self.task_by: dict[str, Task] = {n: m.tasks[i] for n, i in self.names["tasks"].items()}
         self.message_by: dict[str, Message] = {n: m.messages[i] for n, i in self.names["messages"].items()}
         self.interrupt_by: dict[str, Interrupt] = {n: m.interrupts[i] for n, i in self.names["interrupts"].items()}
-        #: buses by name (the last one declared, when a name is repeated)
-        self.bus_by: dict[str, Bus] = {b.name: b for b in m.buses}
+        # a repeated name is an error of its own (``check_names``): references resolve to the
+        # first declared, the one that error points to, so they raise no errors of their own
+        #: buses by name
+        self.bus_by: dict[str, Bus] = {n: m.buses[i] for n, i in self.names["buses"].items()}
         #: the first memory shared by each pair of CPUs
         self.memory_of: dict[frozenset[str], Memory] = {}
         for mem in m.memory:
@@ -95,8 +97,8 @@ class Context:
         self.actuators: set[str] = {d.name for d in m.devices if d.kind == "actuator"}
         #: tasks an interrupt activates
         self.activated: set[str] = {t for irq in m.interrupts for t in irq.activates if t in self.names["tasks"]}
-        #: the cpu of each task name (the last task declared, when a name is repeated)
-        self.cpu_of: dict[str, str] = {t.name: t.cpu for t in m.tasks}
+        #: the cpu of each task name
+        self.cpu_of: dict[str, str] = {n: t.cpu for n, t in self.task_by.items()}
         #: the tasks on each cpu name, with their index, in declaration order
         self.tasks_on: dict[str, list[tuple[int, Task]]] = {}
         for i, t in enumerate(m.tasks):
@@ -138,8 +140,11 @@ def check_names(ctx: Context) -> None:
     for section in SECTIONS:
         first = ctx.names[section]
         for i, item in enumerate(getattr(ctx.m, section)):
-            if first[item.name] != i:
-                ctx.bad((section, i, "name"), f"duplicate name {item.name!r} (also {section}[{first[item.name]}])")
+            j = first[item.name]
+            if j != i:
+                line = locate(ctx.lines, ctx.data, (section, j, "name"), "").line
+                where = f"{section}[{j}]" + (f", line {line}" if line is not None else "")
+                ctx.bad((section, i, "name"), f"duplicate name {item.name!r} (also {where})")
     # triggers name an interrupt, a message or a task: those names must not collide
     owner: dict[str, str] = {}
     for section in ("interrupts", "messages", "tasks"):
