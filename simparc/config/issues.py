@@ -39,7 +39,20 @@ def pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issue
         elif err["type"] == "literal_error":
             msg = f"{_short(err.get('input'))} is not allowed; " + msg.replace("Input should be", "expected")
         elif err["type"] == "union_tag_invalid":
-            msg = f"unknown distribution {err.get('input')!r}; " + msg.split("expected tags: ")[-1].join(["expected one of ", ""])
+            ctx = err.get("ctx") if isinstance(err.get("ctx"), dict) else {}
+            key = str(ctx.get("discriminator", "")).strip("'")
+            tag = ctx.get("tag", err.get("input"))
+            tags = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",") if t.strip()]
+            if key and isinstance(err.get("input"), dict) and key in err["input"]:
+                loc = (*loc, key)  # the line of the value itself
+            msg = f"unknown {key or 'kind'} {tag!r}" + suggest(str(tag), tags) + "; expected one of " + ", ".join(map(repr, tags))
+        elif err["type"] == "string_type" and (err.get("input") is None or isinstance(err.get("input"), (bool, int, float))):
+            v = err.get("input")
+            msg = f"expected a string, not {v!r}: " + (
+                "YAML reads a bare yes, no, on, off, true, false or null as a boolean or null; quote it (e.g. 'no')"
+                if v is None or isinstance(v, bool)
+                else "YAML reads a bare number as a number; quote it (e.g. '1e3')"
+            )
         elif err["type"] in ("too_short", "too_long") and isinstance(err.get("ctx"), dict):
             ctx = err["ctx"]
             n = ctx.get("min_length") if err["type"] == "too_short" else ctx.get("max_length")
