@@ -407,8 +407,13 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
     if jobs is not None and jobs < 1:
         fail(ValueError(f"-j/--jobs must be at least 1, not {jobs}"))
     limit = _memory_limit(max_memory)
+
+    def checking(n: int) -> None:
+        if n >= 1000:  # a few ms a point: say what the wait is
+            click.echo(f"checking {n:,} grid points...", err=True)
+
     try:
-        study = load_study(study_file)
+        study = load_study(study_file, checking)
     except SimparcError as exc:
         fail(exc)
     from .config import safe_file_name
@@ -466,7 +471,9 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
             )
     except KeyboardInterrupt as exc:  # before the runs started, or a third interrupt
         signum = int(getattr(exc, "signum", 2))
-        click.echo(f"{stop_word(128 + signum)}: finished runs are kept in {folder}/runs; the same command resumes", err=True)
+        kept = any((folder / "runs").glob("*.json"))
+        where = f"finished runs are kept in {folder}/runs" if kept else "no run had finished"
+        click.echo(f"{stop_word(128 + signum)}: {where}; the same command resumes", err=True)
         sys.exit(128 + signum)
     except SimparcError as exc:
         fail(exc)

@@ -40,6 +40,7 @@ import itertools
 import json
 import math
 import os
+import pickle
 import signal
 import threading
 import time
@@ -244,7 +245,29 @@ def _at(doc: Any, dotted: str) -> Any:
 def _identity(model: Any, names: Sequence[str], point: Sequence[Any]) -> list[Any]:
     """A point's validated values: for each varied key, the value at each of its paths."""
     dump = model.model_dump(mode="json", by_alias=True)
-    return [[name, [_at(dump, q.strip()) for q in name.split(",")]] for name in names]
+    return [[name, [_equal_numbers(_at(dump, q.strip())) for q in name.split(",")]] for name in names]
+
+
+def _copier(value: Any) -> Callable[[], Any]:
+    """Fresh copies of ``value`` (plain data): unpickled from one pickle, several times faster
+    than ``copy.deepcopy`` on a model's data and line map; deepcopy for what does not pickle."""
+    try:
+        blob = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # a value of the YAML that does not pickle: copied the slow way
+        return lambda: copy.deepcopy(value)
+    return lambda: pickle.loads(blob)
+
+
+def _equal_numbers(v: Any) -> Any:
+    """``v`` with numbers that compare equal written alike (15 and 15.0, 0.0 and -0.0): two
+    points that differ only so are one run, and a report would give them one label."""
+    if isinstance(v, float) and math.isfinite(v) and v == int(v):
+        return int(v)
+    if isinstance(v, list):
+        return [_equal_numbers(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _equal_numbers(x) for k, x in v.items()}
+    return v
 
 
 def _locate_set_issues(exc: ConfigError, names: Sequence[str], fixed: Sequence[tuple[str, Any]], lines: Lines, data: Any) -> ConfigError:
@@ -328,10 +351,11 @@ def _check_paths(spec: StudySpec, arch: Any, lines: Lines, data: Any) -> None:
             raise ConfigError([locate(lines, data, ("metrics", i), f"metric {m!r} is listed twice")])
 
 
-def load_study(path: str | Path) -> Study:
+def load_study(path: str | Path, on_grid: Callable[[int], None] | None = None) -> Study:
     """Read and validate a study file; the architecture's overrides are checked on every point
     of the grid, and two points with the same validated values are an error (``ConfigError``
-    located in the study file)."""
+    located in the study file). ``on_grid(n)`` is told the number of points before they are
+    checked (a few ms each)."""
     path = Path(path)
     data, lines = read_yaml(path)
     if not isinstance(data, dict):
@@ -385,6 +409,8 @@ def load_study(path: str | Path) -> Study:
         points = list(zip(*(values[n] for n in names)))
     else:
         points = list(itertools.product(*(values[n] for n in names)))
+    if on_grid is not None:
+        on_grid(len(points))
     arch_data, arch_lines = read_yaml(arch)
     if "seed" in spec.set:
         try:
@@ -397,10 +423,11 @@ def load_study(path: str | Path) -> Study:
     fixed = tuple((k, v) for k, v in spec.set.items() if k != "seed")
     _check_paths(spec, arch_data, lines, data)
     idents: list[Any] = []
+    fresh = _copier((arch_data, arch_lines))
     for point in points:  # every point validates; its identity is what the model holds
         overrides = _overrides([*fixed, *zip(names, point)])
         try:
-            model = load_data(copy.deepcopy(arch_data), copy.deepcopy(arch_lines), overrides)
+            model = load_data(*fresh(), overrides)
         except ConfigError as exc:
             raise _locate_set_issues(exc, names, fixed, lines, data) from None
         idents.append(_identity(model, names, point))
@@ -678,7 +705,7 @@ def _plan(
     """Decide, run by run, whether its file on disk can be kept; with ``max_bytes``, refuse the
     study (``SimparcError``) if a run still to do is estimated to record more (``budget``)."""
     on_disk = done_runs(study, folder)
-    arch_data, arch_lines = read_yaml(study.architecture)
+    fresh = _copier(read_yaml(study.architecture))
     digester = Digester()
     kept: dict[str, dict[str, Any]] = {}
     todo: list[Run] = []
@@ -689,7 +716,7 @@ def _plan(
     for run in study.runs:
         model = None
         try:
-            model = load_data(copy.deepcopy(arch_data), copy.deepcopy(arch_lines), run.overrides)
+            model = load_data(*fresh(), run.overrides)
         except ConfigError:
             digests[run.key] = None  # this point does not validate: the run reports it as its error
         else:

@@ -132,6 +132,12 @@ def test_duplicate_grid_points_are_an_error(tmp_path, monkeypatch):
         load_study(study)
     p = _sweep(tmp_path, study)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+    # numbers that compare equal are one run (a report would give both one label)
+    study = _setup(tmp_path, "dup_code", "  tasks.controller.params.gain: [15, 2, 15.0]\n")
+    with pytest.raises(
+        ConfigError, match=r"vary.tasks.controller.params.gain\[2\]: duplicate grid point .*points 1 and 3 are the same run"
+    ):
+        load_study(study)
 
 
 def test_worker_count_is_capped_and_must_be_positive(tmp_path):

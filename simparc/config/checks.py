@@ -456,5 +456,5 @@ def check_references(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
     check_buses(ctx)
     check_messages(ctx)
     check_chains(ctx)
-    ctx.issues.extend(check_plant(m, data, lines))
+    ctx.issues.extend(check_plant(m, data, lines, ctx.loader))
     return ctx.issues

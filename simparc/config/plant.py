@@ -162,8 +162,9 @@ def _plant_kind_key(spec: PlantSpec) -> tuple[str, str] | None:
     return None
 
 
-def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
-    """The plant section against its model, and devices against the plant."""
+def check_plant(m: Architecture, data: Any, lines: Lines, loader: CodeLoader | None = None) -> list[Issue]:
+    """The plant section against its model, and devices against the plant (its code imported
+    by ``loader``, by default the model's own)."""
     issues: list[Issue] = []
 
     def bad(path: tuple[str | int, ...], msg: str) -> None:
@@ -178,7 +179,7 @@ def check_plant(m: Architecture, data: Any, lines: Lines) -> list[Issue]:
             bad(("plant", wrong[0]), wrong[1])
             return issues
         try:
-            loader = model_loader(m)
+            loader = loader or model_loader(m)
             cls = loader.resolve(m.plant.model)
         except Exception as exc:
             bad(("plant", "model"), f"cannot import {m.plant.model!r}: {type(exc).__name__}: {exc}")
