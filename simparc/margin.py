@@ -195,12 +195,12 @@ def find_margin(
         for s in range(seeds):
             sets = [*overrides, f"{path}={value}", f"seed={base.seed + s}"]
             model = simparc.load(file, sets)
-            if max_bytes is not None and (b := estimate(model)).total > max_bytes:
+            if max_bytes is not None and (b := estimate(model, "jobs")).total > max_bytes:
                 raise ValueError(
                     f"the run with {path} = {value} would record {b.describe()}: more than --max-memory ({human_bytes(max_bytes)}); "
                     "narrow --lo/--hi, a shorter duration (--set duration=...), or --max-memory none"
                 )
-            summary = simparc.simulate(model).summary
+            summary = simparc.simulate(model, record="jobs").summary  # the summary alone: no slices
             count[0] += 1
             if summary.get("complete") is False:  # a fault in the code or the plant: no verdict
                 why = (summary.get("incomplete") or {}).get("reason", "unknown reason")

@@ -526,7 +526,8 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
             moved = [] if model_digest(m) == expect["model"] else ["model"]
             if file_stamps(Path(s[0]) for s in expect["stamps"]) != tuple(expect["stamps"]):
                 moved.append("code")
-        r = simparc.simulate(m)
+        # a study keeps only the summary: no execution slices (the summary is the same)
+        r = simparc.simulate(m, record="jobs")
         summary: dict[str, Any] | None = r.summary
         error = None
         if summary is not None and summary.get("complete") is False:  # stopped early: a failed run
@@ -737,7 +738,7 @@ def _plan(
             kept[run.key] = rec
             continue
         if max_bytes is not None and model is not None:
-            b = estimate(model)
+            b = estimate(model, "jobs")
             if b.total > max_bytes:
                 where = ", ".join(f"{k} = {v}" for k, v in run.params) or "the model"
                 raise SimparcError(
