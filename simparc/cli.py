@@ -402,7 +402,7 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
     second one stops the workers at once. Finished runs are always kept.
     """
     from .errors import SimparcError
-    from .study import WorkerPool, load_study, run_study, worker_count, write_results
+    from .study import WorkerPool, empty_metrics, load_study, run_study, worker_count, write_results
 
     if jobs is not None and jobs < 1:
         fail(ValueError(f"-j/--jobs must be at least 1, not {jobs}"))
@@ -504,6 +504,8 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         )
         sys.exit(128 + signum)
     failed = sum(1 for r in records if r["error"])
+    for metric, n in empty_metrics(study, records).items():
+        click.echo(f"note: {metric} has no value in {n} of {len(records) - failed} successful runs (null in results.csv)", err=True)
     tables = "results.csv, results.parquet" if any(f.name == "results.parquet" for f in files) else "results.csv"
     plots = sum(1 for f in files if f.suffix == ".png")
     where = f"{tables}, {plots} plots and report.md in {folder}/"

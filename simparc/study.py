@@ -752,6 +752,17 @@ def _plan(
     return kept, todo, digests, expects, report
 
 
+def empty_metrics(study: Study, records: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """Per metric, how many runs that succeeded give it no value (null in results.csv: the
+    summary holds null there, e.g. a non-finite number written as null)."""
+    out = {}
+    for m in study.spec.metrics:
+        n = sum(1 for r in records if not r.get("error") and (r.get("metrics") or {}).get(m) is None)
+        if n:
+            out[m] = n
+    return out
+
+
 def _with_metrics(study: Study, rec: dict[str, Any]) -> dict[str, Any]:
     """The record with the study's metrics taken from its summary (none for a failed run)."""
     summary = None if rec.get("error") else rec.get("summary")

@@ -6,6 +6,7 @@ the workers at once; margin with a null metric or a threshold with a unit."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -15,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from simparc.errors import ConfigError
@@ -391,3 +393,24 @@ def test_sigterm_to_a_sweep_says_terminated_and_exits_143(tmp_path):
     assert proc.returncode == 143, err
     assert err.strip().splitlines()[-1].startswith("terminated: "), err
     assert "Traceback" not in err
+
+
+def test_metrics_without_a_value_are_counted_and_a_loop_at_rest_does_not_grow(tmp_path, monkeypatch):
+    """A metric null in a successful run (a non-finite number written as null) is counted for
+    the sweep's note; the reference plant's growth of a loop that stays at 0 is 0, not inf."""
+    from plant.reference import Integrator
+    from simparc.study import empty_metrics
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    study = load_study(_setup(tmp_path, "empty_code", "  plant.initial.x: [0.0, 1.0]\n", metrics="[control.growth, control.final]"))
+    records = [
+        {"error": None, "metrics": {"control.growth": None, "control.final": 0.0}},
+        {"error": None, "metrics": {"control.growth": 0.5, "control.final": None}},
+        {"error": None, "metrics": {"control.growth": None, "control.final": 1.0}},
+        {"error": "RuntimeError: broken", "metrics": {"control.growth": None, "control.final": None}},
+    ]
+    assert empty_metrics(study, records) == {"control.growth": 2, "control.final": 1}
+    ts = {"x": np.zeros(100)}
+    assert Integrator.control_metrics(Integrator, ts, {}, None, 0.1)["growth"] == 0.0
+    ts["x"][60:] = 1.0
+    assert Integrator.control_metrics(Integrator, ts, {}, None, 0.1)["growth"] == math.inf
