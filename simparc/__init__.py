@@ -44,6 +44,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     cosim: CosimOptions | None = None,
     record: str = "all",
+    max_bytes: int | None = None,
 ) -> Result:
     """Run ``model`` for its duration and return the ``Result`` (``seed`` overrides the file's).
 
@@ -53,7 +54,9 @@ def simulate(
     ``record`` is what the result keeps: ``"all"`` (every table); ``"jobs"`` (no execution
     slices: no ``segments``, so no trace or Gantt chart); ``"none"`` (no job rows either: the
     summary's per-task figures are totalled during the run, without p99). ``result.recorded``
-    says which.
+    says which. With ``max_bytes``, a run whose timeseries rows turn out wider than estimated
+    (long lists returned by task code) stops with ``budget.MemoryBudgetError`` when the
+    estimate with their width is more (local runs).
     """
     from .config import warnings_for
 
@@ -65,7 +68,7 @@ def simulate(
         return result
     from .kernel.sim import Simulator
 
-    result = Simulator(model, seed=seed, record=record).run(progress=progress)
+    result = Simulator(model, seed=seed, record=record, max_bytes=max_bytes).run(progress=progress)
     result.warnings = warnings_for(model)
     return result
 

@@ -18,15 +18,17 @@ runs it) and names what to change.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from .config import Architecture
 from .config.framing import frame_bits
+from .errors import SimparcError
 from .policy import SCHEDULERS
 from .wiring import wiring
 
-__all__ = ["Budget", "default_limit", "estimate", "human_bytes"]
+__all__ = ["Budget", "MemoryBudgetError", "default_limit", "estimate", "human_bytes", "width_check"]
 
 #: bytes held per recorded row, by kind, at the run's peak (tables, the result's columns)
 ROW_BYTES = {
@@ -96,6 +98,30 @@ class Budget:
         top = sorted((k for k in self.bytes if self.bytes[k]), key=lambda k: -self.bytes[k])[:3]
         parts = [f"{self.counts[k]:,} {LABELS[k]} ({human_bytes(self.bytes[k])})" for k in top]
         return f"about {human_bytes(self.total)}: " + ", ".join(parts) if parts else "nothing to record"
+
+
+class MemoryBudgetError(SimparcError):
+    """A run found, once running, to record more than its memory limit (its timeseries rows
+    wider than estimated: a task's code returns long lists); nothing is kept of it."""
+
+
+def width_check(m: Architecture, record: str, max_bytes: int) -> Callable[[int, int], None]:
+    """``check(now, columns)`` for the run's plant (``PlantRT.on_wider``): each time its rows
+    get wider, the estimate again with their width; ``MemoryBudgetError`` above ``max_bytes``."""
+    estimated = _columns(m) if m.plant is not None else 0
+
+    def check(now: int, columns: int) -> None:
+        if columns <= estimated:
+            return
+        b = estimate(m, record, columns)
+        if b.total > max_bytes:
+            raise MemoryBudgetError(
+                f"at t = {now / 1e9:g} s the timeseries rows have {columns} columns (estimated {estimated}: a task's code returns "
+                f"long lists): the run would record {b.describe()}: more than its memory limit ({human_bytes(max_bytes)}); "
+                f"use {ADVICE['rows']}, fewer recorded signals, or --max-memory none"
+            )
+
+    return check
 
 
 def human_bytes(n: float) -> str:
@@ -248,9 +274,10 @@ def _columns(m: Architecture) -> int:
     return 1 + plant + len(w.probe_sensors) + tasks
 
 
-def estimate(m: Architecture, record: str = "all") -> Budget:
+def estimate(m: Architecture, record: str = "all", columns: int | None = None) -> Budget:
     """The rows a run of ``m`` will record with ``record`` (``all``, ``jobs``, ``none``) and
-    their bytes (see the module)."""
+    their bytes (see the module); ``columns``: the timeseries row's width, when it is known
+    (the run checks it again once its rows are wider than estimated)."""
     seconds = m.duration / 1e9
     task, irq, msg, dev, done = _rates(m)
     queued, queued_bytes = _queued(m, task, msg, seconds)
@@ -276,7 +303,8 @@ def estimate(m: Architecture, record: str = "all") -> Budget:
     sizes = dict(ROW_BYTES)
     if record == "none":
         sizes["jobs"] = 0
-    columns = _columns(m) if m.plant is not None else 0
+    if columns is None:
+        columns = _columns(m) if m.plant is not None else 0
     out = {k: counts[k] * sizes.get(k, 0) for k in counts if k not in ("rows", "queued")}
     out["queued"] = queued_bytes
     out["rows"] = counts["rows"] * columns * ROW_VALUE_BYTES

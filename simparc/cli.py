@@ -91,11 +91,11 @@ def schema() -> None:
     click.echo(json.dumps(doc, indent=2))
 
 
-def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all") -> Any:
+def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all", max_bytes: int | None = None) -> Any:
     import simparc
 
     if not show_progress:
-        return simparc.simulate(m, cosim=cosim, record=record)
+        return simparc.simulate(m, cosim=cosim, record=record, max_bytes=max_bytes)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     started = time.monotonic()
@@ -119,7 +119,7 @@ def _simulate(m: Any, show_progress: bool, cosim: Any = None, record: str = "all
         state["bar"].update(state["id"], completed=frac)
 
     try:
-        return simparc.simulate(m, progress=progress, cosim=cosim, record=record)
+        return simparc.simulate(m, progress=progress, cosim=cosim, record=record, max_bytes=max_bytes)
     finally:
         if "bar" in state:
             state["bar"].stop()
@@ -255,7 +255,7 @@ def run(
     quiet = contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext()
     try:
         with quiet:
-            result = _simulate(m, show_progress=stderr_tty, cosim=options, record=record)
+            result = _simulate(m, show_progress=stderr_tty, cosim=options, record=record, max_bytes=limit)
     except KeyboardInterrupt as exc:
         stopped(exc)
     except PeerError as exc:

@@ -166,3 +166,39 @@ def test_offsets_preemptions_chains_and_fifo_backlogs_are_counted():
     b = estimate(fifo)
     assert abs(b.counts["queued"] - left) <= 10 and left == 1000 - 10  # 1,000 sent, one read by each of the 10 jobs of r
     assert b.bytes["queued"] == b.counts["queued"] * (4 * 800 + 100)
+
+
+WIDE_CODE = """
+class Wide:
+    def step(self, t, inputs):
+        return {"drive": 0.0, "vec": [float(i) for i in range(200)]}
+"""
+
+WIDE = """
+duration: 10 s
+cpus: [{name: cpu, scheduler: fixed_priority}]
+devices: [{name: drive, kind: actuator, inputs: [u]}]
+tasks: [{name: ctl, cpu: cpu, period: 1 ms, wcet: 100 us, writes: [drive], code: "./wide.py:Wide"}]
+plant: {model: plant.reference:Integrator, initial: {x: 1.0}, record: 1 ms}
+"""
+
+
+def test_rows_wider_than_estimated_stop_the_run_at_once(tmp_path):
+    """The estimate cannot see that a task's code returns a list of 200 numbers (4 columns
+    assumed): the run checks again with the real width when a row first gets wider."""
+    import pytest
+
+    from simparc.budget import MemoryBudgetError
+
+    (tmp_path / "wide.py").write_text(WIDE_CODE)
+    (tmp_path / "loop.yaml").write_text(WIDE)
+    m = simparc.load(tmp_path / "loop.yaml")
+    guess = estimate(m).total
+    wide = estimate(m, columns=203).total  # t, x, u, ctl.drive and the 200 of ctl.vec, with the plant's output
+    assert wide > 10 * guess
+    with pytest.raises(MemoryBudgetError, match=r"at t = 0.001 s the timeseries rows have \d+ columns \(estimated \d+"):
+        simparc.simulate(m, max_bytes=(guess + wide) // 2)
+    r = simparc.simulate(m, max_bytes=2 * wide)  # room enough: it runs
+    assert len(r.timeseries["t"]) == 10_001 and "ctl.vec[199]" in r.timeseries
+    p = CliRunner().invoke(main, ["run", str(tmp_path / "loop.yaml"), "-o", str(tmp_path / "o"), "--max-memory", str((guess + wide) // 2)])
+    assert p.exit_code == 2 and not (tmp_path / "o").exists() and "more than its memory limit" in p.output

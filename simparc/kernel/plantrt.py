@@ -91,6 +91,10 @@ class PlantRT:
         self.collided_at: int | None = None
         self._next_check = 0.0
         self.rows: list[dict[str, Any]] = []
+        self._widest = 0
+        #: ``on_wider(now, columns)`` when a recorded row is wider than every row before it
+        #: (the run's memory check: ``budget.width_check``)
+        self.on_wider: Callable[[int, int], None] | None = None
         self.probes: list[Callable[[], dict[str, Any]]] = []
         self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self.integration_steps = 0
@@ -332,6 +336,10 @@ class PlantRT:
         row = self.row(now)
         for probe in self.probes:
             row.update(probe())
+        if len(row) > self._widest:  # rows widen as signals first appear: checked then only
+            self._widest = len(row)
+            if self.on_wider is not None:
+                self.on_wider(now, len(row))
         self.rows.append(row)
         for listener in self.listeners:
             listener(row)

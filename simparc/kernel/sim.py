@@ -87,12 +87,15 @@ class Simulator:
         plant: Callable[[Any, Architecture, int, int], PlantHost] | None = None,
         codes: Mapping[str, Callable[..., Any]] | None = None,
         record: str = "all",
+        max_bytes: int | None = None,
     ):
         """``plant`` builds the plant host (default: in-process, ``build_plant_rt``) from
         (env, model, seed, end); ``codes`` replaces tasks' code by name (remote code);
         ``record`` is what the run keeps: ``"all"``, ``"jobs"`` (no execution slices) or
         ``"none"`` (no slices and no job rows: the summary's per-task figures are totalled
-        during the run; see ``context.KernelContext``)."""
+        during the run; see ``context.KernelContext``); with ``max_bytes``, a plant's rows
+        that turn out wider than estimated stop the run (``budget.MemoryBudgetError``) when the
+        estimate with their width is more."""
         self.model = model
         self._plant_factory = plant
         self._codes = dict(codes or {})
@@ -116,6 +119,7 @@ class Simulator:
         self.samples = k.samples
         self.actuations = k.actuations
         self.chain_log = k.chain_log
+        self._max_bytes = max_bytes
         with paused():  # the components: millions of objects for 20,000 tasks
             self._build(sensors or {}, actuators or {})
         if record == "none":
@@ -155,6 +159,10 @@ class Simulator:
 
             factory = self._plant_factory or build_plant_rt
             self.plant = host = factory(self.env, m, self.seed, self.end)
+            if self._max_bytes is not None and hasattr(host, "on_wider"):
+                from ..budget import width_check
+
+                host.on_wider = width_check(m, self.kernel.record, self._max_bytes)
             # an in-process plant is reached directly; any other host through its interface
             local = type(host) is PlantRT
             sensors = dict(sensors)
