@@ -225,6 +225,8 @@ def run(
 
         fail(ValueError(f"--window {window!r}: starts at or after the end of the run ({human_ns(m.duration)}): it would show nothing"))
     _check_budget(m, record, limit, max_memory)
+    if win is not None and record != "all":
+        click.echo(f"note: --window narrows trace.json and gantt.png, which --record {record} does not write: it changes nothing", err=True)
     from .errors import PeerError, SimparcError
     from .output.files import not_recorded, summary_json, write_run
     from .output.folder import check_target

@@ -96,6 +96,8 @@ def test_run_record_option_skips_what_was_not_recorded(tmp_path):
     assert len(notes) == 1 and "jobs.csv" in notes[0] and "trace.json" in notes[0]
     assert (tmp_path / "all" / "jobs.csv").read_bytes() == (tmp_path / "jobs" / "jobs.csv").read_bytes()
     assert (tmp_path / "all" / "messages.csv").read_bytes() == (tmp_path / "none" / "messages.csv").read_bytes()
+    p = cli("run", arch, "-o", str(tmp_path / "w"), "--record", "jobs", "--window", "0:10ms", "--no-plots")
+    assert p.returncode == 0 and "note: --window narrows trace.json and gantt.png, which --record jobs does not write" in p.stderr
 
 
 def test_run_record_bad_value_is_an_input_error():
