@@ -320,3 +320,27 @@ def test_samples_files_name_the_line_of_a_bad_value(tmp_path):
     g = _write(tmp_path, "z.yaml", f.read_text().replace("times.csv", "/dev/null"))
     p = cli("validate", str(g))
     assert p.returncode == 2 and "/dev/null is not a regular file" in p.stderr, p.stderr
+
+
+def test_a_dense_gantt_draws_bars_without_outlines_or_release_marks(tmp_path, monkeypatch):
+    """Thousands of bars a row: outlines and release marks would merge into black; a short
+    window of the same run keeps both."""
+    from matplotlib.axes import Axes
+
+    from simparc.output.plots import GANTT_DENSE, gantt
+
+    r = simparc.simulate(
+        simparc.loads("duration: 2 s\ncpus: [{name: c, scheduler: edf}]\ntasks: [{name: t, cpu: c, period: 200 us, wcet: 50 us}]\n")
+    )
+    seen: dict[str, list] = {"bars": [], "marks": [], "title": []}
+    monkeypatch.setattr(Axes, "broken_barh", lambda self, xr, yr, **kw: seen["bars"].append(kw))
+    plot = Axes.plot
+    monkeypatch.setattr(Axes, "plot", lambda self, *a, **kw: (seen["marks"].append(kw.get("marker")), plot(self, *a, **kw))[1])
+    title = Axes.set_title
+    monkeypatch.setattr(Axes, "set_title", lambda self, text, *a, **kw: (seen["title"].append(text), title(self, text, *a, **kw))[1])
+    assert len(r.segments["start"]) > GANTT_DENSE
+    gantt(r, tmp_path / "all.png", (0, 2_000_000_000))
+    assert seen["bars"][0]["linewidth"] == 0 and "v" not in seen["marks"] and "narrow --window" in seen["title"][0]
+    seen = {"bars": [], "marks": [], "title": []}
+    gantt(r, tmp_path / "short.png", (0, 20_000_000))
+    assert seen["bars"][0]["edgecolor"] == "black" and "v" in seen["marks"] and "v release" in seen["title"][0]

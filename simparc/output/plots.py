@@ -126,6 +126,9 @@ def _sorted_rows(start: np.ndarray, end: np.ndarray, a: int, b: int) -> np.ndarr
 #: rows (cores and bus ports) a Gantt chart draws at most, and tasks its legend lists at most
 GANTT_ROWS = 48
 GANTT_LEGEND = 40
+#: bars per row above which they are drawn without outline and the releases are not marked
+#: (the figure is 1,200 pixels wide)
+GANTT_DENSE = 600
 
 
 def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
@@ -169,8 +172,12 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     kind, owner = s["kind"][sel], s["owner"][sel]
     y = top - core_row[s["cpu"][sel], s["core"][sel]]
     task = kind == 0
+    # more bars than about one per two pixels of a row: outlines and release marks would merge
+    # into solid black, so the bars are drawn without outline and the releases not marked
+    dense = len(sel) > GANTT_DENSE * max(shown, 1)
+    edge = {"linewidth": 0} if dense else {"edgecolor": "black", "linewidth": 0.3}
     if task.any():
-        bars(y[task], s["start"][sel][task], s["end"][sel][task], cmap(owner[task] % cmap.N), 0.7, edgecolor="black", linewidth=0.3)
+        bars(y[task], s["start"][sel][task], s["end"][sel][task], cmap(owner[task] % cmap.N), 0.7, **edge)
     if (~task).any():
         bars(y[~task], s["start"][sel][~task], s["end"][sel][~task], "black", 0.9, hatch="////", edgecolor="white", linewidth=0)
     f = r.bus_frames
@@ -187,7 +194,7 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     rel = j["release"][lo:hi][on_rows]
     t = j["task"][lo:hi][on_rows]
     y = top - row[on_rows]
-    for i in np.unique(t).tolist():
+    for i in [] if dense else np.unique(t).tolist():
         on = t == i
         ax.plot(rel[on] / scale, y[on] + 0.42, linestyle="none", marker="v", markersize=4, color=cmap(i % cmap.N))
     fin = j["finish"][lo:hi][on_rows]
@@ -209,7 +216,8 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
         labels.append("ISR")
     ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False)
     more = f"; the first {shown} of {len(rows)} rows (trace.json has all)" if shown < len(rows) else ""
-    ax.set_title(f"{m.name}: schedule (v release, x deadline miss{more})")
+    marks = "x deadline miss; too many bars for release marks: narrow --window" if dense else "v release, x deadline miss"
+    ax.set_title(f"{m.name}: schedule ({marks}{more})")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110, pil_kwargs=_PNG)
