@@ -11,7 +11,6 @@ import pytest
 
 import simparc
 import simparc.result as result_module
-from simparc.kernel.cpu import CpuRT
 from simparc.kernel.record import Table
 from simparc.kernel.sim import Simulator
 
@@ -218,66 +217,3 @@ def test_chunk_boundaries_change_nothing():
         for c in getattr(one, name):
             assert np.array_equal(getattr(one, name)[c], getattr(many, name)[c]), (name, c)
     assert one.summary == many.summary
-
-
-def _random_alone_model(rnd: random.Random, arbitration: str) -> str:
-    """CPUs woken at the same instants (harmonic periods, offsets 0): s0-s2 only by their own
-    calendar (periodic senders), the others also by reading mailboxes written at those instants
-    (rd, first so that it wakes first: a FIFO of one at the end of a chain, a latest value), by messages (m0, m1)
-    or by an interrupt (q); messages on a CAN bus, a shared bus and a shared memory."""
-    cpus = ["rd", "s0", "s1", "s2", "m0", "m1", "q"]
-    lines = [f"duration: {rnd.choice([200, 500])} ms", f"seed: {rnd.randrange(100)}", "cpus:"]
-    for c in cpus:
-        sched = rnd.choice(["fixed_priority", "edf"])
-        lines.append(f"  - {{name: {c}, scheduler: {sched}, context_switch: {0 if c == 's0' else 20} us}}")
-    lines.append("memory: [{name: ram, cpus: [s0, rd], latency: 0 s}]")
-    lines.append("buses:")
-    lines.append("  - {name: can, kind: can, bandwidth: 500 kbit/s}")
-    lines.append(f"  - {{name: vme, kind: shared, bandwidth: 1 Mbit/s, arbitration: {arbitration}}}")
-    lines.append("interrupts:")
-    lines.append("  - {name: tick, cpu: q, handler: 50 us, period: 4 ms, activates: [r0]}")
-    lines.append("tasks:")
-    # a0 ends at 0.5 ms, 1.5 ms, ... (armed at 0.2 ms, after rd's wake-up at that instant):
-    # what it sends arrives as r7..r9 (every 0.5 ms) start
-    tasks = ["  - {name: x0, cpu: s0, period: 1 ms, wcet: 200 us}", "  - {name: a0, cpu: s0, period: 1 ms, wcet: 300 us}"]
-    msgs = []
-    for i in range(14):
-        period = rnd.choice([2, 4, 5, 10, 20])
-        wcet = rnd.choice([100, 300, 700])
-        extra = f", execution_time: {{distribution: uniform, min: {wcet // 2} us, max: {wcet} us}}" if rnd.random() < 0.5 else ""
-        tasks.append(f"  - {{name: s{i}, cpu: {cpus[2 + i % 4]}, period: {period} ms, wcet: {wcet} us{extra}}}")
-    for k in range(10):
-        src, dst = f"s{rnd.randrange(14)}", f"r{k}"
-        if k == 0:
-            tasks.append(f"  - {{name: {dst}, cpu: q, wcet: 200 us, deadline: 10 ms}}")
-        elif k < 7:
-            tasks.append(f"  - {{name: {dst}, cpu: m{k % 2}, trigger: m{k}, wcet: 200 us, deadline: 10 ms}}")
-        else:
-            tasks.append(f"  - {{name: {dst}, cpu: rd, period: 500 us, wcet: 20 us}}")
-            fifo = ", mailbox: {kind: fifo, capacity: 1}" if k == 7 else ""
-            msgs.append(f"  - {{name: m{k}, from: a0, to: {dst}, size: 8 B{fifo}}}")
-            continue
-        msgs.append(f"  - {{name: m{k}, from: {src}, to: {dst}, bus: {rnd.choice(['can', 'vme'])}, size: {rnd.choice([8, 64])} B}}")
-    return "\n".join(lines + tasks + ["messages:", *msgs, "chains:", "  - {name: age, tasks: [a0, r7]}"])
-
-
-def _rows(table: dict) -> list[tuple]:
-    return sorted(zip(*(table[c].tolist() for c in sorted(table))))
-
-
-@pytest.mark.parametrize("seed", range(10))
-@pytest.mark.parametrize("arbitration", ["priority", "fifo"])
-def test_a_cpu_alone_decides_at_once_as_it_would_have_after_the_instant(monkeypatch, seed, arbitration):
-    """A CPU that only its own calendar gives work and whose jobs read nothing (``alone``)
-    decides at once even when more happens at the instant: every table is what the deferred
-    decision gives."""
-    m = model(_random_alone_model(random.Random(seed), arbitration))
-    sim = Simulator(m)
-    alone = {c.name for c in sim.cpus if c.alone}
-    assert alone and alone <= {"s0", "s1", "s2"}
-    fast = sim.run()
-    monkeypatch.setattr(CpuRT, "alone", property(lambda self: False, lambda self, v: None))
-    slow = Simulator(m).run()
-    for name in ("jobs", "segments", "isrs", "messages", "bus_frames"):
-        assert _rows(getattr(fast, name)) == _rows(getattr(slow, name)), name
-    assert fast.summary == slow.summary

@@ -64,7 +64,6 @@ class CpuRT:
         "_wakes",
         "_wtimes",
         "aborts",
-        "alone",
         "calendar",
         "cs",
         "current",
@@ -127,10 +126,6 @@ class CpuRT:
         self.isr_order = 0
         self.isr_stack: list[Isr] = []
         self.aborts = False  # some task here may abort jobs (set by the simulator)
-        #: nothing but its own calendar changes what may run here, and its jobs read nothing
-        #: another event can change: it decides at once, even when more happens at the same
-        #: instant (set by the simulator, ``use_alone``)
-        self.alone = False
         #: the interrupt lines, by index: a completed ISR is handed to its line (set by the simulator)
         self.irq_lines: list[IrqLine] = []
         self.dirty = False
@@ -328,7 +323,6 @@ class CpuRT:
         """The wake-up at ``now``: completion, due releases, then the decision; the time of the
         next wake-up if it is to run at once (see ``_decide``), else -1."""
         kernel = self.kernel
-        waiting = len(kernel.dirty)
         if self.done_at == now:
             run = self.running
             since = self.since
@@ -375,15 +369,9 @@ class CpuRT:
                 else:
                     heappop(cal)
             self.dirty = was_dirty
-        dirty = kernel.dirty
-        if self.alone:
-            # what else happens now cannot change this decision: take it at once; whatever this
-            # wake-up made dirty (a port it sent to) is decided as it would have been
-            if len(dirty) > waiting:
-                kernel.flush()
-            return self._decide(now, True)
         queue = self._queue
         wtimes = self._wtimes
+        dirty = kernel.dirty
         if (queue and queue[0][0] == now) or (wtimes and wtimes[0] == now) or (dirty and not (len(dirty) == 1 and dirty[0] is self)):
             # more happens at this instant, or other components wait for a decision
             if not self.dirty:

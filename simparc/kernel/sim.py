@@ -269,11 +269,6 @@ class Simulator:
                 for t in mine
             ):
                 c.use_plain()
-            elif type(c) is CpuRT and all(
-                t.period is not None and id(t) not in released and not (t.special or t.code is not None or t.in_msgs or t.in_devs)
-                for t in mine
-            ):
-                c.alone = True
 
     def _probe(self) -> dict[str, Any]:
         """Signals recorded beside the plant state: sensor readings and task outputs."""
