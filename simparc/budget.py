@@ -105,19 +105,26 @@ class MemoryBudgetError(SimparcError):
     wider than estimated: a task's code returns long lists); nothing is kept of it."""
 
 
-def width_check(m: Architecture, record: str, max_bytes: int) -> Callable[[int, int], None]:
-    """``check(now, columns)`` for the run's plant (``PlantRT.on_wider``): each time its rows
-    get wider, the estimate again with their width; ``MemoryBudgetError`` above ``max_bytes``."""
-    estimated = _columns(m) if m.plant is not None else 0
+def width_check(m: Architecture, record: str, max_bytes: int) -> Callable[[int, int, int], None]:
+    """``check(now, rows, columns)`` for the run's plant (``PlantRT.on_wider``), told when the
+    table gets wider (``columns``: the signals recorded so far, ``rows`` of them): the estimate
+    again, the rows still to come at that width; ``MemoryBudgetError`` above ``max_bytes``."""
+    assert m.plant is not None, "only a run with a plant records timeseries rows"
+    estimated = _columns(m)
+    base = estimate(m, record)
+    total_rows = base.counts["rows"]
 
-    def check(now: int, columns: int) -> None:
+    def check(now: int, rows: int, columns: int) -> None:
         if columns <= estimated:
             return
-        b = estimate(m, record, columns)
+        # the rows so far at the width estimated (they hold no value of a later signal), the
+        # rest at the new width; the timeseries become a table of every column at the end
+        held = (min(rows, total_rows) * estimated + max(0, total_rows - rows) * columns) * ROW_VALUE_BYTES
+        b = Budget(base.counts, {**base.bytes, "rows": max(held, total_rows * columns * 8)})
         if b.total > max_bytes:
             raise MemoryBudgetError(
                 f"at t = {now / 1e9:g} s the timeseries rows have {columns} columns (estimated {estimated}: a task's code returns "
-                f"long lists): the run would record {b.describe()}: more than its memory limit ({human_bytes(max_bytes)}); "
+                f"long lists or new keys): the run would record {b.describe()}: more than its memory limit ({human_bytes(max_bytes)}); "
                 f"use {ADVICE['rows']}, fewer recorded signals, or --max-memory none"
             )
 
@@ -233,13 +240,15 @@ def _slices(m: Architecture, task: dict[str, float], irq: dict[str, float], seco
 
 def _queued(m: Architecture, task: dict[str, float], msg: dict[str, float], seconds: float) -> tuple[int, int]:
     """Messages left waiting in FIFO mailboxes at the end (each job of the reader takes one),
-    and the bytes their values hold (``QUEUED_PER_BYTE`` per declared byte)."""
+    and the bytes they hold: ``QUEUED_BYTES`` each, and the value a sender's code made, taken as
+    ``QUEUED_PER_BYTE`` per declared byte (a sender without code sends no value)."""
+    code = {t.name for t in m.tasks if t.code is not None}
     count = nbytes = 0.0
     for x in m.messages:
         if x.mailbox.kind == "fifo":
             left = min(float(x.mailbox.capacity), max(0.0, msg.get(x.name, 0.0) - task.get(x.to, 0.0)) * seconds)
             count += left
-            nbytes += left * (QUEUED_PER_BYTE * x.size / 8 + QUEUED_BYTES)
+            nbytes += left * ((QUEUED_PER_BYTE * x.size / 8 if x.from_ in code else 0) + QUEUED_BYTES)
     return int(count), int(nbytes)
 
 

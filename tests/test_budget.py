@@ -165,7 +165,7 @@ def test_offsets_preemptions_chains_and_fifo_backlogs_are_counted():
     left = len(sim.msgs[0].mailbox.queue)
     b = estimate(fifo)
     assert abs(b.counts["queued"] - left) <= 10 and left == 1000 - 10  # 1,000 sent, one read by each of the 10 jobs of r
-    assert b.bytes["queued"] == b.counts["queued"] * (4 * 800 + 100)
+    assert b.bytes["queued"] == b.counts["queued"] * 100  # a sender without code: no value, the entry alone
 
 
 WIDE_CODE = """
@@ -202,3 +202,45 @@ def test_rows_wider_than_estimated_stop_the_run_at_once(tmp_path):
     assert len(r.timeseries["t"]) == 10_001 and "ctl.vec[199]" in r.timeseries
     p = CliRunner().invoke(main, ["run", str(tmp_path / "loop.yaml"), "-o", str(tmp_path / "o"), "--max-memory", str((guess + wide) // 2)])
     assert p.exit_code == 2 and not (tmp_path / "o").exists() and "more than its memory limit" in p.output
+
+
+LATE_CODE = """
+class Late:
+    def step(self, t, inputs):
+        out = {"drive": 0.0}
+        if t >= 0.9:
+            out["v"] = [t + i for i in range(200)]
+        return out
+
+
+class Roaming:
+    def __init__(self):
+        self.k = 0
+
+    def step(self, t, inputs):
+        self.k += 1
+        return {"drive": 0.0, f"s{self.k}": 1.0}
+"""
+
+
+def test_the_width_check_charges_the_rows_to_come_and_sees_keys_that_come_and_go(tmp_path):
+    """Signals that appear at 90 % of the run widen only the last tenth of the rows; one new
+    key per job keeps every row narrow while the table gets a column per job."""
+    import pytest
+
+    from simparc.budget import ROW_VALUE_BYTES, MemoryBudgetError
+
+    (tmp_path / "late.py").write_text(LATE_CODE)
+    (tmp_path / "late.yaml").write_text(WIDE.replace("duration: 10 s", "duration: 1 s").replace("./wide.py:Wide", "./late.py:Late"))
+    m = simparc.load(tmp_path / "late.yaml")
+    base = estimate(m)
+    narrow = base.bytes["rows"] // base.counts["rows"] // ROW_VALUE_BYTES
+    # 900 rows narrow, 101 rows with the 200 more columns
+    late = base.total - base.bytes["rows"] + (900 * narrow + 101 * (narrow + 200)) * ROW_VALUE_BYTES
+    simparc.simulate(m, max_bytes=late + late // 10)  # the rows charged at the width all along would be 4x more
+    with pytest.raises(MemoryBudgetError):
+        simparc.simulate(m, max_bytes=late - late // 10)
+    (tmp_path / "roam.yaml").write_text((tmp_path / "late.yaml").read_text().replace("./late.py:Late", "./late.py:Roaming"))
+    roam = simparc.load(tmp_path / "roam.yaml")
+    with pytest.raises(MemoryBudgetError, match=r"at t = 1\.02\d s the timeseries rows have \d+ columns"):
+        simparc.simulate(roam.model_copy(update={"duration": 10**10}), max_bytes=20 * estimate(roam).total)

@@ -91,10 +91,11 @@ class PlantRT:
         self.collided_at: int | None = None
         self._next_check = 0.0
         self.rows: list[dict[str, Any]] = []
-        self._widest = 0
-        #: ``on_wider(now, columns)`` when a recorded row is wider than every row before it
-        #: (the run's memory check: ``budget.width_check``)
-        self.on_wider: Callable[[int, int], None] | None = None
+        self._keys: set[str] = set()  # the columns of the rows so far (kept with ``on_wider``)
+        #: ``on_wider(now, rows, columns)`` when the rows so far have more columns than before:
+        #: a row wider than them all, or, looked at every 1,024 rows, keys that come and go (the
+        #: run's memory check: ``budget.width_check``)
+        self.on_wider: Callable[[int, int, int], None] | None = None
         self.probes: list[Callable[[], dict[str, Any]]] = []
         self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self.integration_steps = 0
@@ -336,11 +337,17 @@ class PlantRT:
         row = self.row(now)
         for probe in self.probes:
             row.update(probe())
-        if len(row) > self._widest:  # rows widen as signals first appear: checked then only
-            self._widest = len(row)
-            if self.on_wider is not None:
-                self.on_wider(now, len(row))
-        self.rows.append(row)
+        rows = self.rows
+        rows.append(row)
+        if self.on_wider is not None:
+            keys = self._keys
+            n = len(keys)
+            if len(row) > n:  # new signals (a row is never wider than the union of all)
+                keys.update(row)
+            elif not len(rows) & 1023:
+                keys.update(*rows[-1024:])
+            if len(keys) > n:
+                self.on_wider(now, len(rows), len(keys))
         for listener in self.listeners:
             listener(row)
 
