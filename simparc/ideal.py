@@ -21,7 +21,7 @@ from .config import Architecture, model_loader
 from .contracts import ContractError, actuator_value, call_code, private, route, split_timed
 from .errors import RunError, TaskCodeError
 from .kernel.plantrt import build_plant_rt
-from .kernel.sim import flatten, instantiate, signal_value
+from .kernel.sim import SignalError, Signals, instantiate, signal_value
 from .result import Columns, control_metrics, rows_to_columns
 from .wiring import wiring
 
@@ -113,6 +113,8 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         for f in tw.followers:
             run_task(f, now, (name, outputs))
 
+    signals = {name: Signals(name) for name in w.probe_tasks}
+
     def probe() -> dict[str, Any]:
         """The kernel's probed signals (``Wiring.probe_sensors``, ``probe_tasks``) that have a
         value yet: sensors measured so far, outputs of tasks that ran."""
@@ -127,9 +129,9 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
             o = last_out.get(name)
             if isinstance(o, dict):
                 try:
-                    flatten(name, o, out)
-                except OverflowError as exc:
-                    raise OverflowError(f"task {name!r}: {exc}") from None
+                    signals[name].flatten(o, out)  # one per task: its columns over the run
+                except SignalError as exc:
+                    raise SignalError(f"task {name!r}: {exc}") from None
         return out
 
     plant.probes.append(probe)
@@ -169,7 +171,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         else:
             try:
                 plant.record_row(now)
-            except OverflowError as exc:  # a task's signal that cannot be recorded
+            except SignalError as exc:  # a task's signal that cannot be recorded
                 raise RunError(now, str(exc)) from None
             period, base = m.plant.record, 0
         nxt = base + (k + 1) * period

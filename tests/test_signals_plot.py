@@ -94,3 +94,25 @@ def test_two_signals_recorded_as_one_column_stop_the_run(tmp_path):
     assert r.summary["incomplete"]["reason"].endswith(msg), r.summary["incomplete"]
     with pytest.raises(RunError, match=re.escape(msg)):
         simulate_ideal(m)
+
+
+CLASH_LATER = """
+class Ctl:
+    def step(self, t, inputs):
+        return {"drive": [0.0], "e": [1.0, 2.0]} if t < 0.5 else {"drive": [0.0], "e[1]": 3.0}
+"""
+
+
+def test_two_signals_of_two_jobs_recorded_as_one_column_stop_the_ideal_loop_too(tmp_path):
+    """The list ``e`` of the first jobs, ``e[1]`` of the later ones: one column each job, two
+    signals over the run (the ideal loop kept one set of names per call and merged them)."""
+    from simparc.errors import RunError
+    from simparc.ideal import simulate_ideal
+
+    (tmp_path / "clash.py").write_text(CLASH_LATER)
+    (tmp_path / "loop.yaml").write_text(CLASH)
+    m = simparc.load(tmp_path / "loop.yaml")
+    msg = "task 'ctl': element 1 of its output 'e' and its output 'e[1]' would both be recorded as the column 'ctl.e[1]'"
+    assert msg in simparc.simulate(m).summary["incomplete"]["reason"]
+    with pytest.raises(RunError, match=re.escape(msg)):
+        simulate_ideal(m)

@@ -52,12 +52,12 @@ __all__ = [
     "Job",
     "Mailbox",
     "MessageRT",
+    "SignalError",
     "Signals",
     "SimulationError",
     "Simulator",
     "TaskRT",
     "Transmission",
-    "flatten",
     "instantiate",
     "priority_ranks",
 ]
@@ -290,7 +290,7 @@ class Simulator:
             if t.code is not None and isinstance(t.last_outputs, dict):
                 try:
                     signals.flatten(t.last_outputs, out)
-                except OverflowError as exc:
+                except SignalError as exc:
                     raise RunError(self.kernel.env.now, f"task {t.name!r}: {exc}") from None
         return out
 
@@ -364,9 +364,9 @@ def _signal_list(v: Any) -> list[float] | None:
     return [float(x) for x in v]
 
 
-def flatten(prefix: str, outputs: dict[str, Any], out: dict[str, Any]) -> None:
-    """Numeric entries of a task's outputs as ``task.key`` / ``task.key[i]`` columns."""
-    Signals(prefix).flatten(outputs, out)
+class SignalError(ValueError):
+    """A task's signal that cannot be recorded: a number too large for a float, or two entries
+    recorded as one column."""
 
 
 class Signals:
@@ -374,7 +374,7 @@ class Signals:
     ``task.key[i]`` columns (a number, or a list, tuple or 1-D array of numbers; anything else is
     not recorded), the column names made once per key (and per length of a list), not once per
     recorded row. An integer too large for a float, or two entries recorded as one column (``e[0]``
-    beside a list ``e``), is an ``OverflowError`` naming the keys."""
+    beside a list ``e``, in one job or two), is a ``SignalError`` naming the keys."""
 
     __slots__ = ("_lists", "_names", "_owners", "prefix")
 
@@ -389,7 +389,7 @@ class Signals:
         for name, w in zip(names, what):
             other = self._owners.setdefault(name, w)
             if other != w:
-                raise OverflowError(f"{other} and {w} would both be recorded as the column {name!r}: rename one")
+                raise SignalError(f"{other} and {w} would both be recorded as the column {name!r}: rename one")
 
     def flatten(self, outputs: dict[str, Any], out: dict[str, Any]) -> None:
         """Add the numeric entries of ``outputs`` to ``out``."""
@@ -398,7 +398,7 @@ class Signals:
                 x = signal_value(v)
                 values = _signal_list(v) if x is None else None
             except OverflowError:
-                raise OverflowError(f"its output {k!r} is a number too large for a float (a recorded signal must fit one)") from None
+                raise SignalError(f"its output {k!r} is a number too large for a float (a recorded signal must fit one)") from None
             if x is not None:
                 name = self._names.get(k)
                 if name is None:
