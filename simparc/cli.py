@@ -489,9 +489,8 @@ def sweep(study_file: str, out: str | None, jobs: int | None, dask_address: str 
         click.echo(f"restart: {outcome.report}", err=True)
     records = outcome.records
     if outcome.interrupted:
-        click.echo(
-            f"{stop_word(128 + outcome.signum)}: {len(records)} finished runs are kept in {folder}/runs; the same command resumes", err=True
-        )
+        kept = f"{len(records)} finished runs are kept in {folder}/runs" if records else "no run had finished"
+        click.echo(f"{stop_word(128 + outcome.signum)}: {kept}; the same command resumes", err=True)
         sys.exit(128 + outcome.signum)
     try:
         files = write_results(study, records, folder)

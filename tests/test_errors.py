@@ -50,6 +50,22 @@ CASES = [
     ("unknown key", "period: 7 ms, wcet", "perod: 7 ms, wcet", 11, "tasks.t1.perod", r"unknown key 'perod' \(did you mean 'period'\?\)"),
     ("a bare no as a name", "{name: t2,", "{name: no,", 12, "tasks[1].name", r"expected a string, not False: YAML reads a bare yes, no"),
     (
+        "an empty name",
+        "{name: t2,",
+        "{name: ,",
+        12,
+        "tasks[1].name",
+        r"tasks\[1\].name: expected a string, not an empty value \(or null\)$",
+    ),
+    (
+        "a distribution without its kind",
+        "wcet: 3 ms, priority: 2}",
+        "wcet: 3 ms, priority: 2, execution_time: {min: 1 ms, max: 3 ms}}",
+        12,
+        "tasks.t2.execution_time",
+        r"execution_time: required key 'distribution' is missing$",
+    ),
+    (
         "misspelled distribution",
         "wcet: 3 ms, priority: 2}",
         "wcet: 3 ms, priority: 2, execution_time: {distribution: unifrom, min: 1 ms, max: 3 ms}}",

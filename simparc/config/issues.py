@@ -48,11 +48,15 @@ def pydantic_issues(exc: ValidationError, data: Any, lines: Lines) -> list[Issue
             msg = f"unknown {key or 'kind'} {tag!r}" + suggest(str(tag), tags) + "; expected one of " + ", ".join(map(repr, tags))
         elif err["type"] == "string_type" and (err.get("input") is None or isinstance(err.get("input"), (bool, int, float))):
             v = err.get("input")
-            msg = f"expected a string, not {v!r}: " + (
-                "YAML reads a bare yes, no, on, off, true, false or null as a boolean or null; quote it (e.g. 'no')"
-                if v is None or isinstance(v, bool)
-                else "YAML reads a bare number as a number; quote it (e.g. '1e3')"
-            )
+            if v is None:
+                msg = "expected a string, not an empty value (or null)"
+            elif isinstance(v, bool):
+                msg = f"expected a string, not {v!r}: YAML reads a bare yes, no, on, off, true or false as a boolean; quote it (e.g. 'no')"
+            else:
+                msg = f"expected a string, not the number {v!r}"
+        elif err["type"] == "union_tag_not_found":
+            ctx = err.get("ctx") if isinstance(err.get("ctx"), dict) else {}
+            msg = f"required key {str(ctx.get('discriminator', 'kind')).strip(chr(39))!r} is missing"
         elif err["type"] in ("too_short", "too_long") and isinstance(err.get("ctx"), dict):
             ctx = err["ctx"]
             n = ctx.get("min_length") if err["type"] == "too_short" else ctx.get("max_length")
