@@ -344,3 +344,14 @@ def test_a_dense_gantt_draws_bars_without_outlines_or_release_marks(tmp_path, mo
     seen = {"bars": [], "marks": [], "title": []}
     gantt(r, tmp_path / "short.png", (0, 20_000_000))
     assert seen["bars"][0]["edgecolor"] == "black" and "v" in seen["marks"] and "v release" in seen["title"][0]
+    # one dense row among quiet ones: the density is that of the densest row, not the mean
+    three = "\n".join(f"  - {{name: q{i}, cpu: c{i}, period: 50 ms, wcet: 1 ms}}" for i in (1, 2, 3))
+    r = simparc.simulate(
+        simparc.loads(
+            "duration: 100 ms\ncpus: [{name: c0, scheduler: edf}, {name: c1, scheduler: edf}, {name: c2, scheduler: edf}, "
+            "{name: c3, scheduler: edf}]\ntasks:\n  - {name: fast, cpu: c0, period: 50 us, wcet: 25 us}\n" + three + "\n"
+        )
+    )
+    seen = {"bars": [], "marks": [], "title": []}
+    gantt(r, tmp_path / "one.png", (0, 100_000_000))
+    assert 4 * GANTT_DENSE > len(r.segments["start"]) > GANTT_DENSE and seen["bars"][0]["linewidth"] == 0

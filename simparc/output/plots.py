@@ -172,21 +172,21 @@ def gantt(r: Result, path: Path, window: tuple[int, int] | None = None) -> None:
     kind, owner = s["kind"][sel], s["owner"][sel]
     y = top - core_row[s["cpu"][sel], s["core"][sel]]
     task = kind == 0
-    # more bars than about one per two pixels of a row: outlines and release marks would merge
+    f = r.bus_frames
+    fsel = _sorted_rows(f["start"], f["end"], a, b)
+    fsel = fsel[port_row[f["bus"][fsel], f["port"][fsel]] < shown]
+    fy = top - port_row[f["bus"][fsel], f["port"][fsel]]
+    # a row of more bars than about one per two pixels: outlines and release marks would merge
     # into solid black, so the bars are drawn without outline and the releases not marked
-    dense = len(sel) > GANTT_DENSE * max(shown, 1)
+    dense = max((int(np.bincount(v).max()) for v in (y, fy) if len(v)), default=0) > GANTT_DENSE
     edge = {"linewidth": 0} if dense else {"edgecolor": "black", "linewidth": 0.3}
     if task.any():
         bars(y[task], s["start"][sel][task], s["end"][sel][task], cmap(owner[task] % cmap.N), 0.7, **edge)
     if (~task).any():
         bars(y[~task], s["start"][sel][~task], s["end"][sel][~task], "black", 0.9, hatch="////", edgecolor="white", linewidth=0)
-    f = r.bus_frames
-    fsel = _sorted_rows(f["start"], f["end"], a, b)
-    fsel = fsel[port_row[f["bus"][fsel], f["port"][fsel]] < shown]
     if len(fsel):
         pastel = plt.get_cmap("Pastel1")
-        y = top - port_row[f["bus"][fsel], f["port"][fsel]]
-        bars(y, f["start"][fsel], f["end"][fsel], pastel(f["message"][fsel] % 9), 0.7, edgecolor="black", linewidth=0.3)
+        bars(fy, f["start"][fsel], f["end"][fsel], pastel(f["message"][fsel] % 9), 0.7, **edge)
     j = r.jobs
     lo, hi = np.searchsorted(j["release"], [a, b], "left").tolist()  # jobs are sorted by release
     row = core_row[j["cpu"][lo:hi], np.maximum(j["core"][lo:hi], 0)]
