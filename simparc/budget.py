@@ -205,7 +205,7 @@ def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[st
 def _slices(m: Architecture, task: dict[str, float], irq: dict[str, float], seconds: float) -> int:
     """Execution slices: one per job; on a round-robin CPU one per quantum of each job's worst
     case (a job shares the CPU a quantum at a time while others wait); on a preemptive CPU one
-    more per preemption. A release of a task (or an interrupt) preempts when a job of lower
+    more per preemption (on a global one, each core with its share of the load). A release of a task (or an interrupt) preempts when a job of lower
     priority is under way, taken to be the share of time such jobs are (their utilization,
     stretched by the work of higher priority: U_lower / (1 - U_higher_or_equal), at most 1)."""
     quantum = {c.name: getattr(c, "quantum", None) for c in m.cpus if c.scheduler == "round_robin"}
@@ -219,9 +219,10 @@ def _slices(m: Architecture, task: dict[str, float], irq: dict[str, float], seco
     ranks = wiring(m).ranks
     for c in m.cpus:
         policy = SCHEDULERS[c.scheduler]
-        if not policy.preemptive or policy.runtime != "heap":
+        if not policy.preemptive or policy.runtime not in ("heap", "global"):
             continue
-        speed = float(c.speed)
+        # a global scheduler's cores share the load: each core taken to carry its share
+        speed = float(c.speed) * (getattr(c, "cores", 1) if policy.runtime == "global" else 1)
         mine = [t for t in m.tasks if t.cpu == c.name]
         # highest priority first: fixed priorities by rank, EDF by relative deadline
         mine.sort(key=lambda t: ranks[t.name] if policy.key == "priority" else (t.relative_deadline or t.period or 2**62))

@@ -148,6 +148,14 @@ def test_offsets_preemptions_chains_and_fifo_backlogs_are_counted():
     )
     slices = len(simparc.simulate(pre).segments["start"])
     assert abs(estimate(pre).counts["slices"] - slices) < 0.02 * slices and slices > 18_000
+    # the same pair twice on two cores of a global scheduler: each core with half the load
+    two = simparc.loads(
+        "duration: 1 s\ncpus: [{name: g, scheduler: global_fixed_priority, cores: 2}]\ntasks:\n"
+        + "".join(f"  - {{name: h{i}, cpu: g, period: 100 us, wcet: 10 us, priority: {i}}}\n" for i in (1, 2))
+        + "".join(f"  - {{name: l{i}, cpu: g, period: 1 s, wcet: 800 ms, priority: {i + 2}}}\n" for i in (1, 2))
+    )
+    slices = len(simparc.simulate(two).segments["start"])
+    assert abs(estimate(two).counts["slices"] - slices) < 0.02 * slices and slices > 36_000
     chains = simparc.loads(
         "duration: 10 ms\ncpus: [{name: c, scheduler: fixed_priority}]\ntasks:\n"
         "  - {name: a, cpu: c, period: 100 us, wcet: 1 us, priority: 1}\n  - {name: b, cpu: c, trigger: a, wcet: 1 us, priority: 2}\n"
