@@ -90,6 +90,32 @@ def test_message_jitter_is_not_counted_twice():
     assert max(d - s for s, d in zip(sent, delivered)) == 1080 * US
 
 
+LATE_LET = """
+duration: 60 ms
+cpus: [{name: A, scheduler: fixed_priority}, {name: B, scheduler: fixed_priority}]
+buses: [{name: can0, kind: can, bandwidth: 500 kbit/s}]
+tasks:
+  - {name: h, cpu: A, period: 10 ms, wcet: 2 ms, priority: 1, jitter: 3 ms, jitter_trace: [0 ms, 3 ms]}
+  - {name: s, cpu: A, period: 10 ms, deadline: 2 ms, wcet: 1 ms, priority: 2, io: let}
+  - {name: r, cpu: B, trigger: m, wcet: 500 us, priority: 1}
+  - {name: z, cpu: B, period: 50 ms, offset: 3270 us, wcet: 8600 us, priority: 2}
+messages:
+  - {name: m, from: s, to: r, bus: can0, size: 8 B}
+"""
+
+
+def test_a_late_let_job_sends_at_completion_and_its_message_inherits_the_lateness():
+    """s writes at release + 2 ms, but a job delayed by h (R' = 3 ms) sends at its completion,
+    1 ms later: m's jitter is max(J, R' - D) = 1 ms, so r is released up to 1 ms late and z's
+    busy window is w = 8.6 + ceil((w + 1) / 10) * 0.5 = 9.6 ms, which the run reaches (the bound
+    was 9.1 ms, below it)."""
+    rep = analyze(model(LATE_LET))
+    assert rep.get("task", "s").bound == 3 * MS and rep.get("message", "m").jitter == 1 * MS
+    assert rep.get("task", "z").bound == 9600 * US
+    r = simulate(LATE_LET)
+    assert r.summary["tasks"]["z"]["response_time"]["max"] == pytest.approx(9.6e-3, abs=1e-12)
+
+
 CYCLE = """
 duration: 400 ms
 seed: 5

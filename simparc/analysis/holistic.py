@@ -9,7 +9,8 @@ release jitter), so what it activates inherits the period and the jitter
 
     J_out = R' − BCET          (a task; an ISR: R'_isr − C_isr; a message: R'_msg − L_min)
 
-and a LET task writes at release + deadline: J_out = its own release jitter.
+and a LET task writes at release + deadline D, or at completion when its job ends later (the
+simulator sends it then): J_out = max(J, R' − D), its own release jitter J while it meets D.
 
 Each scheduler's and each bus kind's plug-in (``simparc.policy``: ``Scheduler.analyse``,
 ``BusKind.analyse``) reads the current activation models and returns the bound of each of its
@@ -289,7 +290,10 @@ class _Holistic:
             t = self.task_by[name]
             if t.io == "let":
                 a = self.act[key]
-                return a.j if isinstance(a, _Act) else str(a)
+                if not isinstance(a, _Act):
+                    return str(a)
+                d = t.relative_deadline
+                return a.j if d is None else max(a.j, o.nominal - d)
             return o.nominal - self.cost[name][0]
         if kind == "interrupt":
             return o.nominal - self.isr_c[name]
