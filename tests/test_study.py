@@ -146,6 +146,44 @@ def test_margin_finds_the_continuous_delay_limit_through_a_bus():
     assert abs(found - math.pi / 2) < 0.02 * math.pi / 2
 
 
+LAG_DELAY = """
+duration: DUR
+cpus: [{name: c, scheduler: fixed_priority}]
+devices:
+  - {name: sens, kind: sensor, sensor: xs, period: 10 ms}
+  - {name: act, kind: actuator, inputs: [u], delay: 1 s}
+tasks:
+  - {name: ctl, cpu: c, period: 10 ms, wcet: 10 us, reads: [sens], writes: [act],
+     code: "tasks.examples:Proportional", params: {gain: 2.0, signal: sens, output: act}}
+plant:
+  model: plant.reference:FirstOrderLag
+  params: {gain: 1.0, time_constant: 1 s}
+  initial: {x: 1.0}
+  sensors: {xs: {kind: state, signal: x}}
+  record: 10 ms
+"""
+
+
+@pytest.mark.parametrize("duration", ["60 s", "240 s"])
+def test_margin_of_a_lag_with_delay_matches_theory_whatever_the_duration(tmp_path, duration):
+    """2 e^(-s tau) / (s + 1): crossover at w = sqrt(3), phase margin 2 pi / 3, so tau* =
+    2 pi / (3 sqrt 3) = 1.2092 s, less about h/2 for the 10 ms sample and hold. The growth once
+    compared the last quarter with the first, whose peak is the initial condition (decaying
+    before the first delayed command): growing loops passed, the margin grew with the run
+    (1.2266 s at 60 s, 1.2061 s at 480 s)."""
+    import json
+    import math
+
+    f = tmp_path / "lag.yaml"
+    f.write_text(LAG_DELAY.replace("DUR", duration))
+    p = cli("margin", str(f), "--vary", "devices.act.delay", "--metric", "control.growth", "--lo", "0.5 s", "--hi", "2 s", "--tolerance", "0.002", "--json")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
+    theory = 2 * math.pi / (3 * math.sqrt(3))
+    assert theory - 0.010 < lo < hi < theory, (lo, hi)
+
+
 def test_margin_bad_bracket_is_a_clear_error():
     p = cli("margin", str(LOOP), "--vary", "tasks.controller.wcet", "--metric", "control.growth", "--lo", "80 ms", "--hi", "95 ms")
     assert p.returncode == 2 and "already fails" in p.stderr and "Traceback" not in p.stderr
