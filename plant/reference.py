@@ -80,16 +80,20 @@ class _Linear:
 
     def control_metrics(self, ts: Mapping[str, np.ndarray], spec: Mapping[str, Any], quantity: Quantity, dt: float) -> dict[str, Any]:
         """Stability of the loop from the first state's envelope: ``growth`` is the peak of
-        |x| over the last quarter of the run divided by its peak over the second quarter (> 1:
-        the loop diverges; the first quarter is left out: its peak is the initial condition,
-        which decays even in a loop that then grows; 0 when x stays at 0, inf when it leaves 0
-        or is not finite), ``final`` the last |x|."""
+        |x| over the last quarter of the run divided by its peak over the second quarter, or
+        by 1e-9 of the first quarter's if that is more (> 1: the loop diverges; the first
+        quarter is not the reference: its peak is the initial condition, which decays even in a
+        loop that then grows; 0 when x stays at 0, inf when it leaves 0 or is not finite),
+        ``final`` the last |x|."""
         if spec:
             raise ValueError((next(iter(spec)),), "this plant's metrics take no settings")
         x = np.abs(ts[self.STATE[0]])
         n = max(1, len(x) // 4)
         second = x[n : 2 * n] if len(x) >= 2 * n else x[:n]
-        early = float(np.max(second)) if len(second) else 0.0
+        first = float(np.max(x[:n])) if len(x) else 0.0
+        # below 1e-9 of the initial peak the loop has converged: a state at the floating-point
+        # floor (2e-323 in both quarters) is not a ratio of 1
+        early = max(float(np.max(second)) if len(second) else 0.0, 1e-9 * first)
         late = float(np.max(x[-n:])) if len(x) else 0.0
         if not (math.isfinite(early) and math.isfinite(late)):
             growth = math.inf  # the state went to inf (or NaN after it)

@@ -25,7 +25,7 @@ from typing import Any
 
 from .budget import estimate, human_bytes
 from .errors import ConfigError
-from .study import _at, _dig, _dimension_of, metric_problems
+from .study import _at, _dimension_of, metric_problems, metric_value
 from .units import parse_quantity
 
 __all__ = ["Criterion", "Margin", "find_margin", "parse_criterion"]
@@ -53,7 +53,7 @@ class Criterion:
     def fails(self, summary: dict[str, Any]) -> bool:
         """Whether the run of ``summary`` fails; ``ValueError`` when the metric is null (no
         value: the criterion cannot be evaluated) or not a number or a boolean."""
-        v = _dig(summary, self.metric)
+        v = metric_value(summary, self.metric)
         if v is None:
             raise ValueError(f"{self.metric} is null (no value) in this run: the criterion {self} cannot be evaluated")
         if not isinstance(v, (bool, int, float)):
@@ -209,7 +209,7 @@ def find_margin(
                 problem = metric_problems(summary, [criterion.metric]).get(criterion.metric)
                 if problem:
                     raise ValueError(f"--metric {problem}")
-            if _dig(summary, criterion.metric) is None:
+            if metric_value(summary, criterion.metric) is None:
                 raise ValueError(
                     f"--metric {criterion.metric} is null (no value) in the run with {path} = {value}, seed {base.seed + s}: "
                     f"the criterion {criterion} cannot be evaluated there; choose a metric that has a value in every run"

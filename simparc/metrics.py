@@ -339,19 +339,25 @@ def _summarize(r: RunTables) -> dict[str, Any]:
             lost = [s for s in (spec.signal, spec.reference) if isinstance(s, str) and s not in r.timeseries]
             if lost:
                 notes.append(f"plant.metrics {spec.name or spec.signal!r}: no signal {lost[0]!r} was recorded; its metrics are null")
-    out = finite_document(out, "", notes)
+    replaced: dict[str, str] = {}
+    out = finite_document(out, "", notes, replaced)
+    if replaced:  # what JSON cannot hold, by path, as text: "inf", "-inf", "nan"
+        out["nonfinite"] = replaced
     out["warnings"] = list(r.warnings) + overruns + notes
     return out
 
 
-def finite_document(doc: Any, path: str, notes: list[str]) -> Any:
+def finite_document(doc: Any, path: str, notes: list[str], replaced: dict[str, str] | None = None) -> Any:
     """``doc`` with every NaN or infinite float replaced by ``None`` (JSON has no NaN); a note
-    per replacement, naming the key and the value, goes to ``notes``."""
+    per replacement, naming the key and the value, goes to ``notes``, and the value as text
+    (``inf``, ``-inf``, ``nan``) to ``replaced`` by its path."""
     if isinstance(doc, dict):
-        return {k: finite_document(v, f"{path}.{k}" if path else str(k), notes) for k, v in doc.items()}
+        return {k: finite_document(v, f"{path}.{k}" if path else str(k), notes, replaced) for k, v in doc.items()}
     if isinstance(doc, (list, tuple)):
-        return [finite_document(v, f"{path}[{i}]", notes) for i, v in enumerate(doc)]
+        return [finite_document(v, f"{path}[{i}]", notes, replaced) for i, v in enumerate(doc)]
     if isinstance(doc, (float, np.floating)) and not math.isfinite(doc):
         notes.append(f"{path} is {float(doc)!r}: written as null")
+        if replaced is not None:
+            replaced[path] = repr(float(doc))
         return None
     return doc

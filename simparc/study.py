@@ -445,6 +445,17 @@ def load_study(path: str | Path, on_grid: Callable[[int], None] | None = None) -
     return Study(path, spec, arch, runs, data, lines)
 
 
+def metric_value(summary: Any, dotted: str) -> Any:
+    """The summary's value at ``dotted``; a number JSON cannot hold (written as null, kept as
+    text in ``nonfinite``) as the float it was, so that a loop gone to inf is judged on it."""
+    v = _dig(summary, dotted)
+    if v is None and isinstance(summary, dict):
+        text = (summary.get("nonfinite") or {}).get(dotted)
+        if text is not None:
+            return float(text)
+    return v
+
+
 def _dig(doc: Any, dotted: str) -> Any:
     for k in dotted.split("."):
         if not isinstance(doc, dict) or k not in doc:
@@ -540,7 +551,7 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
     if moved:
         out["moved"] = moved
     if metrics:
-        out["metrics"] = {k: _dig(summary, k) for k in metrics}
+        out["metrics"] = {k: metric_value(summary, k) for k in metrics}
     return out
 
 
@@ -766,7 +777,7 @@ def empty_metrics(study: Study, records: Sequence[dict[str, Any]]) -> dict[str, 
 def _with_metrics(study: Study, rec: dict[str, Any]) -> dict[str, Any]:
     """The record with the study's metrics taken from its summary (none for a failed run)."""
     summary = None if rec.get("error") else rec.get("summary")
-    return {**rec, "metrics": {m: _dig(summary, m) for m in study.spec.metrics}}
+    return {**rec, "metrics": {m: metric_value(summary, m) for m in study.spec.metrics}}
 
 
 def _check_metrics(study: Study, summary: dict[str, Any]) -> None:

@@ -10,7 +10,7 @@ import pytest
 from simparc.errors import ConfigError
 from simparc.study import load_study
 
-from .conftest import ROOT, cli
+from .conftest import ROOT, cli, simulate
 
 LOOP = ROOT / "architecture" / "timing" / "integrator_loop.yaml"
 
@@ -182,6 +182,27 @@ def test_margin_of_a_lag_with_delay_matches_theory_whatever_the_duration(tmp_pat
     lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
     theory = 2 * math.pi / (3 * math.sqrt(3))
     assert theory - 0.010 < lo < hi < theory, (lo, hi)
+
+
+def test_a_loop_that_blew_up_fails_and_one_at_the_float_floor_passes():
+    """Over 600 s the unstable loop's state goes to inf (allowed): its growth, inf, is written
+    as null in JSON but kept as text under ``nonfinite``, so margin judges it a failure; the
+    stable one decays to 2e-323 in both late quarters: converged, not a ratio of 1. The margin
+    is the theory's 1/15 s."""
+    import json
+
+    r = simulate(LOOP.read_text(), overrides=("duration=600 s", "allow_nonfinite=true", "tasks.controller.wcet=95 ms"))
+    assert r.summary["control"]["growth"] is None and r.summary["nonfinite"]["control.growth"] == "inf"
+    r = simulate(LOOP.read_text(), overrides=("duration=600 s", "tasks.controller.wcet=10 ms"))
+    assert r.summary["control"]["final"] < 1e-300 and r.summary["control"]["growth"] < 1e-300
+    p = cli(
+        "margin", str(LOOP), "--vary", "tasks.controller.wcet", "--metric", "control.growth", "--lo", "10 ms", "--hi", "95 ms",
+        "--set", "duration=600 s", "--set", "allow_nonfinite=true", "--json",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
+    assert lo < 1 / 15 < hi
 
 
 def test_margin_bad_bracket_is_a_clear_error():
