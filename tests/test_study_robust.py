@@ -414,3 +414,13 @@ def test_metrics_without_a_value_are_counted_and_a_loop_at_rest_does_not_grow(tm
     assert Integrator.control_metrics(Integrator, ts, {}, None, 0.1)["growth"] == 0.0
     ts["x"][60:] = 1.0
     assert Integrator.control_metrics(Integrator, ts, {}, None, 0.1)["growth"] == math.inf
+
+
+def test_a_large_grid_says_it_is_being_checked(tmp_path, monkeypatch):
+    """Checking a grid takes a few ms a point: above 1,000 points the sweep says so first."""
+    monkeypatch.syspath_prepend(str(tmp_path))
+    vary = "  tasks.controller.params.gain: {from: 1.0, to: 2.0, num: 500}\n  tasks.controller.wcet: [20 ms, 0 ms]\n"
+    p = _sweep(tmp_path, _setup(tmp_path, "big_code", vary))
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and lines[0] == "checking 1,000 grid points..." and "must be positive" in lines[1], p.stderr
+    assert len(lines) == 2 and not (tmp_path / "o").exists()
