@@ -257,11 +257,7 @@ def test_a_second_ctrl_c_stops_the_workers_at_once_and_keeps_the_finished_runs(t
     time.sleep(0.3)
     t = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)
-    try:
-        _, err = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        raise
+    err = _stderr_of(proc)
     assert proc.returncode == 130, err
     assert time.monotonic() - t < min(3, per_run / 2), (err, per_run)  # not a run's time
     assert "interrupted:" in err and "Traceback" not in err
@@ -334,6 +330,15 @@ def _running_sweep(tmp_path: Path, name: str, stderr: Any) -> subprocess.Popen:
     return proc
 
 
+def _stderr_of(proc: subprocess.Popen) -> str:
+    """The stderr of a sweep once it has ended (killed with its workers if it takes a minute)."""
+    try:
+        return proc.communicate(timeout=60)[1]
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the test finds the workers in /proc")
 def test_workers_end_when_the_sweep_is_killed_outright(tmp_path):
     proc = _running_sweep(tmp_path, "orphan_code", subprocess.DEVNULL)
@@ -385,11 +390,7 @@ def test_a_parameter_varied_twice_or_also_set_and_a_metric_listed_twice_are_erro
 def test_sigterm_to_a_sweep_says_terminated_and_exits_143(tmp_path):
     proc = _running_sweep(tmp_path, "term_code", subprocess.PIPE)
     os.killpg(proc.pid, signal.SIGTERM)  # as a batch system stops a job: the whole group
-    try:
-        _, err = proc.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        raise
+    err = _stderr_of(proc)
     assert proc.returncode == 143, err
     assert err.strip().splitlines()[-1].startswith("terminated: "), err
     assert "Traceback" not in err
