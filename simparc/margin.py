@@ -23,7 +23,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from .budget import estimate, human_bytes
+from .budget import MemoryBudgetError, estimate, human_bytes
 from .errors import ConfigError
 from .study import _at, _dimension_of, metric_problems, metric_value
 from .units import parse_quantity
@@ -155,7 +155,8 @@ def find_margin(
 
     ``ValueError`` (a one-line message) for a bad tolerance, seed count or bracket, and for a
     metric the runs' summary does not have (with the closest name), and for a value whose run
-    is estimated to record more than ``max_bytes`` (``budget.estimate``), before it runs."""
+    is estimated to record more than ``max_bytes`` (``budget.estimate``), before it runs, or
+    whose timeseries rows turn out wider than estimated and so more (``simulate(max_bytes=)``)."""
     import simparc
 
     if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
@@ -200,7 +201,10 @@ def find_margin(
                     f"the run with {path} = {value} would record {b.describe()}: more than --max-memory ({human_bytes(max_bytes)}); "
                     "narrow --lo/--hi, a shorter duration (--set duration=...), or --max-memory none"
                 )
-            summary = simparc.simulate(model, record="jobs").summary  # the summary alone: no slices
+            try:  # the summary alone: no slices
+                summary = simparc.simulate(model, record="jobs", max_bytes=max_bytes).summary
+            except MemoryBudgetError as exc:  # rows wider than estimated (task code's long lists)
+                raise ValueError(f"the run with {path} = {value}, seed {base.seed + s}: {exc}") from None
             count[0] += 1
             if summary.get("complete") is False:  # a fault in the code or the plant: no verdict
                 why = (summary.get("incomplete") or {}).get("reason", "unknown reason")

@@ -516,7 +516,13 @@ def metric_problems(summary: dict[str, Any], metrics: Sequence[str]) -> dict[str
     return out
 
 
-def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = (), expect: dict[str, Any] | None = None) -> dict[str, Any]:
+def execute(
+    architecture: str,
+    overrides: list[str],
+    metrics: Sequence[str] = (),
+    expect: dict[str, Any] | None = None,
+    max_bytes: int | None = None,
+) -> dict[str, Any]:
     """One run (a top-level function: it is shipped to worker processes or Dask workers).
 
     Returns ``summary`` (the whole summary document; ``None`` if the run raised, what was
@@ -524,6 +530,9 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
     is an error) and ``wall_time``; with ``metrics``, also their values. With ``expect`` (the
     plan's ``model`` digest and its code files' ``stamps``), ``moved`` lists what differs in
     what this run loaded (``model``, ``code``): the files changed since the study planned it.
+    With ``max_bytes``, a run whose timeseries rows turn out wider than estimated (task code
+    returning long lists or new keys) stops when its estimate at that width is more: an error
+    (``MemoryBudgetError``), as in ``simparc run``.
     """
     import simparc
 
@@ -538,7 +547,7 @@ def execute(architecture: str, overrides: list[str], metrics: Sequence[str] = ()
             if file_stamps(Path(s[0]) for s in expect["stamps"]) != tuple(expect["stamps"]):
                 moved.append("code")
         # a study keeps only the summary: no execution slices (the summary is the same)
-        r = simparc.simulate(m, record="jobs")
+        r = simparc.simulate(m, record="jobs", max_bytes=max_bytes)
         summary: dict[str, Any] | None = r.summary
         error = None
         if summary is not None and summary.get("complete") is False:  # stopped early: a failed run
@@ -857,12 +866,12 @@ def run_study(
             if run is None:
                 return
             try:
-                fut = executor.submit(execute, str(study.architecture), run.overrides, (), expects.get(run.key))
+                fut = executor.submit(execute, str(study.architecture), run.overrides, (), expects.get(run.key), max_bytes)
             except BrokenProcessPool:
                 if renew is None:
                     raise
                 renew()
-                fut = executor.submit(execute, str(study.architecture), run.overrides, (), expects.get(run.key))
+                fut = executor.submit(execute, str(study.architecture), run.overrides, (), expects.get(run.key), max_bytes)
             pending[fut] = run
 
     def collect(fut: Future, stopping: bool = False) -> dict[str, Any] | None:

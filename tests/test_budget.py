@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 from click.testing import CliRunner
 
 import simparc
@@ -252,3 +254,29 @@ def test_the_width_check_charges_the_rows_to_come_and_sees_keys_that_come_and_go
     roam = simparc.load(tmp_path / "roam.yaml")
     with pytest.raises(MemoryBudgetError, match=r"at t = 1\.02\d s the timeseries rows have \d+ columns"):
         simparc.simulate(roam.model_copy(update={"duration": 10**10}), max_bytes=20 * estimate(roam).total)
+
+
+def test_study_and_margin_runs_stop_when_their_rows_turn_out_wider(tmp_path):
+    """The study's workers and margin's runs check the width of their rows as ``simparc run``
+    does: a run whose code returns 200 numbers fails alone (the narrow runs of the same sweep
+    succeed), and margin stops on it with one line."""
+    import pytest
+
+    from simparc.margin import find_margin, parse_criterion
+    from simparc.study import load_study, run_study
+
+    (tmp_path / "wide.py").write_text(
+        "class Wide:\n    def __init__(self, n=0):\n        self.n = n\n\n"
+        "    def step(self, t, inputs):\n        return {'drive': 0.0, 'vec': [float(i) for i in range(int(self.n))]}\n"
+    )
+    (tmp_path / "loop.yaml").write_text(WIDE.replace('code: "./wide.py:Wide"', 'code: "./wide.py:Wide", params: {n: 0}'))
+    m = simparc.load(tmp_path / "loop.yaml")
+    limit = (estimate(m, "jobs").total + estimate(m, "jobs", columns=203).total) // 2
+    (tmp_path / "s.yaml").write_text("architecture: loop.yaml\nvary:\n  tasks.ctl.params.n: [0, 200]\nmetrics: [tasks.ctl.jobs]\n")
+    with ThreadPoolExecutor(1) as pool:
+        done = run_study(load_study(tmp_path / "s.yaml"), tmp_path / "o", pool, max_bytes=limit)
+    errors = {r["params"]["tasks.ctl.params.n"]: r["error"] for r in done.records}
+    assert errors[0] is None, errors
+    assert errors[200].startswith("MemoryBudgetError: at t = 0.001 s the timeseries rows have"), errors
+    with pytest.raises(ValueError, match=r"^the run with tasks.ctl.params.n = 200(\.0)?, seed 0: at t = 0.001 s the timeseries rows have"):
+        find_margin(tmp_path / "loop.yaml", "tasks.ctl.params.n", parse_criterion("tasks.ctl.jobs", "< 1"), "0", "200", max_bytes=limit)
