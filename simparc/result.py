@@ -127,11 +127,15 @@ def _job_columns(sim: FinishedRun, unfinished: list[JobItem]) -> Columns:
         late |= ((fl & JOB_UNFINISHED) != 0) & (dl < sim.end)
         late |= (fl & JOB_ABORTED) != 0
         fl |= np.where(late, JOB_MISSED, 0)
+    core = _job_cores(sim, task, jobs["job"], unfinished)
+    start = jobs["start"]
+    for s in _slices(n):  # a job that never started ran on no core (only its rows are touched)
+        core[s][np.flatnonzero(start[s] < 0)] = -1
     return {
         "task": task,
         "job": jobs["job"],
         "cpu": cpu,
-        "core": _job_cores(sim, task, jobs["job"], unfinished),
+        "core": core,
         "release": release,
         "start": jobs["start"],
         "finish": finish,
@@ -246,7 +250,8 @@ def _split_segments(sim: FinishedRun) -> Columns:
 
 def _job_cores(sim: FinishedRun, task: np.ndarray, job: np.ndarray, unfinished: list[JobItem]) -> np.ndarray:
     """The core each job finished on (or was withdrawn on, or last ran on if unfinished): 0 on
-    single-core CPUs; on a globally scheduled CPU from its ``cores_log``, -1 if it never ran."""
+    single-core CPUs; on a globally scheduled CPU from its ``cores_log``, -1 if it never ran
+    there (the caller sets -1 for every job that never started)."""
     core = np.zeros(task.size, dtype=np.int64)
     logs = [_columns(c.cores_log) for c in sim.cpus if getattr(c, "cores_log", None) is not None]
     if not logs:

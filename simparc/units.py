@@ -135,6 +135,13 @@ def _exact(number: str | int | float) -> Fraction:
     return Fraction(d)
 
 
+def written_ratio(x: float) -> Fraction:
+    """A float as the decimal it was written as (its shortest repr), exactly: ``0.3`` is 3/10,
+    not the binary float's 5404319552844595/18014398509481984 (a CPU ``speed``: 3 ms of work at
+    speed 0.3 is exactly 10 ms)."""
+    return Fraction(repr(float(x)))
+
+
 def _clip(text: str) -> str:
     r = repr(text)
     return r if len(r) <= 40 else r[:37] + "..."

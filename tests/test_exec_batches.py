@@ -25,7 +25,7 @@ def test_batched_draws_are_one_long_draw_scaled_exactly():
         got = [s.draw() for _ in range(1000)]
         raw = stream(3, "exec", "t").integers(1_000, 987_655, size=1000).tolist()
         assert got == [scale(v, speed) for v in raw]
-        assert got == [max(1, math.ceil(Fraction(v) / Fraction(speed))) for v in raw]
+        assert got == [max(1, math.ceil(Fraction(v) / Fraction(repr(speed)))) for v in raw]
         assert len(s._buf) <= 256  # never more than a batch held
 
 

@@ -4,6 +4,7 @@ speed, miss policies, I/O semantics, chains, devices, end of run."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from .conftest import MS, US, simulate
 
@@ -110,6 +111,79 @@ def test_speed_scales_execution_times():
     assert r.worst_response("t") == 1500 * US
 
 
+@pytest.mark.parametrize("wcet, speed, took", [("3 ms", 0.3, 10 * MS), ("300 us", 0.3, MS), ("7 us", 0.7, 10 * US), ("3 us", 0.6, 5 * US)])
+def test_speed_divides_as_written_in_decimal(wcet, speed, took):
+    """3 ms at speed 0.3 is exactly 10 ms: the speed is the decimal 3/10, not the binary float
+    just below it (which made 10 ms + 1 ns, a miss, and an overload warning at U = 1)."""
+    import simparc
+    from simparc.config import warnings_for
+
+    text = f"duration: 20 ms\ncpus: [{{name: c, scheduler: fixed_priority, speed: {speed}}}]\ntasks:\n  - {{name: t, cpu: c, period: {took} ns, wcet: {wcet}}}\n"
+    r = simulate(text)
+    assert r.worst_response("t") == took and r.summary["tasks"]["t"]["deadline_misses"] == 0
+    assert not any("overloaded" in w for w in warnings_for(simparc.loads(text)))
+
+
+def test_a_job_that_never_started_has_no_core():
+    """On a single-core CPU too: core -1 (empty in jobs.csv) for a job that never ran; a job
+    dispatched at the end instant has its start (events at exactly the end are processed)."""
+    r = simulate(
+        """
+        duration: 20 ms
+        cpus: [{name: c, scheduler: fixed_priority}]
+        tasks:
+          - {name: hog, cpu: c, period: 10 ms, wcet: 10 ms, priority: 1}
+          - {name: low, cpu: c, period: 10 ms, wcet: 1 ms, priority: 2}
+        """
+    )
+    j = r.jobs
+    got = sorted(zip(j["task"].tolist(), j["job"].tolist(), j["start"].tolist(), j["core"].tolist()))
+    assert got == [(0, 0, 0, 0), (0, 1, 10 * MS, 0), (1, 0, 20 * MS, 0), (1, 1, -1, -1)]
+
+
+@pytest.mark.parametrize("nesting", ["true", "false"])
+def test_timer_interrupts_of_one_priority_at_one_instant_run_in_declaration_order(nesting):
+    r = simulate(
+        f"""
+        duration: 10 ms
+        cpus: [{{name: c, scheduler: fixed_priority, interrupt_nesting: {nesting}}}]
+        interrupts:
+          - {{name: a, cpu: c, handler: 200 us, priority: 0, period: 10 ms}}
+          - {{name: b, cpu: c, handler: 100 us, priority: 0, period: 10 ms}}
+          - {{name: c2, cpu: c, handler: 100 us, priority: 0, period: 10 ms}}
+        tasks:
+          - {{name: t, cpu: c, period: 10 ms, wcet: 1 ms}}
+        """
+    )
+    i = r.isrs
+    assert list(zip(i["irq"].tolist(), i["start"].tolist(), i["finish"].tolist())) == [
+        (0, 0, 200 * US), (1, 200 * US, 300 * US), (2, 300 * US, 400 * US)
+    ]  # fmt: skip
+    assert rows(r, "t") == [(0, 400 * US, 1400 * US)]
+
+
+def test_a_round_robin_quantum_within_the_context_switch_is_warned():
+    """Each dispatch's switch uses the whole quantum: two jobs sharing the CPU never progress
+    (the run shows it), and validation says so; one task alone, or a longer quantum, is fine."""
+    import simparc
+    from simparc.config import warnings_for
+
+    text = """
+        duration: 40 ms
+        cpus: [{name: c, scheduler: round_robin, quantum: Q, context_switch: 50 us}]
+        tasks:
+          - {name: a, cpu: c, period: 20 ms, wcet: 1 ms}
+          - {name: b, cpu: c, period: 20 ms, wcet: 1 ms}
+    """
+    stuck = simulate(text.replace("Q", "50 us"))
+    assert stuck.summary["tasks"]["a"]["completed"] == 0 and stuck.summary["tasks"]["b"]["completed"] == 0
+    (w,) = [w for w in warnings_for(simparc.loads(text.replace("Q", "50 us"))) if "quantum" in w]
+    assert w.startswith("cpu 'c': round_robin quantum (50 us) not longer than its context_switch (50 us)")
+    assert not [w for w in warnings_for(simparc.loads(text.replace("Q", "51 us"))) if "quantum" in w]
+    alone = text.replace("Q", "10 us").split("          - {name: b")[0]
+    assert not [w for w in warnings_for(simparc.loads(alone)) if "quantum" in w]
+
+
 def test_ties_follow_declaration_order():
     r = simulate(
         """
@@ -159,6 +233,36 @@ def test_miss_policies():
     # jobs 0-3 finish late; job 4 (released 40, deadline 50 = the end) is cut: unfinished, no miss yet
     assert cont.summary["tasks"]["t"]["deadline_misses"] == 4
     assert cont.summary["tasks"]["t"]["unfinished"] == 1
+
+
+@pytest.mark.parametrize(
+    "scheduler", ["fixed_priority", "fixed_priority_np", "edf", "round_robin, quantum: 1 ms", "global_fixed_priority, cores: 2"]
+)
+@pytest.mark.parametrize("duration", ["30 ms", "4 ms"])
+def test_a_job_that_ends_at_its_deadline_meets_it_under_abort(scheduler, duration):
+    """Its completion and the withdrawal at its deadline fall on one instant: the completion
+    wins (a miss is a finish after the deadline), so it is not aborted and its follower runs;
+    also at the run's end."""
+    r = simulate(
+        f"""
+        duration: {duration}
+        cpus: [{{name: c, scheduler: {scheduler}}}]
+        tasks:
+          - {{name: a, cpu: c, period: 10 ms, wcet: 4 ms, deadline: 4 ms, miss_policy: abort}}
+          - {{name: f, cpu: c, trigger: a, wcet: 1 ms, deadline: 10 ms}}
+        """
+    )
+    n = 3 if duration == "30 ms" else 1
+    s = r.summary["tasks"]["a"]
+    assert (s["completed"], s["aborted"], s["deadline_misses"]) == (n, 0, 0)
+    assert rows(r, "a") == [(k * 10 * MS, k * 10 * MS, k * 10 * MS + 4 * MS) for k in range(n)]
+    assert r.summary["tasks"]["f"]["completed"] == (n if duration == "30 ms" else 0)
+    # 1 ns more work: it misses, and is withdrawn at its deadline
+    late = simulate(
+        f"duration: {duration}\ncpus: [{{name: c, scheduler: {scheduler}}}]\ntasks:\n"
+        "  - {name: a, cpu: c, period: 10 ms, wcet: 4000001 ns, deadline: 4 ms, miss_policy: abort}\n"
+    )
+    assert late.summary["tasks"]["a"]["aborted"] == n and late.summary["tasks"]["a"]["completed"] == 0
 
 
 def test_unfinished_at_the_end_is_not_a_miss():

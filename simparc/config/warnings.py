@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 from ..policy import BUS_KINDS
+from ..units import written_ratio
 from .code import resolve_code
 from .framing import frame_time
 from .schema import Architecture
@@ -24,10 +25,19 @@ def warnings_for(m: Architecture) -> list[str]:
         if irq.period is not None:
             demand[irq.cpu] = demand.get(irq.cpu, Fraction(0)) + Fraction(irq.handler, irq.period)
     for cpu in m.cpus:
-        u = demand.get(cpu.name, Fraction(0)) / Fraction(cpu.speed)
+        u = demand.get(cpu.name, Fraction(0)) / written_ratio(cpu.speed)
         cores = getattr(cpu, "cores", None) or 1  # a global scheduler's cores share the load
         if u > cores:
             out.append(f"cpu {cpu.name!r}: periodic utilisation {float(u):.3f} > {cores} (overloaded)")
+    for cpu in m.cpus:
+        quantum = getattr(cpu, "quantum", None)
+        shared = sum(1 for t in m.tasks if t.cpu == cpu.name) > 1
+        if quantum is not None and cpu.context_switch and quantum <= cpu.context_switch and shared:
+            out.append(
+                f"cpu {cpu.name!r}: round_robin quantum ({quantum / 1e3:g} us) not longer than its context_switch "
+                f"({cpu.context_switch / 1e3:g} us): a dispatch's switch uses the whole quantum, so jobs that share "
+                "the CPU may never progress"
+            )
     out += _bus_warnings(m)
     for t in m.tasks:
         d = t.relative_deadline

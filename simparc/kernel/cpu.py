@@ -181,6 +181,11 @@ class CpuRT:
             self.dirty = True
             self.kernel.dirty.append(self)
 
+    def completes_at(self, job: Job, now: int) -> bool:
+        """``job`` is running and its work ends at ``now``: its completion, due at this instant,
+        comes before a withdrawal at its deadline (a job that ends at its deadline meets it)."""
+        return self.running is job and job.remaining - (now - self.since) <= 0
+
     def abort(self, job: Job, now: int) -> None:
         """Withdraw ``job`` (miss policy ``abort``): it executes no further."""
         if self.running is job:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import ExecCode, ExecEmpirical, ExecNormal, ExecUniform, ExecutionTime
+from ..units import written_ratio
 
 __all__ = ["ExecSampler", "scale", "truncated_normal"]
 
@@ -22,10 +23,10 @@ _FIRST_BATCH = 8
 
 def scale(ns: int, speed: float) -> int:
     """``ns`` of work on a CPU of relative ``speed``: ceil(ns / speed), at least 1 ns (exact:
-    the speed as the integer ratio of its float)."""
+    the speed as the decimal it was written as, ``units.written_ratio``: 3 ms at 0.3 is 10 ms)."""
     if speed == 1.0:
         return ns
-    num, den = float(speed).as_integer_ratio()
+    num, den = written_ratio(speed).as_integer_ratio()
     return _scaled(ns, num, den)
 
 
@@ -74,8 +75,8 @@ class ExecSampler:
         self._buf: list[int] = []
         self._i = 0
         self._next = _FIRST_BATCH  # the size of the next batch
-        #: the speed as the exact ratio num / den of its float (for ``_scaled``)
-        self._num, self._den = float(speed).as_integer_ratio()
+        #: the speed as the exact ratio num / den of its decimal (for ``_scaled``)
+        self._num, self._den = written_ratio(speed).as_integer_ratio()
 
     @property
     def bounds(self) -> tuple[int, int]:

@@ -47,9 +47,10 @@ class IrqRT:
         self._rec = kernel.isrs.add
 
     def start(self) -> None:
-        """Put the line's timer (if any) in its CPU's release calendar."""
+        """Put the line's timer (if any) in its CPU's release calendar: at one instant, timer
+        ticks come before task releases (whose order is their index), in declaration order."""
         if self.period is not None and self.offset < self.kernel.end:
-            self.cpu.add_periodic(self, -1 - self.index, self.offset)
+            self.cpu.add_periodic(self, self.index - (1 << 62), self.offset)
 
     def periodic(self, now: int, k: int) -> int:
         """A timer tick now; the next one, or -1."""

@@ -77,6 +77,11 @@ class MultiCoreRT(CpuRT):
     def raise_isr(self, isr: Isr) -> None:  # pragma: no cover - refused at validation
         raise AssertionError("interrupts on a globally scheduled cpu are refused at validation")
 
+    def completes_at(self, job: Job, now: int) -> bool:
+        """``job`` is on a core and its work ends at ``now`` (see ``CpuRT.completes_at``)."""
+        c = job.core
+        return c >= 0 and job.remaining - (now - self.since_c[c]) <= 0
+
     def abort(self, job: Job, now: int) -> None:
         """Withdraw ``job`` (miss policy ``abort``): it executes no further."""
         c = job.core

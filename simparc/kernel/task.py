@@ -448,9 +448,9 @@ class TaskRT:
 
     def _deadline(self, ev: Timeout) -> None:
         job = ev.value
-        if job.done:
-            return
         now = self.env.now
+        if job.done or self.cpu.completes_at(job, now):  # ending at its deadline meets it
+            return
         job.aborted = True
         if self.live is not None:
             self.live.remove(job)
