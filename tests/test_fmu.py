@@ -537,6 +537,38 @@ def test_interface_default_and_renamed_inputs_and_outputs(fmus):
     model.close()
 
 
+def test_cosimulation_through_an_actuator_lag_is_second_order_in_the_step(fmus):
+    """The lagged input over a communication step is held at the step's midpoint: the error
+    against the Python DCServo (the lag solved exactly, RK4 at 10 us) falls 100-fold for a
+    step 10 times shorter. Holding the step's first value was first order (4e-3 rad at 1 ms)."""
+    base = yaml.safe_load(EXAMPLE.read_text())["plant"]
+    lag = ("devices.motor.lag=50 ms",)
+    py = {
+        "model": "plant.reference:DCServo",
+        "params": base["parameters"],
+        "initial": {"theta": math.radians(60)},
+        "sensors": {"angle": {"kind": "state", "signal": "theta"}},
+        "integrator": {"step": "10 us"},
+        "record": base["record"],
+    }
+    ref = simparc.simulate(simparc.loads(_servo_text(EXAMPLE, py), "python.yaml", lag)).timeseries["theta"]
+    err = {}
+    for step in ("1 ms", "100 us"):
+        fmu = {**base, "fmu": str(fmus["dcservo"]), "interface": "co-simulation", "integrator": {"step": step}}
+        theta = simparc.simulate(simparc.loads(_servo_text(EXAMPLE, fmu), "fmu.yaml", lag)).timeseries["theta"]
+        err[step] = float(np.max(np.abs(theta - ref)))
+    assert err["1 ms"] < 5e-5 and err["1 ms"] / err["100 us"] > 50, err
+
+
+def test_one_fmu_input_driven_by_two_plant_inputs_is_a_located_error(fmus):
+    """Else the second, never commanded, overwrote the first at every step: the FMU got 0
+    while the recorded input said 1."""
+    body = 'inputs: {first: "u[1]", again: "u[1]"}\nrecord: 10 ms\n'
+    msg = config_error(_plant(fmus["StateSpace3"], body, "devices: [{name: m, kind: actuator, inputs: [first]}]\n"))
+    assert msg.endswith("plant.inputs.again: 'u[1]' is driven by the input 'first' already: one FMU input takes one plant input")
+    assert msg.startswith("arch.yaml:")
+
+
 def test_a_rebuilt_fmu_changes_the_code_digest(fmus, tmp_path):
     from simparc.digest import Digester
 

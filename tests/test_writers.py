@@ -329,3 +329,14 @@ def test_a_large_trace_is_announced_before_it_is_written(tmp_path: Path, monkeyp
     res = CliRunner().invoke(main, ["run", minimal, "-o", str(tmp_path / "b"), "--no-plots", "--window", "0:100ms"])
     assert res.exit_code == 0 and "trace.json" not in res.stderr
     assert (tmp_path / "b" / "trace.json").stat().st_size < 20_000
+
+
+def test_a_timeseries_without_signals_has_one_field_per_row_as_its_header(tmp_path):
+    """A plant with nothing to record (no state, no input, no output): the time alone."""
+    import csv
+
+    from simparc.output.files import write_timeseries_csv
+
+    write_timeseries_csv({"t": np.array([0, 100_000_000], dtype=np.int64)}, tmp_path / "ts.csv")
+    rows = list(csv.reader((tmp_path / "ts.csv").open()))
+    assert rows == [["t"], ["0.000000000"], ["0.100000000"]]

@@ -176,6 +176,7 @@ def _plan(
             for el in desc.elements(v, sizes)
         ]
     else:
+        driven: dict[str, str] = {}  # FMU input element -> the plant input that drives it
         for name, ref, where in _mapping(inputs, "inputs"):
             els = _elements(desc, ref, sizes, where)
             var = els[0].var
@@ -185,6 +186,10 @@ def _plan(
                 raise ValueError(where, f"{ref!r} is a {var.type} input; simparc drives real (Float64) inputs only")
             if len(els) > 1 and isinstance(inputs, Mapping):
                 raise ValueError(where, f"{ref!r} is an array of {len(els)}: map its elements ({els[0].name}, ...) one by one")
+            for el in els:
+                first = driven.setdefault(el.name, name)
+                if first != name:
+                    raise ValueError(where, f"{el.name!r} is driven by the input {first!r} already: one FMU input takes one plant input")
             plan.inputs.extend((name if len(els) == 1 else el.name, el) for el in els)
 
     # outputs: every real output by default
@@ -548,7 +553,9 @@ class CoSimulationPlant(FMUPlant):
 
     def step(self, t0: float, t1: float, s: list[float], inputs: Callable[[float], Sequence[float]]) -> list[float]:
         """The state at ``t1`` after stepping the FMU from ``t0`` with ``inputs(t)`` (the inputs
-        at time ``t``, held over each communication step)."""
+        at time ``t``): held over the interval when they do not vary, else over communication
+        steps no longer than ``max_step``, each holding the inputs at its midpoint (second order
+        in the step for a lagged input, where holding its start value is first order)."""
         if self.failed or t1 <= t0:
             return s
         u0 = list(inputs(t0))
@@ -557,7 +564,7 @@ class CoSimulationPlant(FMUPlant):
         t = t0
         for k in range(n):
             tk = t1 if k == n - 1 else t0 + (t1 - t0) * (k + 1) / n
-            u = u0 if k == 0 else list(inputs(t))
+            u = list(inputs(t + (tk - t) / 2)) if varying else u0
             try:
                 if u != self._u:
                     self._set_inputs(u)

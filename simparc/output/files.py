@@ -107,8 +107,7 @@ def write_timeseries_csv(ts: dict[str, np.ndarray], path: Path) -> None:
             parts: list[bytes | np.ndarray] = [ns_field(ts["t"][s])]
             for n in names:
                 parts += [b",", float_field(ts[n][s])]
-            # with no signals, each row is the time and one empty field (as the header has none)
-            write_records(f, [*parts, b"\n" if names else b",\n"])
+            write_records(f, [*parts, b"\n"])  # with no signals, each row is its time, as the header is t
 
 
 def csv_header(names: Iterable[str]) -> bytes:
