@@ -147,6 +147,51 @@ def test_a_missing_peer_is_a_one_line_error_exit_3_and_no_output(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+BLOWS_UP = """
+class Blows:
+    STATE = ("x",)
+    INPUTS = ()
+
+    @classmethod
+    def from_config(cls, params, initial, quantity):
+        return cls()
+
+    def initial_state(self):
+        return [1.0]
+
+    def derivatives(self, t, s, u):
+        if t > 1.234:
+            raise ValueError("the model gave up")
+        return [-s[0]]
+"""
+
+
+def test_a_remote_plant_that_fails_mid_run_writes_what_a_local_run_writes(tmp_path):
+    """No sensor: the simulator needs nothing from its plant node, which hears its ops in
+    batches; the plant's failure comes back with the rows before it. The same timeseries and
+    incomplete summary as the local run (the plant's error, at its instant, exit 2), and the
+    node, told bye, serves the next run at once."""
+    (tmp_path / "blows.py").write_text(BLOWS_UP)
+    f = tmp_path / "loop.yaml"
+    f.write_text("duration: 60 s\ncpus: [{name: c, scheduler: fixed_priority}]\nplant: {model: ./blows.py:Blows, record: 10 ms}\n")
+    local = cli("run", str(f), "-o", str(tmp_path / "local"), "--no-plots")
+    assert local.returncode == 2 and "the model gave up" in local.stderr, local.stderr
+    p = port()
+    plant = simparc_node("plant", str(f), "--listen", ep(p), "--run-id", "blows")
+    try:
+        remote = cosim_run(tmp_path / "remote", str(f), "blows", [p])
+        again = cosim_run(tmp_path / "again", str(f), "blows", [p], "--timeout", "5")
+    finally:
+        stop(plant)
+    assert remote.returncode == 2 and remote.stderr.strip().splitlines() == [remote.stderr.strip()], remote.stderr
+    assert remote.stderr.startswith("error: plant node: plant at t = 1.24 s: ") and "the model gave up" in remote.stderr
+    assert (tmp_path / "remote" / "timeseries.csv").read_bytes() == (tmp_path / "local" / "timeseries.csv").read_bytes()
+    s, ref = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("remote", "local"))
+    assert s["complete"] is False and s["incomplete"]["at"] == ref["incomplete"]["at"] == 1.24
+    assert s["incomplete"]["kind"] == ref["incomplete"]["kind"] == "plant"
+    assert again.returncode == 2 and "another simulator" not in again.stderr, again.stderr
+
+
 @pytest.mark.parametrize("how", ["killed", "stopped"])
 def test_a_peer_lost_mid_run_stops_it_with_an_incomplete_summary(tmp_path, how):
     p = port()

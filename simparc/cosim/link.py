@@ -93,6 +93,8 @@ class Link:
         self.master = master
         self.seq = 0
         self.exchanges = 0
+        #: the peer answered the last request (maybe with an error): it is there to hear a bye
+        self.replied = False
 
     def request(self, doc: dict[str, Any], waiting: str = "stopped answering") -> dict[str, Any]:
         """Send ``doc`` (its ``seq`` is set here) and return the peer's reply, checked."""
@@ -105,6 +107,7 @@ class Link:
         except (TypeError, ValueError) as exc:
             raise PeerError(f"cannot send to {self.who}: {exc}") from None
         deadline = time.monotonic() + self.timeout
+        self.replied = False
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -127,6 +130,7 @@ class Link:
                 if why.lower().startswith("timeout"):
                     continue  # zenoh's own timeout: the deadline decides
                 raise PeerError(f"{self.who} failed: {why}")
+            self.replied = True
             out = decode(rep.ok.payload.to_bytes(), self.who)
             if "error" in out:
                 why = shorten(str(out["error"]))
@@ -188,8 +192,9 @@ class Node:
                 idle = now - self.heard
                 if self.running and master is not None and self.master not in (None, master) and idle < ACTIVE_S:
                     raise PeerError(
-                        f"another simulator is running on this node (run id {doc.get('run')!r}, its last request {idle:.1f} s ago): "
-                        "give each simulator its own --run-id"
+                        f"another simulator is running on this node (run id {doc.get('run')!r}, its last request {idle:.1f} s ago, "
+                        f"no bye yet): give each simulator its own --run-id; if that simulator is gone, the node takes a new "
+                        f"run {ACTIVE_S:g} s after its last request"
                     )
                 body = self.start(doc)
                 self.master = master

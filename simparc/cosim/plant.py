@@ -3,9 +3,12 @@ plant node's (``simparc cosim plant FILE``).
 
 The kernel calls its plant host (``sample``, ``apply``, the recording, the final ``advance``)
 exactly as it calls the in-process ``PlantRT``; ``RemotePlant`` queues those calls as ops and
-ships them in one step request whenever the kernel needs an answer (a sensor sample) or the run
-ends. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
-integration at the same instants and the results are bit-identical to a monolithic run.
+ships them in one step request whenever the kernel needs an answer (a sensor sample), when
+``MAX_OPS`` are queued, or the run ends. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
+integration at the same instants and the results are bit-identical to a monolithic run. When
+the node's plant fails (a non-finite state, an FMU's error) it answers with the results of the
+ops before the failure and the failure itself: the simulator keeps those rows and stops the run
+with the plant's own error (``NodePlantError``: its time, its kind), as a local run would.
 """
 
 from __future__ import annotations
@@ -20,12 +23,27 @@ from typing import Any
 from simpy.events import Timeout
 
 from ..config import Architecture, build_plant, model_loader
-from ..errors import PeerError
+from ..errors import PeerError, RunError
 from ..kernel.plantrt import PlantRT, build_plant_rt
 from ..plant_contracts import PlantModel
 from .link import Link
 
-__all__ = ["PlantNode", "RemotePlant", "plant_digest"]
+__all__ = ["MAX_OPS", "NodePlantError", "PlantNode", "RemotePlant", "plant_digest"]
+
+
+class NodePlantError(RunError):
+    """The plant node's plant failed at ``t_ns``: its own one-line error, and its ``kind``
+    (``plant``, ``fmu``) as a local run would report it."""
+
+    def __init__(self, t_ns: int, message: str, kind: str = "plant"):
+        self.kind = kind
+        super().__init__(t_ns, message)
+
+    def __reduce__(self) -> tuple:
+        return (type(self), (self.t_ns, self.message, self.kind))
+
+    def describe(self) -> str:
+        return f"plant node: {self.message}"
 
 
 def _file_identity(path: str) -> str:
@@ -51,6 +69,11 @@ def plant_digest(model: Architecture) -> str:
             plant["fmu"] = _file_identity(plant["fmu"])
     doc = {"plant": plant, "devices": [d.model_dump(mode="json") for d in model.devices]}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+#: ops sent in one request at most: a run with no sensor to sample still hears from its plant
+#: node as it goes (a failure or a lost node is found near when it happens, not at the end)
+MAX_OPS = 256
 
 
 class RemotePlant:
@@ -95,6 +118,8 @@ class RemotePlant:
 
     def apply(self, device: str, t_ns: int, value: Any) -> None:
         self._ops.append(["apply", t_ns, device, value])
+        if len(self._ops) >= MAX_OPS:
+            self._flush()
 
     def start_recording(self) -> None:
         Timeout(self.env, 0).callbacks.append(self._record)
@@ -106,6 +131,8 @@ class RemotePlant:
             probed.update(probe())
         self._ops.append(["row", now])
         self._probed.append(probed)
+        if len(self._ops) >= MAX_OPS:
+            self._flush()
         nxt = now + self.spec.record
         if nxt <= self.end:
             Timeout(self.env, self.spec.record).callbacks.append(self._record)
@@ -119,8 +146,9 @@ class RemotePlant:
         self.close()
 
     def close(self) -> None:
-        """Say bye (best effort: the run is over either way)."""
-        if self.closed or self.broken:
+        """Say bye (best effort: the run is over either way), also after the node answered a
+        request with an error (its plant failed): it is there, and then free for the next run."""
+        if self.closed or (self.broken and not self.link.replied):
             return
         self.closed = True
         try:
@@ -147,7 +175,14 @@ class RemotePlant:
             raise self._broke("the plant node's reply has no integer 't'")
         if t < self.t:
             raise self._broke(f"the plant node's time went backwards: t = {t} ns after {self.t} ns")
-        if t != want:
+        failed = rep.get("failed")
+        if failed is not None:  # its plant failed at ops[done]: the results of the ops before it
+            done = rep.get("done")
+            ok = isinstance(failed, dict) and _integer(failed.get("at")) and isinstance(failed.get("reason"), str)
+            if not ok or not _integer(done) or not 0 <= done < len(ops) or failed.get("kind") not in ("plant", "fmu"):
+                raise self._broke(f"the plant node's failure report is malformed: {json.dumps(failed, default=str)[:120]}")
+            ops = ops[:done]
+        elif t != want:
             raise self._broke(f"the plant node answered for t = {t} ns instead of {want} ns")
         self.t = t
         results = rep.get("results")
@@ -185,6 +220,9 @@ class RemotePlant:
                     listener(res)
             else:
                 samples.append(res)
+        if failed is not None:
+            self.broken = True
+            raise NodePlantError(failed["at"], failed["reason"], failed["kind"])
         return samples
 
 
@@ -224,31 +262,46 @@ class PlantNode:
         if not isinstance(ops, list) or not ops:
             raise PeerError("step without ops")
         results: list[Any] = []
-        for op in ops:
-            kind, t = op[0], op[1]
-            if not isinstance(t, int):
-                raise PeerError(f"op {kind!r}: time must be an integer count of ns")
-            if t < self.t:
-                raise PeerError(f"op {kind!r} at t = {t} ns after t = {self.t} ns: time went backwards")
-            self.t = t
-            if kind == "sample":
-                if op[2] not in p.sensors:
-                    raise PeerError(f"no sensor device {op[2]!r} on this plant")
-                results.append(list(p.sample(op[2], t)))
-            elif kind == "apply":
-                if op[2] not in p.actuators:
-                    raise PeerError(f"no actuator device {op[2]!r} on this plant")
-                p.apply(op[2], t, op[3])
-            elif kind == "row":
-                results.append(p.row(t))
-            elif kind == "advance":
-                p.advance(t)
-            else:
-                raise PeerError(f"unknown plant op {kind!r}")
+        done = 0  # the ops replayed: where a failure stopped
+        try:
+            for op in ops:
+                self._replay(p, op, results)
+                done += 1
+        except RunError as exc:  # the plant failed: the results of the ops before it, and the failure
+            failed = {"reason": str(exc), "at": exc.t_ns, "kind": "fmu" if exc.kind == "fmu" else "plant"}
+            return {**self._status(p, self.t, results), "done": done, "failed": failed}
+        return self._status(p, p.t, results)
+
+    @staticmethod
+    def _status(p: PlantRT, t: int, results: list[Any]) -> dict[str, Any]:
+        """A step's reply: the time reached, the results, the plant's run-wide figures."""
         return {
-            "t": p.t,
+            "t": t,
             "results": results,
             "collided_at": p.collided_at,
             "min_clearance": p.min_clearance if math.isfinite(p.min_clearance) else None,
             "steps": p.integration_steps,
         }
+
+    def _replay(self, p: PlantRT, op: list[Any], results: list[Any]) -> None:
+        """One op on the node's plant; a sample's or a row's result appended to ``results``."""
+        kind, t = op[0], op[1]
+        if not isinstance(t, int):
+            raise PeerError(f"op {kind!r}: time must be an integer count of ns")
+        if t < self.t:
+            raise PeerError(f"op {kind!r} at t = {t} ns after t = {self.t} ns: time went backwards")
+        self.t = t
+        if kind == "sample":
+            if op[2] not in p.sensors:
+                raise PeerError(f"no sensor device {op[2]!r} on this plant")
+            results.append(list(p.sample(op[2], t)))
+        elif kind == "apply":
+            if op[2] not in p.actuators:
+                raise PeerError(f"no actuator device {op[2]!r} on this plant")
+            p.apply(op[2], t, op[3])
+        elif kind == "row":
+            results.append(p.row(t))
+        elif kind == "advance":
+            p.advance(t)
+        else:
+            raise PeerError(f"unknown plant op {kind!r}")

@@ -49,8 +49,8 @@ class RemoteCode:
             raise
 
     def close(self) -> None:
-        """Say bye (best effort)."""
-        if not self.closed and not self.broken:
+        """Say bye (best effort), also after the node answered with an error (it is there)."""
+        if not self.closed and (not self.broken or self.link.replied):
             self.closed = True
             try:
                 self.link.request({"op": "bye"})

@@ -328,10 +328,16 @@ class Simulator:
                     if progress is not None:
                         progress(at / stop)
                     self.kernel.compact()
+                if self.plant is not None:  # the last stretch to the end: a failure there is the run's too
+                    self.plant.advance(self.end)
             except (PeerError, RunError) as exc:
-                # what was simulated up to the failure is kept, and marked incomplete
-                self.incomplete = (str(exc), env.now, exc.kind if isinstance(exc, RunError) else "peer")
-                self.end = env.now
+                # what was simulated up to the failure is kept, and marked incomplete: at the
+                # fault's own instant (a remote plant's may precede the kernel's, which ran on
+                # without needing the plant), the kernel's tables up to where it stopped
+                now = min(env.now, self.end)
+                at = min(exc.t_ns, now) if isinstance(exc, RunError) else now
+                self.incomplete = (str(exc), at, exc.kind if isinstance(exc, RunError) else "peer")
+                self.end = now
             unfinished: list[Job] = []
             for c in self.cpus:
                 unfinished.extend(c.close(self.end))
