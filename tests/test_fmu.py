@@ -445,6 +445,51 @@ def test_a_missing_or_corrupt_fmu_is_a_located_error(fmus, tmp_path):
     assert "broken.fmu: invalid modelDescription.xml" in config_error(_plant(broken, "record: 1 s\n"))
 
 
+@pytest.mark.parametrize("keep", [1000, 0.7])
+def test_a_truncated_binary_is_a_located_error_not_a_crash(fmus, tmp_path, keep):
+    """Loading a cut shared library kills the process (SIGBUS) before any error handling: its
+    ELF headers are checked against its size first. Run in a child process, so that a crash
+    would show as a signal."""
+    here = build_fmu.platform_folder("3.0")
+
+    def cut(name: str, data: bytes) -> bytes:
+        return data[: keep if isinstance(keep, int) else int(len(data) * keep)] if name.startswith(f"binaries/{here}/") else data
+
+    short = _zip_copy(fmus["Dahlquist3"], tmp_path / "short.fmu", edit=cut)
+    arch = tmp_path / "arch.yaml"
+    arch.write_text(textwrap.dedent(_plant(short, "record: 1 s\n")))
+    proc = cli("validate", str(arch))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "plant.fmu: short.fmu: loading the binary" in proc.stderr and "is truncated (" in proc.stderr
+
+
+def test_extraction_folders_left_by_a_killed_process_are_removed(fmus):
+    """A process killed while it had an FMU open leaves its extraction folder (no atexit): the
+    next extraction removes those of processes that are gone, and only those."""
+    import os
+    import subprocess
+    import tempfile
+
+    from simparc.fmu.instance import extracted
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=True)
+    stale = Path(tempfile.mkdtemp(prefix=f"simparc-fmu-{gone.stdout.strip()}-"))
+    (stale / "binaries").mkdir()
+    alive = Path(tempfile.mkdtemp(prefix=f"simparc-fmu-{os.getppid()}-"))
+    from simparc.fmu import instance
+
+    saved = dict(instance._EXTRACTED)
+    try:
+        instance._EXTRACTED.clear()  # this process's first extraction: it looks for stale ones
+        folder = Path(extracted(fmus["Dahlquist3"]))
+        assert folder.name.startswith(f"simparc-fmu-{os.getpid()}-") and folder.is_dir()
+        assert not stale.exists() and alive.exists()
+    finally:
+        instance._EXTRACTED.update(saved)  # removed at exit, with the new one
+        shutil.rmtree(alive, ignore_errors=True)
+        shutil.rmtree(stale, ignore_errors=True)
+
+
 def test_a_missing_platform_binary_lists_the_platforms_the_fmu_has(fmus, tmp_path):
     here = build_fmu.platform_folder("3.0")
     other = _zip_copy(fmus["Dahlquist3"], tmp_path / "win.fmu", rename=lambda n: n.replace(f"binaries/{here}/", "binaries/x86_64-windows/"))

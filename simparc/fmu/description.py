@@ -91,13 +91,17 @@ class Description:
         """FMPy's ``CoSimulation`` or ``ModelExchange`` of ``interface``."""
         return self.md.coSimulation if interface == "co-simulation" else self.md.modelExchange
 
-    def check_binary(self, interface: str) -> None:
-        """The FMU must have a binary of ``interface``'s model for this platform (else a located
-        error listing the platforms it has)."""
+    def binary_path(self, interface: str) -> str:
+        """The path in the archive of ``interface``'s binary for this platform."""
         fmpy = fmpy_module()
         ident = self.interface_type(interface).modelIdentifier
         folder = fmpy.platform_tuple if self.version == 3 else fmpy.platform
-        want = f"binaries/{folder}/{ident}{fmpy.sharedLibraryExtension}"
+        return f"binaries/{folder}/{ident}{fmpy.sharedLibraryExtension}"
+
+    def check_binary(self, interface: str) -> None:
+        """The FMU must have a binary of ``interface``'s model for this platform (else a located
+        error listing the platforms it has)."""
+        want = self.binary_path(interface)
         if want in self.members:
             return
         have = sorted({m.split("/")[1] for m in self.members if m.startswith("binaries/") and m.count("/") >= 2 and not m.endswith("/")})

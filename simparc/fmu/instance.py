@@ -3,7 +3,9 @@ co-simulation, and every failure as an ``FMIFailure`` naming the FMI function, t
 returned and the FMU's last log message.
 
 The FMU is extracted once per process and file version into a temporary folder removed at
-exit. The instance logs into a small buffer (library code never prints); it is terminated and
+exit (``simparc-fmu-PID-*``: one left by a killed process is removed by the next extraction).
+A truncated ELF binary is refused before it is loaded (loading one ends the process with
+SIGBUS, beyond any error handling). The instance logs into a small buffer (library code never prints); it is terminated and
 freed by ``close`` or, at the latest, when it is garbage-collected.
 """
 
@@ -11,7 +13,10 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import os
+import re
 import shutil
+import struct
 import tempfile
 import weakref
 from collections import deque
@@ -19,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..output.folder import process_alive
 from .description import Description
 
 __all__ = ["STATUS", "FMIFailure", "Instance", "extracted"]
@@ -38,6 +44,18 @@ def _remove_extracted() -> None:
 atexit.register(_remove_extracted)
 
 
+def _remove_stale() -> None:
+    """Remove the extraction folders of simparc processes that died (killed: no ``atexit``)."""
+    for p in Path(tempfile.gettempdir()).glob("simparc-fmu-*-*"):
+        m = re.fullmatch(r"simparc-fmu-(\d+)-[^-/]*", p.name)
+        try:
+            mine = p.is_dir() and not p.is_symlink() and p.stat().st_uid == os.getuid()
+        except OSError:
+            continue
+        if m and mine and int(m.group(1)) != os.getpid() and not process_alive(int(m.group(1))):
+            shutil.rmtree(p, ignore_errors=True)
+
+
 def extracted(path: Path) -> str:
     """The folder ``path`` is extracted to (once per process and file version)."""
     from fmpy import extract
@@ -46,7 +64,9 @@ def extracted(path: Path) -> str:
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     folder = _EXTRACTED.get(key)
     if folder is None or not Path(folder).is_dir():
-        folder = tempfile.mkdtemp(prefix="simparc-fmu-")
+        if not _EXTRACTED:
+            _remove_stale()
+        folder = tempfile.mkdtemp(prefix=f"simparc-fmu-{os.getpid()}-")
         try:
             extract(str(path), folder)
         except BaseException:
@@ -54,6 +74,38 @@ def extracted(path: Path) -> str:
             raise
         _EXTRACTED[key] = folder
     return folder
+
+
+def elf_shortfall(path: str | Path) -> tuple[int, int] | None:
+    """``(size, needed)`` when ``path`` is an ELF file shorter than its own headers say (its
+    program segments, its section table): a truncated copy. ``None`` when it is whole, or not
+    ELF (other formats are left to the loader)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(64)
+            size = os.fstat(f.fileno()).st_size
+            if head[:4] != b"\x7fELF" or len(head) < 52:
+                return None
+            wide, order = head[4] == 2, "<" if head[5] == 1 else ">"
+            if wide:
+                phoff, shoff = struct.unpack_from(order + "QQ", head, 32)
+                phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 54)
+            else:
+                phoff, shoff = struct.unpack_from(order + "II", head, 28)
+                phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 42)
+            needed = max(phoff + phnum * phentsize, shoff + shnum * shentsize if shoff else 0)
+            if needed <= size:
+                f.seek(phoff)
+                table = f.read(phnum * phentsize)
+                for i in range(phnum if len(table) == phnum * phentsize else 0):
+                    if wide:
+                        offset, filesz = struct.unpack_from(order + "Q16xQ", table, i * phentsize + 8)
+                    else:
+                        offset, filesz = struct.unpack_from(order + "I8xI", table, i * phentsize + 4)
+                    needed = max(needed, offset + filesz)
+    except (OSError, struct.error):
+        return None
+    return (size, needed) if needed > size else None
 
 
 class FMIFailure(Exception):
@@ -117,6 +169,14 @@ class Instance:
             "instanceName": name,
         }
         self.state: dict[str, Any] = {}
+        binary = Path(folder) / desc.binary_path(interface)
+        short = elf_shortfall(binary)
+        if short is not None:
+            raise FMIFailure(
+                "loading the binary",
+                "an error",
+                f"{desc.binary_path(interface)} is truncated ({short[0]:,} bytes; its headers need {short[1]:,})",
+            )
         try:
             if self.v3:
                 self.fmu = (fmi3.FMU3Slave if self.cs else fmi3.FMU3Model)(**args)

@@ -34,7 +34,7 @@ from typing import Any
 
 from ..errors import SimparcError
 
-__all__ = ["MARKER", "OutputFolderError", "atomic_folder", "check_target", "ensure_folder", "write_marker"]
+__all__ = ["MARKER", "OutputFolderError", "atomic_folder", "check_target", "ensure_folder", "process_alive", "write_marker"]
 
 #: the file that marks a folder as made by simparc
 MARKER = ".simparc-run"
@@ -71,7 +71,8 @@ def _files_under(folder: Path) -> list[str]:
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir() and p.name != MARKER)
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (another user's counts as alive)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -89,12 +90,12 @@ def remove_stale(parent: Path) -> list[Path]:
     for p in Path(parent).glob(".*.tmp-*-*"):
         m = re.fullmatch(r"\..+\.tmp-(\d+)-[^-]*", p.name)
         ours = m is not None and p.is_dir() and not p.is_symlink() and (is_simparc_folder(p) or not any(p.iterdir()))
-        if ours and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+        if ours and int(m.group(1)) != os.getpid() and not process_alive(int(m.group(1))):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     for p in Path(parent).glob(".*.old-*"):
         m = re.fullmatch(r"\..+\.old-(\d+)", p.name)
-        if m and p.is_dir() and not p.is_symlink() and not _alive(int(m.group(1))) and is_simparc_folder(p):
+        if m and p.is_dir() and not p.is_symlink() and not process_alive(int(m.group(1))) and is_simparc_folder(p):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed
