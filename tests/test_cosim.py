@@ -337,6 +337,18 @@ def test_bad_cosim_options_are_user_errors():
     assert r.returncode == 2 and "nothing to co-simulate" in r.stderr
     r = cli("cosim", "task", INTEGRATOR, "nosuch")
     assert r.returncode == 2 and "no task 'nosuch'" in r.stderr
+    # an endpoint that cannot be right is an input error at once, not a peer missing 10 s later
+    for args, said in (
+        (
+            ("run", INTEGRATOR, "--cosim", "zenoh", "--connect", "tcp/127.0.0.1:99999"),
+            "--connect 'tcp/127.0.0.1:99999': the port must be in 1-65535",
+        ),
+        (("run", INTEGRATOR, "--cosim", "zenoh", "--connect", "localhost"), "a zenoh endpoint is PROTOCOL/ADDRESS"),
+        (("cosim", "plant", INTEGRATOR, "--listen", "tcp/127.0.0.1:70000"), "--listen 'tcp/127.0.0.1:70000': the port must be in 0-65535"),
+    ):
+        r = cli(*args)
+        assert r.returncode == 2 and r.stderr.startswith(f"error: {said}" if said.startswith("--") else "error: ") and said in r.stderr
+        assert r.stderr.count("\n") == 1, r.stderr
 
 
 # ---------------------------------------------------------------------------- the node's protocol

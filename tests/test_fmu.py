@@ -331,6 +331,16 @@ def test_parameters_and_start_values_from_yaml_and_set(fmus):
     np.testing.assert_allclose(r.timeseries["x"][:11], 2 * 0.8 ** np.arange(11), rtol=1e-12)
 
 
+def test_sensors_and_actuators_on_what_the_fmu_cannot_give_say_why(fmus):
+    """A sensor on the independent variable (FMI 3.0's ``time``) and an actuator on a plant
+    with no inputs (Dahlquist): each a located error that says what there is."""
+    sensor = "sensors:\n  clock: {kind: variable, variable: time}\nrecord: 100 ms\n"
+    msg = config_error(_plant(fmus["Dahlquist3"], sensor, "devices: [{name: clock, kind: sensor, sensor: clock, period: 10 ms}]\n"))
+    assert "'time' is the FMU's independent variable (its time)" in msg and msg.startswith("arch.yaml:"), msg
+    msg = config_error(_plant(fmus["Dahlquist3"], "record: 100 ms\n", "devices: [{name: m, kind: actuator, inputs: [u]}]\n"))
+    assert "the plant has no input 'u'; it has no inputs" in msg, msg
+
+
 def test_units_are_converted_and_checked_against_the_model_description(fmus):
     # BouncingBall declares h in m (UnitDefinitions): 50 cm is 0.5 m
     r = simparc.simulate(simparc.loads(_plant(fmus["BouncingBall3"], "initial: {h: 50 cm}\nrecord: 10 ms\n"), "b.yaml"))

@@ -229,7 +229,11 @@ def check_plant(m: Architecture, data: Any, lines: Lines, loader: CodeLoader | N
                 bad(("devices", i, "inputs"), "there is no plant to drive (add a 'plant' section)")
                 break
             if inp not in plant_inputs:
-                bad(("devices", i, "inputs", j), f"the plant has no input {inp!r}; its inputs are {', '.join(plant_inputs)}")
+                bad(
+                    ("devices", i, "inputs", j),
+                    f"the plant has no input {inp!r}; "
+                    + (f"its inputs are {', '.join(plant_inputs)}" if plant_inputs else "it has no inputs"),
+                )
     if m.plant is not None:
         _check_columns(m, cls, outputs, bad)
         _check_signal_metrics(m, [*cls.STATE, *cls.INPUTS, *outputs], bad)

@@ -72,11 +72,15 @@ def _node(
 ) -> None:
     """Load FILE, build its node (``make(model)``), serve it on ``key(run_id)`` until stopped."""
     from .link import Node
-    from .protocol import check_run_id
+    from .protocol import check_endpoint, check_run_id
 
     m = load_model(file, overrides)
     try:
         check_run_id(run_id)
+        for e in endpoints[0]:
+            check_endpoint(e, "--listen")
+        for e in endpoints[1]:
+            check_endpoint(e, "--connect")
         node = make(m)
     except ValueError as exc:
         fail(exc)

@@ -20,6 +20,8 @@ __all__ = [
     "DEFAULT_WATCH_ENDPOINT",
     "PROTOCOL_VERSION",
     "CosimOptions",
+    "check_endpoint",
+    "check_run_id",
     "decode",
     "encode",
     "plant_key",
@@ -58,8 +60,28 @@ class CosimOptions:
 
     def __post_init__(self) -> None:
         check_run_id(self.run_id)
+        for flag, endpoints in (("--connect", self.connect), ("--listen", self.listen)):
+            for e in endpoints:
+                check_endpoint(e, flag)
         if not self.timeout > 0:
             raise ValueError(f"the co-simulation timeout must be positive, got {self.timeout!r} s")
+
+
+_ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/.+$")
+_HOST_PORT = re.compile(r"^(?:tcp|udp|tls|quic|ws)/(?:\[[^\]]*\]|[^:/\[\]]+):(\d+)$")
+
+
+def check_endpoint(endpoint: str, flag: str = "--connect") -> str:
+    """A zenoh endpoint ``PROTOCOL/ADDRESS`` (``tcp/127.0.0.1:7447``); a host and port one
+    needs a port in 1-65535 (0 too on ``--listen``: any free port). ``ValueError`` else."""
+    if not _ENDPOINT.match(endpoint):
+        raise ValueError(f"{flag} {endpoint!r}: a zenoh endpoint is PROTOCOL/ADDRESS, such as tcp/127.0.0.1:7447")
+    m = _HOST_PORT.match(endpoint)
+    if m is not None:
+        low = 0 if flag == "--listen" else 1
+        if not low <= int(m.group(1)) <= 65535:
+            raise ValueError(f"{flag} {endpoint!r}: the port must be in {low}-65535")
+    return endpoint
 
 
 def check_run_id(run_id: str) -> str:

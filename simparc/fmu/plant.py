@@ -183,7 +183,7 @@ def _plan(
             if var.causality != "input":
                 raise ValueError(where, f"{ref!r} is not an input of the FMU ({_causality(var)}); actuators drive its inputs")
             if var.type not in REAL_TYPES:
-                raise ValueError(where, f"{ref!r} is a {var.type} input; simparc drives real (Float64) inputs only")
+                raise ValueError(where, f"{ref!r} is an input of type {var.type}; simparc drives real (Float64) inputs only")
             if len(els) > 1 and isinstance(inputs, Mapping):
                 raise ValueError(where, f"{ref!r} is an array of {len(els)}: map its elements ({els[0].name}, ...) one by one")
             for el in els:
@@ -208,7 +208,7 @@ def _plan(
                 hint = " (it is recorded already, as a plant input)" if var.causality == "input" else ""
                 raise ValueError(where, f"{ref!r} cannot be an output ({_causality(var)}){hint}; outputs are output or local variables")
             if var.type not in REAL_TYPES:
-                raise ValueError(where, f"{ref!r} is a {var.type} variable; simparc records real (Float64) variables only")
+                raise ValueError(where, f"{ref!r} is of type {var.type}; simparc records real (Float64) variables only")
             if len(els) > 1 and isinstance(outputs, Mapping):
                 raise ValueError(where, f"{ref!r} is an array of {len(els)}: map its elements ({els[0].name}, ...) one by one")
             plan.outputs.extend((name if len(els) == 1 else el.name, el) for el in els)
@@ -417,7 +417,11 @@ class FMUPlant:
             els = _elements(self.desc, ref, self.plan.sizes, ("variable",))
         var = els[0].var
         if var.type not in REAL_TYPES:
-            raise ValueError(("variable",), f"{ref!r} is a {var.type} variable; sensors read real (Float64) variables")
+            raise ValueError(("variable",), f"{ref!r} is of type {var.type}; sensors read real (Float64) variables")
+        if var.causality == "independent":
+            raise ValueError(
+                ("variable",), f"{ref!r} is the FMU's independent variable (its time): a sensor reads a state, an output or an input"
+            )
         if var.causality not in _READABLE | {"input"}:
             raise ValueError(("variable",), f"{ref!r} is not a variable that changes during the run ({_causality(var)})")
         factor, offset = 1.0, 0.0

@@ -157,7 +157,7 @@ def _scalar(value: Any, var: Any, desc: Description) -> Any:
         return value
     if t in _INT_RANGE:
         return _integer(value, var)
-    raise ValueError(f"{var.name!r} is a {t} variable, which simparc does not set")
+    raise ValueError(f"{var.name!r} is of type {t}, which simparc does not set")
 
 
 def _flatten(value: Any) -> list[Any]:
