@@ -27,6 +27,8 @@ class _Linear:
     STATE: tuple[str, ...] = ()
     INPUTS = ("u",)
     PARAMS: dict[str, tuple[str | None, float]] = {}
+    #: the quantity kind of a state's initial value, when it has one (``60 deg``); else a number
+    STATE_KINDS: dict[str, str] = {}
     #: parameters that must be > 0 (a physical inertia, a time constant) or >= 0 (a friction)
     POSITIVE: frozenset[str] = frozenset()
     NON_NEGATIVE: frozenset[str] = frozenset()
@@ -52,7 +54,8 @@ class _Linear:
         for k, v in initial.items():
             if k not in cls.STATE:
                 raise ValueError(("initial", k), f"unknown state {k!r}; known: {', '.join(cls.STATE)}")
-            init[k] = _q(_plain, v, "number", ("initial", k))
+            dim = cls.STATE_KINDS.get(k)
+            init[k] = _q(quantity, v, dim, ("initial", k)) if dim else _q(_plain, v, "number", ("initial", k))
         return cls(p, init)
 
     def initial_state(self) -> list[float]:
@@ -127,6 +130,7 @@ class DCServo(_Linear):
     """J ω̇ = −b ω + K u, θ̇ = ω."""
 
     STATE = ("theta", "omega")
+    STATE_KINDS = {"theta": "angle"}  # 60 deg, or a number of radians
     PARAMS = {"inertia": (None, 0.01), "friction": (None, 0.1), "torque_constant": (None, 0.05)}
     POSITIVE = frozenset({"inertia"})
     NON_NEGATIVE = frozenset({"friction"})

@@ -298,3 +298,24 @@ def test_a_number_written_as_a_string_is_a_number():
 
     model, _ = build_plant(m.plant)
     assert model.p["inertia"] == 0.001
+
+
+def test_the_servo_angle_takes_an_angle_unit_as_its_fmu_twin_does():
+    """``initial: {theta: 60 deg}`` is pi/3 rad (a plain number is radians); a unit of another
+    kind is a located error. The other states stay plain numbers."""
+    import math
+
+    from simparc.config import build_plant
+
+    text = (
+        "duration: 1 s\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: m, kind: actuator, inputs: [u]}]\n"
+        "tasks: [{name: t, cpu: c, period: 10 ms, wcet: 1 ms, writes: [m]}]\n"
+        "plant: {model: 'plant.reference:DCServo', initial: {theta: THETA, omega: 2}}\n"
+    )
+    model, _ = build_plant(simparc.loads(text.replace("THETA", "60 deg"), "servo.yaml").plant)
+    assert model.initial_state() == [math.radians(60), 2.0]
+    model, _ = build_plant(simparc.loads(text.replace("THETA", "0.5"), "servo.yaml").plant)
+    assert model.initial_state() == [0.5, 2.0]
+    with pytest.raises(ConfigError, match=r"servo.yaml:5: plant.initial.theta: unit 's' is not an angle unit"):
+        simparc.loads(text.replace("THETA", "3 s"), "servo.yaml")
