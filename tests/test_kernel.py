@@ -265,6 +265,33 @@ def test_a_job_that_ends_at_its_deadline_meets_it_under_abort(scheduler, duratio
     assert late.summary["tasks"]["a"]["aborted"] == n and late.summary["tasks"]["a"]["completed"] == 0
 
 
+@pytest.mark.parametrize("scheduler", ["fixed_priority", "fixed_priority_np", "edf", "round_robin, quantum: 1 ms", "global_edf, cores: 2"])
+@pytest.mark.parametrize("policy", ["continue", "abort"])
+@pytest.mark.parametrize("trigger", ["period: 10 ms", "trigger: tick"])
+def test_a_let_job_that_ends_at_its_deadline_writes_at_it(scheduler, policy, trigger):
+    """Its completion and its LET write fall on one instant, in either order (a triggered job's
+    CPU may have been armed for that instant before the job was released): it writes once, at
+    its deadline; it used to write nothing. Nothing else runs while it does."""
+    r = simulate(
+        f"""
+        duration: 29 ms
+        cpus: [{{name: c, scheduler: {scheduler}}}]
+        tasks:
+          - {{name: tick, cpu: c, period: 10 ms, offset: 5 ms, wcet: 1 ms, deadline: 10 ms}}
+          - {{name: a, cpu: c, {trigger}, wcet: 4 ms, deadline: 4 ms, io: let, miss_policy: {policy}}}
+          - {{name: f, cpu: c, trigger: a, wcet: 1 ms, deadline: 10 ms}}
+          - {{name: b, cpu: c, period: 10 ms, offset: 4500 us, wcet: 100 us, deadline: 1 ms}}
+        messages:
+          - {{name: m, from: a, to: b}}
+        """
+    )
+    # a periodic job runs 0-4 ms; a triggered one after tick's, 6-10 ms (its third is cut by the end)
+    sent = [4 * MS, 14 * MS, 24 * MS] if trigger.startswith("period") else [10 * MS, 20 * MS]
+    assert r.messages["sent"].tolist() == sent
+    s = r.summary["tasks"]
+    assert s["a"]["deadline_misses"] == 0 and s["a"]["aborted"] == 0 and s["f"]["jobs"] == len(sent)
+
+
 def test_unfinished_at_the_end_is_not_a_miss():
     r = simulate("duration: 15 ms\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, wcet: 8 ms}\n")
     s = r.summary["tasks"]["t"]

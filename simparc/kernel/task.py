@@ -442,8 +442,11 @@ class TaskRT:
 
     def _let_write(self, ev: Timeout) -> None:
         job = ev.value
-        if job.done and not job.aborted:
-            self.write(job, self.env.now)
+        now = self.env.now
+        # done, or its work ends at this very instant (its completion may come later in it):
+        # it meets its deadline, so it writes now (``done`` never writes at or before it)
+        if not job.aborted and (job.done or self.cpu.completes_at(job, now)):
+            self.write(job, now)
             self.kernel.flush()
 
     def _deadline(self, ev: Timeout) -> None:
