@@ -367,7 +367,7 @@ def analyze(file: str, as_json: bool, seed: int | None, no_sim: bool, max_memory
         try:
             # task code's prints go to stderr, so that --json is the document alone
             with contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext():
-                result = simparc.simulate(m)
+                result = simparc.simulate(m, max_bytes=limit)
         except SimparcError as exc:
             fail(exc)
         _stopped_early(result, "the simulation beside the bounds stopped there: nothing is compared")

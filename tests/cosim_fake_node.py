@@ -4,7 +4,8 @@ ENDPOINT RUN_ID``. MODE: ``version`` (answers with another protocol version), ``
 backwards), ``silent`` (declares the key, never answers), ``fail0`` (an error reply to the first
 step, at t = 0), ``badrow`` (a row whose state is a string), ``nostate`` (a row without the
 state), ``badsteps`` (a step count that is not a number), ``badlatency`` (a sample latency that is
-a string)."""
+a string), ``err3`` (an error reply from the fourth step on). A MODE ending in ``-deaf`` never
+answers a ``bye``."""
 
 import json
 import sys
@@ -13,6 +14,8 @@ import threading
 import zenoh
 
 mode, endpoint, run_id = sys.argv[1:4]
+deaf = mode.endswith("-deaf")
+mode = mode.removesuffix("-deaf")
 conf = zenoh.Config()
 conf.insert_json5("mode", '"peer"')
 conf.insert_json5("scouting/multicast/enabled", "false")
@@ -32,13 +35,16 @@ def on_query(query):
     if mode == "version":
         query.reply(query.key_expr, json.dumps({"v": 99, "seq": seq}).encode())
         return
+    if req["op"] == "bye" and deaf:
+        return
     if req["op"] != "step":
         query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "node": "plant"}).encode())
         return
     steps[0] += 1
     t = req["ops"][-1][1]
-    if mode == "fail0":
-        query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "error": "the plant failed to start"}).encode())
+    if mode == "fail0" or (mode == "err3" and steps[0] > 3):
+        why = "the plant failed to start" if mode == "fail0" else "boom"
+        query.reply(query.key_expr, json.dumps({"v": 1, "seq": seq, "error": why}).encode())
         return
     x = "abc" if mode == "badrow" and steps[0] > 3 else 0.5
     row = {"t": 0, "u": 0.0} if mode == "nostate" and steps[0] > 3 else {"x": x, "u": 0.0}

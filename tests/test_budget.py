@@ -212,6 +212,9 @@ def test_rows_wider_than_estimated_stop_the_run_at_once(tmp_path):
     assert len(r.timeseries["t"]) == 10_001 and "ctl.vec[199]" in r.timeseries
     p = CliRunner().invoke(main, ["run", str(tmp_path / "loop.yaml"), "-o", str(tmp_path / "o"), "--max-memory", str((guess + wide) // 2)])
     assert p.exit_code == 2 and not (tmp_path / "o").exists() and "more than its memory limit" in p.output
+    # the simulation beside analyze's bounds as well
+    p = CliRunner().invoke(main, ["analyze", str(tmp_path / "loop.yaml"), "--max-memory", str((guess + wide) // 2)])
+    assert p.exit_code == 2 and "the timeseries rows have" in p.output and "more than its memory limit" in p.output
 
 
 LATE_CODE = """

@@ -167,8 +167,8 @@ class Blows:
 
 
 def test_a_remote_plant_that_fails_mid_run_writes_what_a_local_run_writes(tmp_path):
-    """No sensor: the simulator needs nothing from its plant node, which hears its ops in
-    batches; the plant's failure comes back with the rows before it. The same timeseries and
+    """No sensor: the simulator needs no answer from its plant node, which is sent each row as
+    it is recorded; the plant's failure comes back with the rows before it. The same timeseries and
     incomplete summary as the local run (the plant's error, at its instant, exit 2), and the
     node, told bye, serves the next run at once."""
     (tmp_path / "blows.py").write_text(BLOWS_UP)
@@ -188,6 +188,7 @@ def test_a_remote_plant_that_fails_mid_run_writes_what_a_local_run_writes(tmp_pa
     assert (tmp_path / "remote" / "timeseries.csv").read_bytes() == (tmp_path / "local" / "timeseries.csv").read_bytes()
     s, ref = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("remote", "local"))
     assert s["complete"] is False and s["incomplete"]["at"] == ref["incomplete"]["at"] == 1.24
+    assert 1.24 <= s["duration"] <= 1.24 + 0.01  # each row sent as recorded: a record interval past it at most
     assert s["incomplete"]["kind"] == ref["incomplete"]["kind"] == "plant"
     assert again.returncode == 2 and "another simulator" not in again.stderr, again.stderr
 
@@ -326,6 +327,22 @@ def test_a_peer_answering_garbage_is_a_clear_error(tmp_path, mode, message):
     assert r.returncode == 3, r.stderr
     assert message in r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(("mode", "message"), [("backwards-deaf", "time went backwards"), ("err3-deaf", "plant node: boom")])
+def test_the_bye_after_a_bad_answer_waits_for_no_timeout(tmp_path, mode, message):
+    """A node whose answer was garbled is not told bye; one that answered an error is, but
+    with a short wait: a node that never answers it costs no second --timeout."""
+    p = port()
+    fake = node(sys.executable, FAKE, mode, ep(p), f"fake-{mode}")
+    try:
+        t0 = time.monotonic()
+        r = cosim_run(tmp_path / "out", INTEGRATOR, f"fake-{mode}", [p], "--timeout", "8")
+        took = time.monotonic() - t0
+    finally:
+        stop(fake)
+    assert r.returncode == 3 and message in r.stderr, r.stderr
+    assert took < 7, took  # a bye waited out to the timeout would take 8 s more
 
 
 def test_bad_cosim_options_are_user_errors():

@@ -164,7 +164,8 @@ def test_timer_interrupts_of_one_priority_at_one_instant_run_in_declaration_orde
 
 def test_a_round_robin_quantum_within_the_context_switch_is_warned():
     """Each dispatch's switch uses the whole quantum: two jobs sharing the CPU never progress
-    (the run shows it), and validation says so; one task alone, or a longer quantum, is fine."""
+    (the run shows it), and validation says so, also for one task (an interrupt can make two of
+    its jobs share the CPU); a longer quantum is fine."""
     import simparc
     from simparc.config import warnings_for
 
@@ -181,7 +182,7 @@ def test_a_round_robin_quantum_within_the_context_switch_is_warned():
     assert w.startswith("cpu 'c': round_robin quantum (50 us) not longer than its context_switch (50 us)")
     assert not [w for w in warnings_for(simparc.loads(text.replace("Q", "51 us"))) if "quantum" in w]
     alone = text.replace("Q", "10 us").split("          - {name: b")[0]
-    assert not [w for w in warnings_for(simparc.loads(alone)) if "quantum" in w]
+    assert [w for w in warnings_for(simparc.loads(alone)) if "quantum" in w]
 
 
 def test_ties_follow_declaration_order():

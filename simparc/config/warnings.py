@@ -31,12 +31,11 @@ def warnings_for(m: Architecture) -> list[str]:
             out.append(f"cpu {cpu.name!r}: periodic utilisation {float(u):.3f} > {cores} (overloaded)")
     for cpu in m.cpus:
         quantum = getattr(cpu, "quantum", None)
-        shared = sum(1 for t in m.tasks if t.cpu == cpu.name) > 1
-        if quantum is not None and cpu.context_switch and quantum <= cpu.context_switch and shared:
+        if quantum is not None and cpu.context_switch and quantum <= cpu.context_switch:
             out.append(
                 f"cpu {cpu.name!r}: round_robin quantum ({quantum / 1e3:g} us) not longer than its context_switch "
                 f"({cpu.context_switch / 1e3:g} us): a dispatch's switch uses the whole quantum, so jobs that share "
-                "the CPU may never progress"
+                "the CPU (of two tasks, or two of one task) may never progress"
             )
     out += _bus_warnings(m)
     for t in m.tasks:

@@ -72,15 +72,12 @@ def _node(
 ) -> None:
     """Load FILE, build its node (``make(model)``), serve it on ``key(run_id)`` until stopped."""
     from .link import Node
-    from .protocol import check_endpoint, check_run_id
+    from .protocol import check_endpoints, check_run_id
 
     m = load_model(file, overrides)
     try:
         check_run_id(run_id)
-        for e in endpoints[0]:
-            check_endpoint(e, "--listen")
-        for e in endpoints[1]:
-            check_endpoint(e, "--connect")
+        check_endpoints(endpoints[0], endpoints[1])
         node = make(m)
     except ValueError as exc:
         fail(exc)
@@ -149,10 +146,11 @@ def task(
 @cosim_options
 def watch(topic: tuple[str, ...], connect: tuple[str, ...], listen: tuple[str, ...], run_id: str, zenoh_config: str | None) -> None:
     """Print a running simulation's telemetry (one JSON line per publication); Ctrl-C to stop."""
-    from .protocol import DEFAULT_WATCH_ENDPOINT, check_run_id, telemetry_key
+    from .protocol import DEFAULT_WATCH_ENDPOINT, check_endpoints, check_run_id, telemetry_key
 
     try:
         check_run_id(run_id)
+        check_endpoints(listen, connect)
     except ValueError as exc:
         fail(exc)
     session = _session(listen, connect, zenoh_config, {"connect": DEFAULT_WATCH_ENDPOINT})

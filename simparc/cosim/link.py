@@ -48,6 +48,8 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (), config
 MAX_ERROR = 500
 #: a node refuses another simulator's hello while its run had a request this recently (s)
 ACTIVE_S = 30.0
+#: the longest wait for the answer to a bye (s): a peer told bye after an error is there
+BYE_S = 1.0
 
 
 def shorten(text: str, limit: int = MAX_ERROR) -> str:
@@ -93,11 +95,13 @@ class Link:
         self.master = master
         self.seq = 0
         self.exchanges = 0
-        #: the peer answered the last request (maybe with an error): it is there to hear a bye
-        self.replied = False
+        #: the peer's answer to the last request was a well-formed error: it is there and sane,
+        #: so it can be told bye (a silent or garbled peer is not)
+        self.answered_error = False
 
-    def request(self, doc: dict[str, Any], waiting: str = "stopped answering") -> dict[str, Any]:
-        """Send ``doc`` (its ``seq`` is set here) and return the peer's reply, checked."""
+    def request(self, doc: dict[str, Any], waiting: str = "stopped answering", timeout: float | None = None) -> dict[str, Any]:
+        """Send ``doc`` (its ``seq`` is set here) and return the peer's reply, checked; within
+        the link's timeout, or ``timeout`` seconds if shorter."""
         doc["seq"] = self.seq
         doc["v"] = PROTOCOL_VERSION
         if self.master is not None:
@@ -106,8 +110,8 @@ class Link:
             payload = encode(doc)
         except (TypeError, ValueError) as exc:
             raise PeerError(f"cannot send to {self.who}: {exc}") from None
-        deadline = time.monotonic() + self.timeout
-        self.replied = False
+        deadline = time.monotonic() + (self.timeout if timeout is None else min(timeout, self.timeout))
+        self.answered_error = False
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -130,9 +134,9 @@ class Link:
                 if why.lower().startswith("timeout"):
                     continue  # zenoh's own timeout: the deadline decides
                 raise PeerError(f"{self.who} failed: {why}")
-            self.replied = True
             out = decode(rep.ok.payload.to_bytes(), self.who)
             if "error" in out:
+                self.answered_error = True
                 why = shorten(str(out["error"]))
                 if out.get("fault") == "code":  # the peer is fine; the user's code on it failed
                     raise ContractError(f"{why} (on {self.who})")

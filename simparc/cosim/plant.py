@@ -4,7 +4,7 @@ plant node's (``simparc cosim plant FILE``).
 The kernel calls its plant host (``sample``, ``apply``, the recording, the final ``advance``)
 exactly as it calls the in-process ``PlantRT``; ``RemotePlant`` queues those calls as ops and
 ships them in one step request whenever the kernel needs an answer (a sensor sample), when
-``MAX_OPS`` are queued, or the run ends. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
+``MAX_OPS`` are queued, at each row when no sensor ever samples, or at the run's end. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
 integration at the same instants and the results are bit-identical to a monolithic run. When
 the node's plant fails (a non-finite state, an FMU's error) it answers with the results of the
 ops before the failure and the failure itself: the simulator keeps those rows and stops the run
@@ -26,7 +26,7 @@ from ..config import Architecture, build_plant, model_loader
 from ..errors import PeerError, RunError
 from ..kernel.plantrt import PlantRT, build_plant_rt
 from ..plant_contracts import PlantModel
-from .link import Link
+from .link import BYE_S, Link
 
 __all__ = ["MAX_OPS", "NodePlantError", "PlantNode", "RemotePlant", "plant_digest"]
 
@@ -71,8 +71,8 @@ def plant_digest(model: Architecture) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-#: ops sent in one request at most: a run with no sensor to sample still hears from its plant
-#: node as it goes (a failure or a lost node is found near when it happens, not at the end)
+#: ops sent in one request at most: a run whose sensors sample seldom still hears from its
+#: plant node as it goes (a failure or a lost node is found near when it happens)
 MAX_OPS = 256
 
 
@@ -96,7 +96,11 @@ class RemotePlant:
         self.t = 0
         self._ops: list[list[Any]] = []
         self._probed: list[dict[str, Any]] = []  # the probes of the rows in flight, in order
-        self.broken = False
+        self.broken = False  # the node is gone or garbled: no more requests, no bye
+        self.ended = False  # the node's plant failed (it said so): no more ops, but a bye
+        #: no sensor will ever ask the node for an answer: each row is sent as it is recorded,
+        #: so that the kernel never runs more than a record interval past a failure
+        self._eager = not any(d.kind == "sensor" and d.sensor is not None for d in model.devices)
         self.closed = False
         link.request(
             {"op": "hello", "run": run_id, "seed": seed, "end": end, "digest": plant_digest(model)},
@@ -131,7 +135,7 @@ class RemotePlant:
             probed.update(probe())
         self._ops.append(["row", now])
         self._probed.append(probed)
-        if len(self._ops) >= MAX_OPS:
+        if self._eager or len(self._ops) >= MAX_OPS:
             self._flush()
         nxt = now + self.spec.record
         if nxt <= self.end:
@@ -139,20 +143,20 @@ class RemotePlant:
 
     def advance(self, t_ns: int) -> None:
         """The end of the run: the last ops, then bye (nothing if the node is gone)."""
-        if self.broken or self.closed:
+        if self.broken or self.ended or self.closed:
             return
         self._ops.append(["advance", t_ns])
         self._flush()
         self.close()
 
     def close(self) -> None:
-        """Say bye (best effort: the run is over either way), also after the node answered a
-        request with an error (its plant failed): it is there, and then free for the next run."""
-        if self.closed or (self.broken and not self.link.replied):
+        """Say bye (best effort: the run is over either way), also after the node's plant failed
+        or the node answered an error: it is there, and then free for the next run at once."""
+        if self.closed or (self.broken and not self.link.answered_error):
             return
         self.closed = True
         try:
-            self.link.request({"op": "bye"})
+            self.link.request({"op": "bye"}, timeout=BYE_S)
         except PeerError:
             pass
 
@@ -221,7 +225,7 @@ class RemotePlant:
             else:
                 samples.append(res)
         if failed is not None:
-            self.broken = True
+            self.ended = True
             raise NodePlantError(failed["at"], failed["reason"], failed["kind"])
         return samples
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +22,7 @@ __all__ = [
     "PROTOCOL_VERSION",
     "CosimOptions",
     "check_endpoint",
+    "check_endpoints",
     "check_run_id",
     "decode",
     "encode",
@@ -60,28 +62,40 @@ class CosimOptions:
 
     def __post_init__(self) -> None:
         check_run_id(self.run_id)
-        for flag, endpoints in (("--connect", self.connect), ("--listen", self.listen)):
-            for e in endpoints:
-                check_endpoint(e, flag)
+        check_endpoints(self.listen, self.connect)
         if not self.timeout > 0:
             raise ValueError(f"the co-simulation timeout must be positive, got {self.timeout!r} s")
 
 
-_ENDPOINT = re.compile(r"^[a-z][a-z0-9-]*/.+$")
-_HOST_PORT = re.compile(r"^(?:tcp|udp|tls|quic|ws)/(?:\[[^\]]*\]|[^:/\[\]]+):(\d+)$")
+_ENDPOINT = re.compile(r"^([a-z][a-z0-9-]*)/([^?#]+)(?:[?#].*)?$")
+_HOST_PORT = re.compile(r"^(?:\[[^\]]*\]|[^:/\[\]]+):(\d+)$")
+#: the protocols whose address is HOST:PORT
+_IP = ("tcp", "udp", "tls", "quic", "ws")
 
 
 def check_endpoint(endpoint: str, flag: str = "--connect") -> str:
-    """A zenoh endpoint ``PROTOCOL/ADDRESS`` (``tcp/127.0.0.1:7447``); a host and port one
-    needs a port in 1-65535 (0 too on ``--listen``: any free port). ``ValueError`` else."""
-    if not _ENDPOINT.match(endpoint):
+    """A zenoh endpoint ``PROTOCOL/ADDRESS`` (``tcp/127.0.0.1:7447``, then zenoh's own ``?...``
+    or ``#...`` options); on an IP protocol the address is HOST:PORT with a port in 1-65535 (0
+    too on ``--listen``: any free port). ``ValueError`` else."""
+    m = _ENDPOINT.match(endpoint)
+    if m is None:
         raise ValueError(f"{flag} {endpoint!r}: a zenoh endpoint is PROTOCOL/ADDRESS, such as tcp/127.0.0.1:7447")
-    m = _HOST_PORT.match(endpoint)
-    if m is not None:
+    if m.group(1) in _IP:
+        hp = _HOST_PORT.match(m.group(2))
+        if hp is None:
+            raise ValueError(f"{flag} {endpoint!r}: a {m.group(1)} endpoint is {m.group(1)}/HOST:PORT, such as {m.group(1)}/127.0.0.1:7447")
         low = 0 if flag == "--listen" else 1
-        if not low <= int(m.group(1)) <= 65535:
+        if not low <= int(hp.group(1)) <= 65535:
             raise ValueError(f"{flag} {endpoint!r}: the port must be in {low}-65535")
     return endpoint
+
+
+def check_endpoints(listen: Sequence[str], connect: Sequence[str]) -> None:
+    """``check_endpoint`` on every ``--listen`` and ``--connect`` endpoint."""
+    for e in listen:
+        check_endpoint(e, "--listen")
+    for e in connect:
+        check_endpoint(e, "--connect")
 
 
 def check_run_id(run_id: str) -> str:

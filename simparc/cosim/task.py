@@ -13,7 +13,7 @@ from ..config import Architecture, ExecCode, model_loader
 from ..contracts import call_code, split_timed
 from ..errors import PeerError
 from ..kernel.sim import instantiate
-from .link import Link
+from .link import BYE_S, Link
 
 __all__ = ["RemoteCode", "TaskNode"]
 
@@ -50,10 +50,10 @@ class RemoteCode:
 
     def close(self) -> None:
         """Say bye (best effort), also after the node answered with an error (it is there)."""
-        if not self.closed and (not self.broken or self.link.replied):
+        if not self.closed and (not self.broken or self.link.answered_error):
             self.closed = True
             try:
-                self.link.request({"op": "bye"})
+                self.link.request({"op": "bye"}, timeout=BYE_S)
             except PeerError:
                 pass
 
