@@ -362,6 +362,13 @@ def test_bad_cosim_options_are_user_errors():
         ),
         (("run", INTEGRATOR, "--cosim", "zenoh", "--connect", "localhost"), "a zenoh endpoint is PROTOCOL/ADDRESS"),
         (("cosim", "plant", INTEGRATOR, "--listen", "tcp/127.0.0.1:70000"), "--listen 'tcp/127.0.0.1:70000': the port must be in 0-65535"),
+        (("cosim", "watch", "--connect", "tcp/127.0.0.1:99999"), "--connect 'tcp/127.0.0.1:99999': the port must be in 1-65535"),
+        (("cosim", "watch", "--connect", "127.0.0.1:7447"), "a zenoh endpoint is PROTOCOL/ADDRESS"),
+        (
+            ("run", INTEGRATOR, "--cosim", "zenoh", "--connect", "tcp/127.0.0.1"),
+            "--connect 'tcp/127.0.0.1': a tcp endpoint is tcp/HOST:PORT",
+        ),
+        (("run", INTEGRATOR, "--cosim", "zenoh", "--connect", "tcp/127.0.0.1:99999#iface=lo"), "the port must be in 1-65535"),
     ):
         r = cli(*args)
         assert r.returncode == 2 and r.stderr.startswith(f"error: {said}" if said.startswith("--") else "error: ") and said in r.stderr
