@@ -124,7 +124,7 @@ def _job_columns(sim: FinishedRun, unfinished: list[JobItem]) -> Columns:
         deadline[s] = np.where(rd >= 0, release[s] + rd, NO_DEADLINE)
         fin, fl, dl = finish[s], flags[s], deadline[s]
         late = (fin >= 0) & (fin > dl)
-        late |= ((fl & JOB_UNFINISHED) != 0) & (dl < sim.end)
+        late |= ((fl & JOB_UNFINISHED) != 0) & (dl <= sim.end)  # unfinished at its deadline: missed
         late |= (fl & JOB_ABORTED) != 0
         fl |= np.where(late, JOB_MISSED, 0)
     core = _job_cores(sim, task, jobs["job"], unfinished)

@@ -231,8 +231,9 @@ def test_miss_policies():
     assert [x[0] for x in rows(skip, "t")] == [0, 20 * MS, 40 * MS] and s["skipped"] == 2
     cont = simulate(base.replace("DL", "10 ms").replace("WC", "12 ms").replace("POLICY", "continue"))
     assert [x[2] for x in rows(cont, "t")][:3] == [12 * MS, 24 * MS, 36 * MS]
-    # jobs 0-3 finish late; job 4 (released 40, deadline 50 = the end) is cut: unfinished, no miss yet
-    assert cont.summary["tasks"]["t"]["deadline_misses"] == 4
+    # jobs 0-3 finish late; job 4 (released 40, deadline 50 = the end) is cut at its deadline:
+    # unfinished, and missed (abort withdraws it at that instant, which counts the same)
+    assert cont.summary["tasks"]["t"]["deadline_misses"] == 5
     assert cont.summary["tasks"]["t"]["unfinished"] == 1
 
 
@@ -297,6 +298,20 @@ def test_unfinished_at_the_end_is_not_a_miss():
     r = simulate("duration: 15 ms\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, wcet: 8 ms}\n")
     s = r.summary["tasks"]["t"]
     assert s["jobs"] == 2 and s["completed"] == 1 and s["unfinished"] == 1 and s["deadline_misses"] == 0
+
+
+@pytest.mark.parametrize("record", ["all", "none"])
+def test_a_job_unfinished_at_its_deadline_at_the_end_is_a_miss_as_under_abort(record):
+    """Deadline = duration, work left then: a miss under continue (the tally of --record none
+    too), as abort's withdrawal at that instant is; a deadline after the end is not one yet."""
+    import simparc
+
+    text = "duration: DUR\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: t, cpu: c, period: 10 ms, wcet: 12 ms, offset: 4 ms, miss_policy: POL}\n"
+    for dur, misses in (("14 ms", 1), ("13 ms", 0)):
+        for pol in ("continue", "abort"):
+            r = simparc.simulate(simparc.loads(text.replace("DUR", dur).replace("POL", pol)), record=record)
+            s = r.summary["tasks"]["t"]
+            assert s["deadline_misses"] == misses and s["completed"] == 0, (dur, pol, s)
 
 
 def test_completion_exactly_at_the_end_counts_as_finished():

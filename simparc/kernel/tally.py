@@ -131,12 +131,13 @@ class JobTally:
                 self.busy[i] += b
 
     def add_unfinished(self, jobs: Sequence[Any], end: int) -> None:
-        """The jobs left unfinished at ``end`` (a miss if their deadline is before it)."""
+        """The jobs left unfinished at ``end`` (a miss if their deadline is at or before it:
+        a completion at ``end`` is processed, so one still unfinished then ends after it)."""
         for j in jobs:
             i = j.task.index
             self.unfinished[i] += 1
             if j.start >= 0:
                 self.start_latency[i].add_one(j.start - j.release)
             rd = int(self._rd[i])
-            if rd >= 0 and j.release + rd < end:
+            if rd >= 0 and j.release + rd <= end:
                 self.misses[i] += 1
