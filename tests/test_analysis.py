@@ -778,7 +778,10 @@ def test_an_edf_set_that_fails_the_demand_test_says_so_on_each_task():
     for n in ("t1", "t2", "t3"):
         b = bad.get("task", n)
         assert b.bound is None and b.status == "not analysable"
-        assert b.note == "the CPU's tasks fail the EDF demand test: some job misses its deadline (the test does not say which)"
+        assert b.note == (
+            "the CPU's tasks fail the EDF demand test: in the worst case (releases as dense as the jitters allow, "
+            "from one instant) some job misses its deadline; the test does not say which"
+        )
 
 
 def test_round_robin_counts_pending_jobs_and_tightens_the_busy_period_bound():

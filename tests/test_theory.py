@@ -210,6 +210,54 @@ def test_edf_schedulable_by_qpa_means_no_miss_with_constrained_deadlines(ts, dpc
         assert sum(v["deadline_misses"] for v in r.summary["tasks"].values()) == 0
 
 
+@st.composite
+def loaded_sets(draw, max_tasks=4):
+    """2-4 tasks at a total utilisation of 0.5-1.0 (C_i = u_i T_i), as (C, T) in ns."""
+    n = draw(st.integers(2, max_tasks))
+    ts = draw(st.lists(periods, min_size=n, max_size=n))
+    shares = draw(st.lists(st.integers(1, 100), min_size=n, max_size=n))
+    total = draw(st.integers(50, 100))
+    return [(max(1, t * MS * total * w // (100 * sum(shares))), t * MS) for t, w in zip(ts, shares)]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(loaded_sets(), st.lists(st.integers(20, 100), min_size=4, max_size=4), st.lists(st.integers(0, 120), min_size=4, max_size=4))
+def test_edf_with_release_jitter_passes_the_demand_test_only_if_its_densest_releases_meet_every_deadline(ts, dpct, jpct):
+    """Deadlines from the actual release: a set the demand test accepts misses no deadline
+    when every task's releases come as densely as its jitter allows, all from one instant (the
+    first late by its whole jitter, the next on time: offset maxJ - J, trace [J, 0])."""
+    tasks = [(c, t, max(c, t * d // 100), t * j // 100) for (c, t), d, j in zip(ts, dpct, jpct)]
+    top = max(j for *_, j in tasks)
+    lines = ["cpus: [{name: c, scheduler: edf}]", "tasks:"]
+    for i, (c, t, d, j) in enumerate(tasks):
+        jit = f", jitter: {j} ns, jitter_trace: [{j} ns, 0 ns]" if j else ""
+        lines.append(f"  - {{name: t{i}, cpu: c, period: {t} ns, wcet: {c} ns, deadline: {d} ns, offset: {top - j} ns{jit}}}")
+    hyper = reduce(math.lcm, [t for _, t, _, _ in tasks])
+    text = f"duration: {top + 2 * hyper} ns\n" + "\n".join(lines) + "\n"
+    rep = analyze(model(text))
+    if all(rep.get("task", f"t{i}").bound is not None for i in range(len(tasks))):
+        r = simulate(text)
+        assert sum(v["deadline_misses"] for v in r.summary["tasks"].values()) == 0
+
+
+def test_edf_demand_counts_a_job_only_once_its_deadline_can_be_in_the_window():
+    """One task alone, D = 5 ms and J = 5 ms: every response is 1 ms, so no deadline is ever
+    missed; the demand test used to count the job in windows shorter than D (t + J >= D) and
+    called the CPU unanalysable. And an EDF receiver of a jittery interrupt at U = 0.1."""
+    one = "duration: 1 s\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: a, cpu: c, period: 10 ms, wcet: 1 ms, deadline: 5 ms, jitter: 5 ms}\n"
+    assert analyze(model(one)).get("task", "a").bound == 5 * MS
+    two = (
+        "duration: 1 s\ncpus: [{name: c0, scheduler: fixed_priority}, {name: c1, scheduler: edf}]\n"
+        "memory: [{name: shm, cpus: [c0, c1]}]\ninterrupts: [{name: rx, cpu: c1, handler: 20 us}]\n"
+        "tasks:\n  - {name: a, cpu: c0, period: 10 ms, wcet: 1 ms, jitter: 2 ms}\n  - {name: b, cpu: c1, period: 10 ms, wcet: 1 ms}\n"
+        "messages: [{name: m, from: a, to: b, irq: rx}]\n"
+    )
+    assert analyze(model(two)).get("task", "b").bound == 10 * MS
+    # still refused where a deadline is missed: 2 + 2 ms due by 3 ms
+    bad = "duration: 1 s\ncpus: [{name: c, scheduler: edf}]\ntasks:\n  - {name: a, cpu: c, period: 10 ms, wcet: 2 ms, deadline: 2 ms}\n  - {name: b, cpu: c, period: 10 ms, wcet: 2 ms, deadline: 3 ms}\n"
+    assert analyze(model(bad)).get("task", "b").bound is None
+
+
 def test_rta_kernel_on_a_hand_example():
     # C=3 against (1 every 4) and (2 every 6): w = 3 + 1*ceil(w/4) + 2*ceil(w/6) -> 10
     assert fp_response(Item(3, 10), [Interferer(1, 4), Interferer(2, 6)], 10**6).actual == 10

@@ -346,9 +346,16 @@ def rr_responses(items: list[Item], isr: list[Interferer], quantum: int, cs: int
 
 def edf_schedulable(tasks: list[tuple[int, int, int, int]], isr: list[Interferer], horizon: int) -> bool:
     """Processor-demand test with QPA; ``tasks`` are (C, T, D, J), deadlines from the actual
-    release (Spuri 1996 for jitter), ISRs interfere as full load.
+    release, ISRs interfere as full load.
 
-    h(t) = Σ max(0, ⌊(t + J_i − D_i) / T_i⌋ + 1) C_i + Σ_isr ⌈(t + J) / T⌉ C  ≤ t  for all t.
+    A job whose actual release falls in a window of length t has its deadline in it only if
+    t >= D; release jitter J packs at most ⌊(t − D + J) / T⌋ + 1 such releases into the
+    t − D before the deadline (Spuri 1996, with deadlines counted from the actual release):
+
+    h(t) = Σ_{t ≥ D_i} (⌊(t + J_i − D_i) / T_i⌋ + 1) C_i + Σ_isr ⌈(t + J) / T⌉ C  ≤ t
+
+    at every point where the tasks' demand steps (t = D_i, and D_i − J_i + k T_i beyond it)
+    within the synchronous busy period; QPA (Zhang & Burns 2009) visits the ones it must.
     """
     if not tasks:
         return True
@@ -361,7 +368,7 @@ def edf_schedulable(tasks: list[tuple[int, int, int, int]], isr: list[Interferer
     def h(t: int) -> int:
         dem = 0
         for c, per, d, j in tasks:
-            if t + j >= d:
+            if t >= d:
                 dem += ((t + j - d) // per + 1) * c
         return dem + sum(_ceil(t + p.j, p.t) * p.c for p in isr)
 
@@ -374,23 +381,30 @@ def edf_schedulable(tasks: list[tuple[int, int, int, int]], isr: list[Interferer
         if nxt > horizon:
             return False
         busy = nxt
-    d_min = min(max(1, d - j) for _, _, d, j in tasks)
+    d_min = min(d for _, _, d, _ in tasks)
 
     def last_deadline_before(t: int) -> int:
+        """The largest step point of the demand below ``t`` (0: none)."""
         best = 0
         for _, per, d, j in tasks:
-            first = d - j
-            if first < t:
-                best = max(best, first + ((t - 1 - first) // per) * per)
+            if d >= t:
+                continue
+            best = max(best, d)  # the first step, D (⌊J / T⌋ + 1 jobs at once)
+            # the later ones: D − J + k T for the k with D − J + k T > D, below t
+            k = (t - 1 - (d - j)) // per
+            if k * per > j:
+                best = max(best, d - j + k * per)
         return best
 
     t = last_deadline_before(busy + 1)
+    if t < d_min:
+        return True  # no deadline within the busy period
     while True:
         ht = h(t)
         if ht > t:
             return False
         if ht <= d_min:
-            return True
+            return True  # every point from d_min to t has h <= h(t) <= d_min <= the point
         t = ht if ht < t else last_deadline_before(t)
         if t < d_min:
             return True

@@ -21,9 +21,9 @@ class Edf(Scheduler):
 
     @classmethod
     def analyse(cls, h: Any, cpu: str, on: list[Any], isr_int: list[Any] | str) -> dict[tuple[str, str], Any]:
-        """Processor demand with jitter (Baruah, Rosier & Howell 1990) checked by QPA (Zhang &
-        Burns 2009); a schedulable task's bound is its deadline (from the actual release), its
-        nominal bound deadline + J."""
+        """Processor demand with jitter (Baruah, Rosier & Howell 1990; deadlines from the actual
+        release) checked by QPA (Zhang & Burns 2009); a schedulable task's bound is its deadline
+        (from the actual release), its nominal bound deadline + J."""
         from ...analysis.rta import Response, edf_schedulable
 
         out, rest = task_setup(h, on, isr_int)
@@ -40,6 +40,9 @@ class Edf(Scheduler):
             why = f"EDF needs a deadline for every task of the cpu; without one: {', '.join(missing)}"
             return {("task", t.name): why for t in on}
         if not edf_schedulable(rows, list(isr_int), h.horizon):
-            why = "the CPU's tasks fail the EDF demand test: some job misses its deadline (the test does not say which)"
+            why = (
+                "the CPU's tasks fail the EDF demand test: in the worst case (releases as dense as the jitters allow, "
+                "from one instant) some job misses its deadline; the test does not say which"
+            )
             return {("task", t.name): why for t in on}
         return {("task", t.name): Response(t.relative_deadline, t.relative_deadline + r[3]) for t, r in zip(on, rows)}
