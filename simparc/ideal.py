@@ -21,7 +21,7 @@ from .config import Architecture, model_loader
 from .contracts import ContractError, actuator_value, call_code, private, route, split_timed
 from .errors import RunError, TaskCodeError
 from .kernel.plantrt import build_plant_rt
-from .kernel.sim import SignalError, Signals, instantiate, signal_value
+from .kernel.sim import Readings, SignalError, Signals, instantiate
 from .result import Columns, control_metrics, rows_to_columns
 from .wiring import wiring
 
@@ -114,6 +114,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
             run_task(f, now, (name, outputs))
 
     signals = {name: Signals(name) for name in w.probe_tasks}
+    readings = Readings()
 
     def probe() -> dict[str, Any]:
         """The kernel's probed signals (``Wiring.probe_sensors``, ``probe_tasks``) that have a
@@ -121,10 +122,7 @@ def simulate_ideal(m: Architecture, seed: int | None = None) -> IdealRun:
         out: dict[str, Any] = {}
         for name in w.probe_sensors:
             if name in latest:
-                v = latest[name]
-                x = float("nan") if v is None else signal_value(v)
-                if x is not None:
-                    out[name] = x
+                readings.flatten(name, latest[name], out)
         for name in w.probe_tasks:
             o = last_out.get(name)
             if isinstance(o, dict):

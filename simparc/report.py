@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from .docpath import MISSING, at_path
 from .units import human_ns
 
 __all__ = ["print_analysis", "print_summary"]
@@ -203,9 +204,8 @@ def _control_rows(c: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def _get(d: dict[str, Any], dotted: str) -> Any:
-    for k in dotted.split("."):
-        d = d.get(k) if isinstance(d, dict) else None
-    return d
+    v = at_path(d, dotted)
+    return None if v is MISSING else v
 
 
 def _fmt(v: Any) -> str:

@@ -59,6 +59,7 @@ from .config import load_data
 from .config.issues import pydantic_issues
 from .config.types import Model
 from .digest import PARTS, Digester, RunDigest
+from .docpath import MISSING, at_path
 from .errors import ConfigError, Issue, SimparcError
 from .units import DIMENSIONS, parse_quantity
 from .yamlio import Lines, locate, read_yaml
@@ -457,19 +458,12 @@ def metric_value(summary: Any, dotted: str) -> Any:
 
 
 def _dig(doc: Any, dotted: str) -> Any:
-    for k in dotted.split("."):
-        if not isinstance(doc, dict) or k not in doc:
-            return None
-        doc = doc[k]
-    return doc
+    v = at_path(doc, dotted)
+    return None if v is MISSING else v
 
 
 def _has(doc: Any, dotted: str) -> bool:
-    for k in dotted.split("."):
-        if not isinstance(doc, dict) or k not in doc:
-            return False
-        doc = doc[k]
-    return True
+    return at_path(doc, dotted) is not MISSING
 
 
 def _leaves(doc: Any, prefix: str = "") -> list[str]:

@@ -15,7 +15,7 @@ from simparc.errors import ConfigError
 from tasks.features import AltimeterFeature
 from tasks.taskfunction import CusumDetector, JunctionPath, lam
 
-from .conftest import cli, simulate
+from .conftest import ROOT, cli, simulate
 
 FLAT = Seabed.from_segments(0.0, 100.0, 0.0, [("line", 5000.0, None)])
 
@@ -319,3 +319,57 @@ def test_the_servo_angle_takes_an_angle_unit_as_its_fmu_twin_does():
     assert model.initial_state() == [0.5, 2.0]
     with pytest.raises(ConfigError, match=r"servo.yaml:5: plant.initial.theta: unit 's' is not an angle unit"):
         simparc.loads(text.replace("THETA", "3 s"), "servo.yaml")
+
+
+def test_a_sensor_reading_that_is_a_dict_or_a_list_is_recorded_as_columns():
+    """A DCServo state sensor without ``signal`` reads the whole state as a dict: recorded as
+    ``angle.theta`` and ``angle.omega`` (it was left out, without a word); the ideal loop
+    records the same columns. Each holds the last reading, the state at its sampling instant."""
+    import numpy as np
+
+    text = (
+        "duration: 100 ms\ncpus: [{name: c, scheduler: fixed_priority}]\n"
+        "devices: [{name: m, kind: actuator, inputs: [u]}, {name: angle, kind: sensor, sensor: s, period: 10 ms}]\n"
+        "tasks: [{name: t, cpu: c, period: 10 ms, wcet: 1 ms, writes: [m], reads: [angle],"
+        " code: 'tests.plantcode:ConstantThrust', params: {thrust: [1.0], key: m}}]\n"
+        "plant: {model: 'plant.reference:DCServo', initial: {theta: 0.5}, sensors: {s: {kind: state}}, record: 5 ms}\n"
+    )
+    m = simparc.loads(text, "servo.yaml")
+    ts = simparc.simulate(m).timeseries
+    assert {"angle.theta", "angle.omega"} <= set(ts)
+    at = (ts["t"] % 10_000_000 == 0) & (ts["t"] < 100_000_000)  # sampling instants (none at the end)
+    np.testing.assert_array_equal(ts["angle.theta"][at], ts["theta"][at])
+    np.testing.assert_array_equal(ts["angle.omega"][at], ts["omega"][at])
+    from simparc.ideal import simulate_ideal
+
+    ideal = simulate_ideal(m)
+    assert {"angle.theta", "angle.omega"} <= set(ideal.timeseries)
+
+
+def test_readings_become_columns_as_task_signals_do():
+    import math
+
+    from simparc.kernel.sim import Readings, SignalError
+
+    r, out = Readings(), {}
+    r.flatten("p", [1.0, 2], out)
+    r.flatten("q", None, out)
+    r.flatten("r", {"a": 1.5, "b": [2.0, 3.0], "c": "text"}, out)
+    r.flatten("s", "text", out)
+    r.flatten("x", 4, out)
+    assert math.isnan(out.pop("q"))
+    assert out == {"p[0]": 1.0, "p[1]": 2.0, "r.a": 1.5, "r.b[0]": 2.0, "r.b[1]": 3.0, "x": 4.0}
+    with pytest.raises(SignalError, match=r"^sensor 'big' answered a value that cannot be recorded: .*too large for a float"):
+        r.flatten("big", 10**400, {})
+
+
+def test_a_latency_or_delay_as_long_as_the_run_is_warned():
+    """``latency=130`` is 130 s (plain numbers are SI): over a 30 s run nothing ever arrives."""
+    from simparc.config import warnings_for
+
+    path = ROOT / "architecture" / "timing" / "integrator_loop.yaml"
+    (w,) = [x for x in warnings_for(simparc.load(path, ["devices.sensor.latency=130"])) if "device" in x]
+    assert w == "device 'sensor': latency 130 s is not shorter than the run (30 s): no reading arrives"
+    (w,) = [x for x in warnings_for(simparc.load(path, ["devices.drive.delay=30 s"])) if "device" in x]
+    assert w.endswith("delay 30 s is not shorter than the run (30 s): no command takes effect")
+    assert not [x for x in warnings_for(simparc.load(path, ["devices.sensor.latency=29 s"])) if "device" in x]

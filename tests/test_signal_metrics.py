@@ -179,3 +179,20 @@ def test_a_record_too_coarse_for_the_metrics_is_warned():
     m = simparc.loads(FIRST_ORDER.replace("record: 1 ms", "record: 1 s"), "lag.yaml")
     assert any("6 timeseries row(s) over the run" in w and "finer plant.record" in w for w in warnings_for(m))
     assert not any("plant.metrics" in w for w in warnings_for(simparc.loads(FIRST_ORDER, "lag.yaml")))
+
+
+def test_a_metric_named_after_a_task_signal_is_reachable_by_its_dotted_name():
+    """Without a ``name`` the metric of ``ctl.drive[0]`` is the summary's
+    ``control["ctl.drive[0]"]``: studies, margin and the terminal table reach it as
+    ``control.ctl.drive[0].max`` (the key's own dots included); it showed as '-' and studies
+    refused it, offering the very name they refused."""
+    from simparc.report import _control_rows, _get
+    from simparc.study import metric_problems, metric_value
+
+    text = FIRST_ORDER.replace("name: track}", 'name: track}\n    - {signal: "ctl.drive[0]", kind: tracking}')
+    s = simparc.simulate(simparc.loads(text, "lag.yaml")).summary
+    assert "ctl.drive[0]" in s["control"]
+    assert metric_value(s, "control.ctl.drive[0].max") == pytest.approx(2.0)
+    assert metric_problems(s, ["control.ctl.drive[0].max", "control.track.max"]) == {}
+    rows = dict(_control_rows(s["control"]))
+    assert "ctl.drive[0].max" in rows and _get(s["control"], "ctl.drive[0].max") == pytest.approx(2.0)

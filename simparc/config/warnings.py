@@ -37,6 +37,12 @@ def warnings_for(m: Architecture) -> list[str]:
                 f"({cpu.context_switch / 1e3:g} us): a dispatch's switch uses the whole quantum, so jobs that share "
                 "the CPU (of two tasks, or two of one task) may never progress"
             )
+    for d in m.devices:
+        for key in ("latency", "delay"):
+            v = getattr(d, key, None) or 0
+            if v >= m.duration:
+                what = "no reading arrives" if key == "latency" else "no command takes effect"
+                out.append(f"device {d.name!r}: {key} {v / 1e9:g} s is not shorter than the run ({m.duration / 1e9:g} s): {what}")
     out += _bus_warnings(m)
     for t in m.tasks:
         d = t.relative_deadline

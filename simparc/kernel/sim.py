@@ -52,6 +52,7 @@ __all__ = [
     "Job",
     "Mailbox",
     "MessageRT",
+    "Readings",
     "SignalError",
     "Signals",
     "SimulationError",
@@ -235,6 +236,7 @@ class Simulator:
             self._probe_sensors: list[SensorRT] = [dev_by[n] for n in w.probe_sensors]  # type: ignore[misc]
             self._probe_tasks = [task_by[n] for n in w.probe_tasks]
             self._probe_signals = [(t, Signals(t.name)) for t in self._probe_tasks]
+            self._readings = Readings()
             self.plant.probes.append(self._probe)
         # a task whose returned signals are recorded publishes them at completion, outputs or not
         probed = {id(t) for t in self._probe_tasks} if self.plant is not None else set()
@@ -275,17 +277,9 @@ class Simulator:
         out: dict[str, Any] = {}
         try:
             for d in self._probe_sensors:
-                v = d.latest
-                if v is None:
-                    out[d.name] = math.nan
-                else:
-                    x = signal_value(v)
-                    if x is not None:
-                        out[d.name] = x
-        except OverflowError:
-            raise RunError(
-                self.kernel.env.now, f"sensor {d.name!r} answered a number too large for a float (a recorded signal must fit one)"
-            ) from None
+                self._readings.flatten(d.name, d.latest, out)
+        except SignalError as exc:
+            raise RunError(self.kernel.env.now, str(exc)) from None
         for t, signals in self._probe_signals:
             if t.code is not None and isinstance(t.last_outputs, dict):
                 try:
@@ -408,18 +402,47 @@ class Signals:
             if x is not None:
                 name = self._names.get(k)
                 if name is None:
-                    name = f"{self.prefix}.{k}"
+                    name = f"{self.prefix}.{k}" if self.prefix else k
                     self._claim((name,), [f"its output {k!r}"])
                     self._names[k] = name
                 out[name] = x
             elif values is not None:
                 names = self._lists.get((k, len(values)))
                 if names is None:
-                    names = tuple(f"{self.prefix}.{k}[{i}]" for i in range(len(values)))
+                    base = f"{self.prefix}.{k}" if self.prefix else k
+                    names = tuple(f"{base}[{i}]" for i in range(len(values)))
                     self._claim(names, [f"element {i} of its output {k!r}" for i in range(len(values))])
                     self._lists[k, len(values)] = names
                 for name, x in zip(names, values):
                     out[name] = x
+
+
+class Readings:
+    """``flatten(sensor, value, out)``: a sensor's reading as timeseries columns, as a task's
+    signals are: a number as the sensor's name (NaN before its first reading), a list of numbers
+    as ``name[i]``, a dict as ``name.key`` (and ``name.key[i]``); anything else is not recorded.
+    A number too large for a float, or two entries as one column, is a ``SignalError``."""
+
+    __slots__ = ("_dicts", "_plain")
+
+    def __init__(self) -> None:
+        self._plain = Signals("")
+        self._dicts: dict[str, Signals] = {}
+
+    def flatten(self, sensor: str, value: Any, out: dict[str, Any]) -> None:
+        if value is None:
+            out[sensor] = math.nan
+            return
+        try:
+            if isinstance(value, dict):
+                signals = self._dicts.get(sensor)
+                if signals is None:
+                    signals = self._dicts[sensor] = Signals(sensor)
+                signals.flatten(value, out)
+            else:
+                self._plain.flatten({sensor: value}, out)
+        except SignalError as exc:
+            raise SignalError(f"sensor {sensor!r} answered a value that cannot be recorded: {exc}") from None
 
 
 def instantiate(ref: str, params: Mapping[str, Any], loader: CodeLoader | None = None) -> Callable[..., Any]:
