@@ -261,27 +261,37 @@ _SPARE_TASK_SIGNALS = 4
 
 def _columns(m: Architecture) -> int:
     """The timeseries columns a run of ``m`` records, estimated: the time, the plant's state and
-    inputs (from its class, when it lists them) and two outputs, a column per sensor, and per
+    inputs (from its class, when it lists them) and two outputs, a column per sensor (one per
+    state for a sensor of the whole state), and per
     task with code its outputs (a command per actuator input, a value per message) and a few
     signals more."""
     assert m.plant is not None
     plant = _UNKNOWN_PLANT_COLUMNS
+    states = 1
     try:
         from .config import model_loader
 
         cls = model_loader(m).resolve(m.plant.model)
+        states = max(1, len(getattr(cls, "STATE", ())))
         listed = len(getattr(cls, "STATE", ())) + len(getattr(cls, "INPUTS", ()))
         if listed:
             plant = listed + 2
     except Exception:  # an FMU, a module that does not import: the run says what is wrong
         pass
     w = wiring(m)
+    # a sensor's reading is a column, or one per state when it reads the whole state (a dict)
+    devices = {d.name: d for d in m.devices}
+    sensors = 0
+    for name in w.probe_sensors:
+        spec = (m.plant.sensors or {}).get(devices[name].sensor or "", {})
+        whole = isinstance(spec, dict) and spec.get("kind") == "state" and not spec.get("signal")
+        sensors += states if whole else 1
     inputs = {d.name: len(d.inputs) for d in m.devices}
     tasks = 0
     for t in w.tasks:
         if t.name in w.probe_tasks:
             tasks += len(t.out_messages) + sum(max(1, inputs.get(d, 1)) for d in t.out_devices) + _SPARE_TASK_SIGNALS
-    return 1 + plant + len(w.probe_sensors) + tasks
+    return 1 + plant + sensors + tasks
 
 
 def estimate(m: Architecture, record: str = "all", columns: int | None = None) -> Budget:
