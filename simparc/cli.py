@@ -579,8 +579,16 @@ def margin(
             )
         )
     else:
+        from .units import human_ns
+
+        def shown(v: Any) -> str:  # an exact duration, with a reading beside it: 66445312 ns (66.45 ms)
+            if isinstance(v, str) and v.endswith(" ns") and v[:-3].lstrip("-").isdigit() and abs(int(v[:-3])) >= 1000:
+                return f"{v} ({human_ns(int(v[:-3]))})"
+            return str(v)
+
         click.echo(
-            f"{path}: passes at {result.passing}, fails at {result.failing} ({crit}); {len(result.runs)} values, {result.simulations} runs"
+            f"{path}: passes at {shown(result.passing)}, fails at {shown(result.failing)} ({crit}); "
+            f"{len(result.runs)} values, {result.simulations} runs"
         )
 
 
