@@ -237,7 +237,7 @@ def test_a_task_node_lost_mid_run_stops_it_within_the_timeout_exit_3(tmp_path, h
     try:
         proc = subprocess.Popen(
             [sys.executable, "-m", "simparc.cli", "run", INTEGRATOR, "--cosim", "zenoh", "--local-plant", "--run-id", run_id]
-            + ["--connect", ep(p), "--listen", ep(port()), "--timeout", "2", "-o", str(out), "--no-plots", "--max-memory", "none"]
+            + ["--connect", ep(p), "--listen", ep(port()), "--timeout", "4", "-o", str(out), "--no-plots", "--max-memory", "none"]
             + ["--set", "tasks.controller.code=zenoh://controller", "--set", "duration=1000000s"],
             cwd=ROOT,
             stdout=subprocess.DEVNULL,
@@ -257,7 +257,7 @@ def test_a_task_node_lost_mid_run_stops_it_within_the_timeout_exit_3(tmp_path, h
     assert proc.returncode == 3, stderr
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
     assert "task node 'controller' stopped answering" in stderr and "incomplete" in stderr
-    assert waited < 2 + 2  # one timeout, not a second one for the goodbye
+    assert waited < 4 + 3  # one timeout and the outputs, not a second timeout for the goodbye
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] is False and s["incomplete"]["kind"] == "peer" and "stopped answering" in s["incomplete"]["reason"]
     assert 0 < s["incomplete"]["at"] < 1000000 and s["tasks"]["controller"]["jobs"] > 10
