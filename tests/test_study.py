@@ -110,41 +110,15 @@ def test_margin_finds_the_sampled_delay_limit():
     # x[k+1] = (1 - K (h - tau)) x[k] - K tau x[k-1]: stable iff K tau < 1 -> tau* = 1/15 s
     import json
 
-    p = cli(
-        "margin",
-        str(LOOP),
-        "--vary",
-        "tasks.controller.wcet",
-        "--metric",
-        "control.growth",
-        "--until",
-        ">= 1",
-        "--lo",
-        "10 ms",
-        "--hi",
-        "95 ms",
-        "--json",
-    )
+    args = ["margin", str(LOOP), "--vary", "tasks.controller.wcet", "--metric", "control.growth", "--until", ">= 1"]
+    args += ["--lo", "10 ms", "--hi", "95 ms"]
+    p = cli(*args, "--json")
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
     lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
     assert lo < 1 / 15 < hi and abs(lo - 1 / 15) < 0.02 / 15
     # the terminal line gives each exact duration a reading beside it
-    text = cli(
-        "margin",
-        str(LOOP),
-        "--vary",
-        "tasks.controller.wcet",
-        "--metric",
-        "control.growth",
-        "--until",
-        ">= 1",
-        "--lo",
-        "10 ms",
-        "--hi",
-        "95 ms",
-    )
-    assert text.stdout.strip() == (
+    assert cli(*args).stdout.strip() == (
         f"tasks.controller.wcet: passes at {r['passing']} ({lo * 1e3:.4g} ms), fails at {r['failing']} ({hi * 1e3:.4g} ms) "
         f"(control.growth >= 1.0); {r['values']} values, {r['runs']} runs"
     )
@@ -319,22 +293,3 @@ def test_margin_bounds_in_plain_seconds_for_a_duration_bisect_in_nanoseconds():
     r = json.loads(p.stdout)
     lo, hi = (int(r[k].split()[0]) / 1e9 for k in ("passing", "failing"))
     assert lo < 1 / 15 < hi and abs(lo - 1 / 15) < 0.02 / 15
-    # the terminal line gives each exact duration a reading beside it
-    text = cli(
-        "margin",
-        str(LOOP),
-        "--vary",
-        "tasks.controller.wcet",
-        "--metric",
-        "control.growth",
-        "--until",
-        ">= 1",
-        "--lo",
-        "10 ms",
-        "--hi",
-        "95 ms",
-    )
-    assert text.stdout.strip() == (
-        f"tasks.controller.wcet: passes at {r['passing']} ({lo * 1e3:.4g} ms), fails at {r['failing']} ({hi * 1e3:.4g} ms) "
-        f"(control.growth >= 1.0); {r['values']} values, {r['runs']} runs"
-    )
