@@ -197,6 +197,8 @@ def _control_rows(c: dict[str, Any]) -> list[tuple[str, str]]:
     """The rows of the control table: what the plant actually reports (the AUV's known
     metrics with their labels first, then every other scalar metric by its dotted name)."""
     leaves = _leaves(c)
+    if c.get("min_clearance") is None and not c.get("collided"):  # a plant with no clearance: nothing to say of it
+        leaves = [x for x in leaves if x not in ("collided", "collision_time", "min_clearance")]
     known = [(k, label) for k, label in _LABELS.items() if any(x == k or x.startswith(k + ".") for x in leaves) and k in leaves]
     shown = {k for k, _ in known}
     covered = {x for x in leaves if any(x == k or x.startswith(k.split(".")[0] + ".") for k in shown)}

@@ -196,3 +196,16 @@ def test_a_metric_named_after_a_task_signal_is_reachable_by_its_dotted_name():
     assert metric_problems(s, ["control.ctl.drive[0].max", "control.track.max"]) == {}
     rows = dict(_control_rows(s["control"]))
     assert "ctl.drive[0].max" in rows and _get(s["control"], "ctl.drive[0].max") == pytest.approx(2.0)
+
+
+def test_the_control_table_says_nothing_of_collisions_for_a_plant_without_a_clearance():
+    """The summary keeps ``collided`` (false) and null clearances for every plant; the terminal
+    table shows them only for a plant that has a clearance (or did collide)."""
+    from simparc.report import _control_rows
+
+    none = {"collided": False, "collision_time": None, "min_clearance": None, "growth": 0.5}
+    assert [k for k, _ in _control_rows(none)] == ["growth"]
+    auv = {"collided": False, "collision_time": None, "min_clearance": 3.2, "min_altitude": 3.0}
+    assert {"collided", "min_clearance"} <= {k for k, _ in _control_rows(auv)}
+    hit = {**none, "collided": True, "collision_time": 1.5}
+    assert "collided" in {k for k, _ in _control_rows(hit)}
