@@ -205,9 +205,10 @@ def _rates(m: Architecture) -> tuple[dict[str, float], dict[str, float], dict[st
 def _slices(m: Architecture, task: dict[str, float], irq: dict[str, float], seconds: float) -> int:
     """Execution slices: one per job; on a round-robin CPU one per quantum of each job's worst
     case (a job shares the CPU a quantum at a time while others wait); on a preemptive CPU one
-    more per preemption (on a global one, each core with its share of the load). A release of a task (or an interrupt) preempts when a job of lower
-    priority is under way, taken to be the share of time such jobs are (their utilization,
-    stretched by the work of higher priority: U_lower / (1 - U_higher_or_equal), at most 1)."""
+    more per preemption (on a global one, each core with its share of the load). A release of a
+    task (or an interrupt) preempts when a job of lower priority is under way, taken to be the
+    share of time such jobs are (their utilization, stretched by the work of higher priority:
+    U_lower / (1 - U_higher_or_equal), at most 1)."""
     quantum = {c.name: getattr(c, "quantum", None) for c in m.cpus if c.scheduler == "round_robin"}
     total = 0.0
     for t in m.tasks:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["MISSING", "at_path"]
+__all__ = ["MISSING", "at_path", "value_at"]
 
 #: what ``at_path`` returns for a path the document does not have
 MISSING: Any = object()
@@ -19,6 +19,12 @@ MISSING: Any = object()
 def at_path(doc: Any, dotted: str) -> Any:
     """The entry of ``doc`` at ``dotted``, or ``MISSING``."""
     return _walk(doc, dotted.split("."))
+
+
+def value_at(doc: Any, dotted: str) -> Any:
+    """The entry of ``doc`` at ``dotted``, or ``None`` for a path it does not have."""
+    v = at_path(doc, dotted)
+    return None if v is MISSING else v
 
 
 def _walk(doc: Any, parts: list[str]) -> Any:

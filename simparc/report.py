@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .docpath import MISSING, at_path
+from .docpath import value_at
 from .units import human_ns
 
 __all__ = ["print_analysis", "print_summary"]
@@ -161,9 +161,9 @@ def print_summary(r: Any, folder: Path, wall: float) -> None:
         if ideal:
             t.add_column("ideal", justify="right")
         for key, label in _control_rows(c):
-            row = [label, _fmt(_get(c, key))]
+            row = [label, _fmt(value_at(c, key))]
             if ideal:
-                row.append(_fmt(_get(ideal, key)))
+                row.append(_fmt(value_at(ideal, key)))
             t.add_row(*row)
         con.print(t)
     for w in s["warnings"]:
@@ -203,11 +203,6 @@ def _control_rows(c: dict[str, Any]) -> list[tuple[str, str]]:
     shown = {k for k, _ in known}
     covered = {x for x in leaves if any(x == k or x.startswith(k.split(".")[0] + ".") for k in shown)}
     return known + [(x, x) for x in leaves if x not in shown and x not in covered]
-
-
-def _get(d: dict[str, Any], dotted: str) -> Any:
-    v = at_path(d, dotted)
-    return None if v is MISSING else v
 
 
 def _fmt(v: Any) -> str:

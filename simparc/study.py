@@ -59,7 +59,7 @@ from .config import load_data
 from .config.issues import pydantic_issues
 from .config.types import Model
 from .digest import PARTS, Digester, RunDigest
-from .docpath import MISSING, at_path
+from .docpath import MISSING, at_path, value_at
 from .errors import ConfigError, Issue, SimparcError
 from .units import DIMENSIONS, parse_quantity
 from .yamlio import Lines, locate, read_yaml
@@ -449,17 +449,12 @@ def load_study(path: str | Path, on_grid: Callable[[int], None] | None = None) -
 def metric_value(summary: Any, dotted: str) -> Any:
     """The summary's value at ``dotted``; a number JSON cannot hold (written as null, kept as
     text in ``nonfinite``) as the float it was, so that a loop gone to inf is judged on it."""
-    v = _dig(summary, dotted)
+    v = value_at(summary, dotted)
     if v is None and isinstance(summary, dict):
         text = (summary.get("nonfinite") or {}).get(dotted)
         if text is not None:
             return float(text)
     return v
-
-
-def _dig(doc: Any, dotted: str) -> Any:
-    v = at_path(doc, dotted)
-    return None if v is MISSING else v
 
 
 def _has(doc: Any, dotted: str) -> bool:
@@ -493,11 +488,11 @@ def metric_problems(summary: dict[str, Any], metrics: Sequence[str]) -> dict[str
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             out[m] = f"{m!r} is not in a run's summary{hint}"
             continue
-        v = _dig(summary, m)
+        v = value_at(summary, m)
         if _is_value(v):
             continue
         if isinstance(v, dict):
-            under = [q for q in _leaves(v) if _is_value(_dig(v, q))]
+            under = [q for q in _leaves(v) if _is_value(value_at(v, q))]
             best = sorted(under, key=lambda q: not q.endswith("max"))  # a worst case first
             if best:
                 shown = ", ".join(under[:6]) + (f", ... {len(under)} in all" if len(under) > 6 else "")

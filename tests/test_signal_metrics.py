@@ -186,7 +186,8 @@ def test_a_metric_named_after_a_task_signal_is_reachable_by_its_dotted_name():
     ``control["ctl.drive[0]"]``: studies, margin and the terminal table reach it as
     ``control.ctl.drive[0].max`` (the key's own dots included); it showed as '-' and studies
     refused it, offering the very name they refused."""
-    from simparc.report import _control_rows, _get
+    from simparc.docpath import value_at
+    from simparc.report import _control_rows
     from simparc.study import metric_problems, metric_value
 
     text = FIRST_ORDER.replace("name: track}", 'name: track}\n    - {signal: "ctl.drive[0]", kind: tracking}')
@@ -195,7 +196,7 @@ def test_a_metric_named_after_a_task_signal_is_reachable_by_its_dotted_name():
     assert metric_value(s, "control.ctl.drive[0].max") == pytest.approx(2.0)
     assert metric_problems(s, ["control.ctl.drive[0].max", "control.track.max"]) == {}
     rows = dict(_control_rows(s["control"]))
-    assert "ctl.drive[0].max" in rows and _get(s["control"], "ctl.drive[0].max") == pytest.approx(2.0)
+    assert "ctl.drive[0].max" in rows and value_at(s["control"], "ctl.drive[0].max") == pytest.approx(2.0)
 
 
 def test_the_control_table_says_nothing_of_collisions_for_a_plant_without_a_clearance():

@@ -4,8 +4,9 @@ plant node's (``simparc cosim plant FILE``).
 The kernel calls its plant host (``sample``, ``apply``, the recording, the final ``advance``)
 exactly as it calls the in-process ``PlantRT``; ``RemotePlant`` queues those calls as ops and
 ships them in one step request whenever the kernel needs an answer (a sensor sample), when
-``MAX_OPS`` are queued, at each row when no sensor ever samples, or at the run's end. The node replays the ops in the same order on its own ``PlantRT``, so both sides split the
-integration at the same instants and the results are bit-identical to a monolithic run. When
+``MAX_OPS`` are queued, at each row when no sensor ever samples, or at the run's end. The node
+replays the ops in the same order on its own ``PlantRT``, so both sides split the integration
+at the same instants and the results are bit-identical to a monolithic run. When
 the node's plant fails (a non-finite state, an FMU's error) it answers with the results of the
 ops before the failure and the failure itself: the simulator keeps those rows and stops the run
 with the plant's own error (``NodePlantError``: its time, its kind), as a local run would.

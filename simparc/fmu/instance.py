@@ -5,8 +5,8 @@ returned and the FMU's last log message.
 The FMU is extracted once per process and file version into a temporary folder removed at
 exit (``simparc-fmu-PID-*``: one left by a killed process is removed by the next extraction).
 A truncated ELF binary is refused before it is loaded (loading one ends the process with
-SIGBUS, beyond any error handling). The instance logs into a small buffer (library code never prints); it is terminated and
-freed by ``close`` or, at the latest, when it is garbage-collected.
+SIGBUS, beyond any error handling). The instance logs into a small buffer (library code never
+prints); it is terminated and freed by ``close`` or, at the latest, when it is garbage-collected.
 """
 
 from __future__ import annotations
@@ -169,14 +169,10 @@ class Instance:
             "instanceName": name,
         }
         self.state: dict[str, Any] = {}
-        binary = Path(folder) / desc.binary_path(interface)
-        short = elf_shortfall(binary)
+        binary = desc.binary_path(interface)
+        short = elf_shortfall(Path(folder) / binary)
         if short is not None:
-            raise FMIFailure(
-                "loading the binary",
-                "an error",
-                f"{desc.binary_path(interface)} is truncated ({short[0]:,} bytes; its headers need {short[1]:,})",
-            )
+            raise FMIFailure("loading the binary", "an error", f"{binary} is truncated ({short[0]:,} bytes; its headers need {short[1]:,})")
         try:
             if self.v3:
                 self.fmu = (fmi3.FMU3Slave if self.cs else fmi3.FMU3Model)(**args)
